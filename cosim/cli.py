@@ -1,0 +1,170 @@
+"""``cosim``: run scenarios and list them (INTERFACES.md).
+
+Errors in user input print one line ``cosim: error: ...`` to stderr and exit with status 2,
+before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from cosim.config import SECTIONS, RunConfig, apply_overrides, load_toml
+from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
+from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
+
+EXIT_USAGE = 2
+
+
+class UserError(Exception):
+    """Bad input from the user: reported in one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's own usage errors: one line, status 2
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="cosim", description="Co-simulate an ego planner with SUMO traffic.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="run one scenario headless and write its outputs")
+    src = run.add_mutually_exclusive_group()
+    src.add_argument("--scenario", help=f"preset: {', '.join(scenario_names())}")
+    src.add_argument("--net", type=Path, help="bring your own SUMO network (.net.xml)")
+    run.add_argument("--closed-lane", help="with --net: SUMO lane id to close, e.g. e2_0")
+    run.add_argument(
+        "--closure-pos", type=float, help="with --net: broken car position [m] along it"
+    )
+    run.add_argument(
+        "--target-lane", help="with --net: target lane id (default: the lane to the left)"
+    )
+    run.add_argument("--planner", default=None, help="planner name (default: keep-lane)")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--out", type=Path, required=True, help="output folder (replaced if present)")
+    run.add_argument(
+        "--config", type=Path, help="TOML file with [road], [traffic], [sensors], ... tables"
+    )
+    run.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help=f"override a configuration field; sections: {', '.join(SECTIONS)}",
+    )  # fmt: skip
+    run.add_argument("--quiet", action="store_true", help="print only the output folder")
+
+    scen = sub.add_parser("scenarios", help="list presets and the generator's parameters")
+    scen.add_argument("--json", action="store_true")
+    return parser
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    """The resolved run configuration, or ``UserError`` naming what is wrong."""
+    if args.seed < 0:
+        raise UserError(f"--seed must be >= 0, got {args.seed}")
+    if args.net is not None:
+        if not args.closed_lane or args.closure_pos is None:
+            raise UserError("--net needs --closed-lane and --closure-pos")
+        if not args.net.is_file():
+            raise UserError(f"network file {str(args.net)!r} does not exist")
+        spec = ScenarioSpec(
+            name=args.net.name.removesuffix(".net.xml"),
+            net_file=str(args.net.resolve()),
+            closed_lane_id=args.closed_lane,
+            closure_pos=args.closure_pos,
+            target_lane_id=args.target_lane or "",
+            seed=args.seed,
+        )
+    else:
+        if args.closed_lane or args.closure_pos is not None or args.target_lane:
+            raise UserError("--closed-lane, --closure-pos and --target-lane need --net")
+        if not args.scenario:
+            raise UserError("give --scenario NAME or --net FILE")
+        try:
+            spec = get_scenario(args.scenario, args.seed)
+        except KeyError as exc:
+            raise UserError(exc.args[0]) from None
+    config = RunConfig(scenario=spec)
+    if args.planner:
+        config = dataclasses.replace(
+            config, planner=dataclasses.replace(config.planner, name=args.planner)
+        )
+    if args.config:
+        config = load_toml(config, args.config)
+    return apply_overrides(config, args.overrides)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.runner import run_to_dir
+
+    config = config_from_args(args)
+    try:
+        summary = run_to_dir(config, args.out)
+    except KeyError as exc:
+        raise UserError(exc.args[0]) from None
+    if args.quiet:
+        print(args.out)
+    else:
+        t = summary["completion_time_s"]
+        print(
+            f"{summary['scenario']} / {summary['planner']} / seed {summary['seed']}: "
+            f"{summary['outcome']}"
+            + (f" in {t:.2f} s" if t is not None else "")
+            + (
+                f" (collided with {', '.join(summary['collided_with'])})"
+                if summary["collided_with"]
+                else ""
+            )
+        )
+        print(f"outputs: {args.out}")
+    return 0
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    defaults = RunConfig()
+    params = {}
+    for section, path in SECTIONS.items():
+        obj = defaults
+        for attr in path:
+            obj = getattr(obj, attr)
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if not dataclasses.is_dataclass(value):
+                params[f"{section}.{f.name}"] = value
+    if args.json:
+        print(json.dumps({"presets": PRESET_DESCRIPTIONS, "parameters": params}, indent=1))
+        return 0
+    print("Presets:")
+    for name in scenario_names():
+        print(f"  {name:12s} {PRESET_DESCRIPTIONS[name]}")
+    print("\nParameters (cosim run --set KEY=VALUE), with their defaults:")
+    for key, value in params.items():
+        print(f"  {key:32s} {value!r}")
+    overrides = {
+        name: {
+            k: v for k, v in dataclasses.asdict(spec.traffic).items()
+            if v != dataclasses.asdict(defaults.scenario.traffic)[k]
+        }
+        for name, spec in PRESETS.items()
+    }  # fmt: skip
+    print("\nPreset traffic settings that differ from the defaults:")
+    for name, diff in overrides.items():
+        print(f"  {name:12s} " + ", ".join(f"traffic.{k}={v}" for k, v in diff.items()))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _build_parser().parse_args(argv)
+    handlers = {"run": _cmd_run, "scenarios": _cmd_scenarios}
+    try:
+        return handlers[args.command](args)
+    except (UserError, ValueError, ScenarioError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"cosim: error: {msg}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

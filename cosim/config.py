@@ -1,0 +1,201 @@
+"""Run configuration: frozen dataclasses, validated on construction, overridable by key.
+
+Every field can be set as ``section.field=value`` (``--set`` on the command line).  Sections:
+``road``, ``traffic``, ``scenario`` (the scenario spec), ``sensors``, ``planner``, ``sim``.  A TOML
+file with the same sections is the file form of the same configuration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any
+
+from sumo_scenarios import ScenarioSpec
+
+PREDICTORS = ("cv", "sgan")
+
+
+def _positive(owner: str, obj: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Zero-mean Gaussian sensor noise (SPEC §5); both scales multiply every std."""
+
+    localization_scale: float = 1.0
+    perception_scale: float = 1.0
+    localization_std_lon: float = 0.3  # [m] ego position, along its heading
+    localization_std_lat: float = 0.1  # [m] across its heading
+    localization_std_heading: float = 0.08  # [rad]
+    odometry_std_speed: float = 0.05  # [m/s] ego wheel speed (not in the paper: a choice)
+    perception_std_lon: float = 0.1  # [m] other vehicles' position
+    perception_std_lat: float = 0.1  # [m]
+    perception_std_heading: float = 0.08  # [rad]
+    range: float = 60.0  # [m] other vehicles farther than this are not perceived
+    history: int = 60  # samples of each track's history handed to the planner (3 s at 20 Hz)
+
+    def __post_init__(self) -> None:
+        for name in ("localization_scale", "perception_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"sensors.{name} must be >= 0, got {value!r}")
+        _positive(
+            "sensors",
+            self,
+            "localization_std_lon",
+            "localization_std_lat",
+            "localization_std_heading",
+            "odometry_std_speed",
+            "perception_std_lon",
+            "perception_std_lat",
+            "perception_std_heading",
+            "range",
+            "history",
+        )
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    name: str = "keep-lane"  # see ``cosim.planners.PLANNERS``
+    predictor: str = "cv"  # prediction model of the NNMPC
+    v_ref: float = 5.0  # [m/s] reference speed
+
+    def __post_init__(self) -> None:
+        if self.predictor not in PREDICTORS:
+            raise ValueError(
+                f"planner.predictor must be one of {', '.join(PREDICTORS)}, got {self.predictor!r}"
+            )
+        _positive("planner", self, "v_ref")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    step_length: float = 0.05  # [s] SUMO step; trackers run at this rate (SPEC §4)
+    time_limit: float = 80.0  # [s] of simulated time
+    lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
+    yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles
+    zone_b_base: float = 0.4  # [m] zone B band beyond the lane boundary, before eta_p
+    encounter_release: float = 1.0  # [s] out of both zones this long ends an encounter
+    fcd_output: bool = True  # write fcd.xml
+
+    def __post_init__(self) -> None:
+        _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
+        if self.step_length > 0.5:
+            raise ValueError(f"sim.step_length must be <= 0.5 s, got {self.step_length!r}")
+        if self.zone_b_base < 0 or self.encounter_release < 0:
+            raise ValueError("sim.zone_b_base and sim.encounter_release must be >= 0")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    scenario: ScenarioSpec = field(default_factory=ScenarioSpec)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunConfig:
+        return _from_dict(cls, data)
+
+
+# Section name in ``--set`` keys -> path of attributes from RunConfig.
+SECTIONS: dict[str, tuple[str, ...]] = {
+    "road": ("scenario", "road"),
+    "traffic": ("scenario", "traffic"),
+    "scenario": ("scenario",),
+    "sensors": ("sensors",),
+    "planner": ("planner",),
+    "sim": ("sim",),
+}
+
+
+def _from_dict(cls: type, data: dict) -> Any:
+    if not isinstance(data, dict):
+        raise ValueError(f"expected a table for {cls.__name__}, got {data!r}")
+    defaults = cls()
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} field(s): {', '.join(unknown)}")
+    kwargs = {}
+    for name, value in data.items():
+        default = getattr(defaults, name)
+        kwargs[name] = _from_dict(type(default), value) if is_dataclass(default) else value
+    return cls(**kwargs)
+
+
+def _parse_like(template: Any, text: str, key: str) -> Any:
+    """Parse ``text`` as the type of ``template`` (bool, int, float or str)."""
+    try:
+        if isinstance(template, bool):
+            low = text.strip().lower()
+            if low not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError
+            return low in ("true", "1", "yes")
+        if isinstance(template, int):
+            return int(text)
+        if isinstance(template, float):
+            return float(text)
+    except ValueError:
+        raise ValueError(f"{key}={text!r}: expected a {type(template).__name__}") from None
+    return text
+
+
+def override(config: RunConfig, key: str, text: str) -> RunConfig:
+    """A copy of ``config`` with ``key`` (``section.field``) set to the parsed ``text``.
+
+    Unknown keys and invalid values raise ``ValueError`` naming them.
+    """
+    section, _, name = key.partition(".")
+    if section not in SECTIONS or not name or "." in name:
+        raise ValueError(f"unknown configuration key {key!r} (sections: {', '.join(SECTIONS)})")
+    path = SECTIONS[section]
+    objs = [config]
+    for attr in path:
+        objs.append(getattr(objs[-1], attr))
+    target = objs[-1]
+    if name not in {f.name for f in fields(target)} or is_dataclass(getattr(target, name)):
+        raise ValueError(f"unknown configuration key {key!r}")
+    new = dataclasses.replace(target, **{name: _parse_like(getattr(target, name), text, key)})
+    for parent, attr in zip(reversed(objs[:-1]), reversed(path), strict=True):
+        new = dataclasses.replace(parent, **{attr: new})
+    return new
+
+
+def apply_overrides(config: RunConfig, assignments: list[str]) -> RunConfig:
+    """Apply ``key=value`` strings in order."""
+    for item in assignments:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set expects key=value, got {item!r}")
+        config = override(config, key.strip(), value.strip())
+    return config
+
+
+def load_toml(config: RunConfig, path: Path) -> RunConfig:
+    """Apply the sections of a TOML file (``[road]``, ``[sensors]``, ...) to ``config``."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ValueError(f"cannot read configuration file {str(path)!r}: {exc}") from None
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            raise ValueError(f"{path}: {section!r} must be a table")
+        for name, value in table.items():
+            config = override(
+                config,
+                f"{section}.{name}",
+                str(value).lower() if isinstance(value, bool) else str(value),
+            )
+    return config

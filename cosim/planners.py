@@ -1,0 +1,39 @@
+"""Planners by name, as ``cosim run --planner NAME`` knows them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from cosim.config import RunConfig
+from nnmpc.interface import Planner, PlannerInput, PlannerOutput
+from nnmpc.keep_lane import KeepLaneParams, KeepLanePlanner
+
+
+class SumoPlanner(Planner):
+    """SUMO's own car-following and lane-change models drive the ego (the SUMO user's baseline).
+
+    The ego is an ordinary SUMO vehicle with its lane-change model on and ``v_ref`` as its
+    maximum speed; the simulation only observes it.
+    """
+
+    name = "sumo"
+    drives_ego = False
+
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        return PlannerOutput(np.zeros((0, 3)), 0.1, "sumo")
+
+
+PLANNERS: dict[str, Callable[[RunConfig], Planner]] = {
+    "keep-lane": lambda cfg: KeepLanePlanner(KeepLaneParams(v_ref=cfg.planner.v_ref)),
+    "sumo": lambda cfg: SumoPlanner(),
+}
+
+
+def make_planner(config: RunConfig) -> Planner:
+    """The planner ``config.planner.name``; unknown names raise ``KeyError`` listing the known."""
+    name = config.planner.name
+    if name not in PLANNERS:
+        raise KeyError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
+    return PLANNERS[name](config)

@@ -1,0 +1,75 @@
+"""Run one scenario into an output folder (INTERFACES.md ``cosim run``).
+
+Outputs are written into a hidden sibling folder and renamed into place at the end, so an
+interrupted or failed run never leaves a half-written ``--out`` behind.  A run that fails inside
+the simulation still yields a complete folder, with outcome ``error`` and the reason in
+``detail``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+from cosim.config import RunConfig
+from cosim.planners import make_planner
+from cosim.plot import plot_run
+from cosim.simulation import Simulation
+from sumo_scenarios import build
+
+
+def prepare(config: RunConfig) -> Simulation:
+    """Validate everything a user can get wrong before anything is written.
+
+    Raises ``KeyError`` (unknown planner), ``ValueError`` / ``ScenarioError`` (bad scenario).
+    """
+    planner = make_planner(config)
+    files = build(config.scenario)
+    return Simulation(config, planner, files=files)
+
+
+def run_to_dir(config: RunConfig, out: Path) -> dict:
+    """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, fcd.xml, plot.png."""
+    sim = prepare(config)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    try:
+        if config.sim.fcd_output:
+            sim.fcd_file = tmp / "fcd.xml"
+        t0 = time.perf_counter()
+        try:
+            with sim:
+                sim.run()
+        except Exception as exc:  # the run ends in outcome "error"; the folder is still complete
+            sim.outcome, sim.detail = "error", f"{type(exc).__name__}: {exc}"
+        wall = time.perf_counter() - t0
+        summary = sim.summary(wall)
+        traj = sim.trajectories()
+        traj.to_parquet(tmp / "trajectories.parquet", index=False)
+        sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)
+        if len(traj) and hasattr(sim, "context"):
+            plot_run(traj, sim.context, summary, tmp / "plot.png")
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return summary
+
+
+def _json_default(obj):
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"cannot serialise {type(obj).__name__}")

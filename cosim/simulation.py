@@ -1,0 +1,565 @@
+"""Co-simulation of SUMO's traffic and our ego: one process, one libsumo simulation, one clock.
+
+One tick advances the world by the SUMO step ``dt`` in a fixed order of phases:
+
+    observe -> plan -> track -> integrate -> write back -> step SUMO -> check
+
+- observe: noisy measurements of the ego and of perceived vehicles, Kalman-filtered (SPEC §5);
+- plan: every ``planner.replan_period`` the planner gets filtered estimates only;
+- track: PID speed + lateral tracker turn the latest waypoints into (a, delta) every step;
+- integrate: the ego's true state z = [x, y, psi, v] advances by the kinematic bicycle model;
+- write back: the true pose goes to SUMO with ``moveToXY(keepRoute=2)`` and the speed with
+  ``setSpeed`` (speed and lane-change modes 0: SUMO never drives our ego, its followers see it);
+- step SUMO: the cooperativeness layer commands yielding drivers, then ``simulationStep``;
+- check: collisions from true geometry (and SUMO's own report), goal, time limit.
+
+Calling a phase out of order raises ``RuntimeError``.  With a planner whose ``drives_ego`` is
+False, SUMO drives the ego and track / integrate / write back do nothing.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import libsumo
+import numpy as np
+import sumo
+
+from cosim import frames
+from cosim.config import RunConfig
+from cosim.cooperation import CooperationLayer
+from cosim.metrics import comfort_metrics, time_to_merge
+from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
+from cosim.traffic import RoadGeometry, TrafficState
+from nnmpc.geometry import Polyline, box_corners, boxes_overlap
+from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
+from nnmpc.tracking import WaypointTracker
+from nnmpc.vehicle import BicycleParams, bicycle_step, clip_input, steering_for_yaw_rate
+from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build
+
+_VARS = (
+    libsumo.constants.VAR_POSITION,
+    libsumo.constants.VAR_ANGLE,
+    libsumo.constants.VAR_SPEED,
+    libsumo.constants.VAR_LENGTH,
+    libsumo.constants.VAR_WIDTH,
+)
+TRACK_TIMEOUT = 1.0  # [s] a track not perceived this long is dropped
+GOAL_TOLERANCE = 0.0  # [m] the ego's centre must reach the goal's arc length
+
+
+class Phase(enum.IntEnum):
+    OBSERVE = 0
+    PLAN = 1
+    TRACK = 2
+    INTEGRATE = 3
+    WRITE_BACK = 4
+    STEP_SUMO = 5
+    CHECK = 6
+
+
+_active_simulation: Simulation | None = None  # libsumo runs one simulation per process
+
+
+@dataclass
+class _Track:
+    filt: TrackFilter
+    length: float
+    width: float
+    last_seen: float
+    history: deque = field(default_factory=deque)
+
+
+class Simulation:
+    """A co-simulation of ``config``'s scenario with ``planner`` driving the ego."""
+
+    def __init__(
+        self,
+        config: RunConfig,
+        planner: Planner,
+        files: ScenarioFiles | None = None,
+        fcd_file: Path | None = None,
+        vehicle: BicycleParams | None = None,
+    ) -> None:
+        self.config = config
+        self.planner = planner
+        self.files = files or build(config.scenario)
+        self.fcd_file = fcd_file
+        self.vehicle = vehicle or BicycleParams()
+        self.dt = config.sim.step_length
+        self.tracker = WaypointTracker(self.vehicle)
+        seed = config.scenario.seed
+        self.sensors = NoisySensors(config.sensors, np.random.default_rng([seed, 1]))
+        self._coop_rng = np.random.default_rng([seed, 2])
+        self._phase = Phase.CHECK
+        self._started = False
+        self.outcome: str | None = None
+        self.detail = ""
+        self.t = 0.0
+        self.steps = 0
+        self.collided_with: list[str] = []
+        self.collisions: list[dict] = []
+        self.sumo_collisions: list[dict] = []
+        self.ego_rows: list[dict] = []
+        self._traj: list[tuple] = []
+        self.completion_time: float | None = None
+        self.tracks: dict[str, _Track] = {}
+        self._ego_lane_held = False
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    def __enter__(self) -> Simulation:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def start(self) -> None:
+        global _active_simulation
+        if _active_simulation is not None:
+            raise RuntimeError("a libsumo simulation is already running in this process")
+        cfg = self.config
+        cmd = [
+            str(Path(sumo.SUMO_HOME) / "bin" / "sumo"),
+            "--net-file", str(self.files.net_file),
+            "--route-files", str(self.files.route_file),
+            "--step-length", str(self.dt),
+            "--lateral-resolution", str(cfg.sim.lateral_resolution),
+            "--seed", str(cfg.scenario.seed),
+            "--collision.action", "warn",
+            "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0",
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            "--duration-log.disable", "true",
+        ]  # fmt: skip
+        if self.fcd_file is not None:
+            cmd += ["--fcd-output", str(self.fcd_file)]
+        libsumo.start(cmd)
+        _active_simulation = self
+        self._started = True
+        try:
+            self._setup()
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        global _active_simulation
+        if self._started:
+            self._started = False
+            _active_simulation = None
+            libsumo.close()
+
+    def _setup(self) -> None:
+        layout = self.files.layout
+        lanes = []
+        for chain in layout["chains"]:
+            pts = np.concatenate([np.asarray(libsumo.lane.getShape(lid)) for lid in chain["lanes"]])
+            lanes.append(Polyline(pts))
+        self.road = RoadGeometry(tuple(lanes), float(layout["lane_width"]))
+        src, tgt = layout["source_index"], layout["target_index"]
+        self.source, self.target = src, tgt
+        # Layout arc lengths are along SUMO's chain (with junction lengths); re-derive points.
+        src_line, tgt_line = lanes[src], lanes[tgt]
+        broken_rear = layout["broken_s"] - 0.5 * self.vehicle.length
+        self.goal_s = float(layout["goal_s"])
+        self.context = RoadContext(
+            lanes=tuple(lanes),
+            source=src,
+            target=tgt,
+            lane_width=self.road.lane_width,
+            dead_end=src_line.point_at(np.array([broken_rear]))[0],
+            road_heading=float(src_line.heading_at(np.array([broken_rear]))[0]),
+            goal=tgt_line.point_at(np.array([self.goal_s]))[0],
+        )
+        self.coop = CooperationLayer(self.road, src, tgt, self.config.sim, self._coop_rng)
+        libsumo.simulationStep()  # inserts the vehicles that depart at t = 0
+        self._handle_departures()
+        if EGO_ID not in libsumo.vehicle.getIDList():
+            raise RuntimeError("SUMO did not insert the ego")
+        if self.planner.drives_ego:
+            libsumo.vehicle.setSpeedMode(EGO_ID, 0)
+            libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+        else:
+            libsumo.vehicle.setMaxSpeed(EGO_ID, self.config.planner.v_ref)
+        self.state = self._snapshot()
+        i = self.state.index(EGO_ID)
+        self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
+        self.ego_filter = EgoFilter(self.sensors.ego(self.z_true), self.vehicle, self.sensors)
+        self.ego_history: deque = deque(maxlen=self.config.sensors.history)
+        self.u = np.zeros(2)
+        self.plan_out: PlannerOutput | None = None
+        self.plan_t = -math.inf
+        self._next_plan_t = self.state.t
+        self._psi_prev = self.z_true[2]
+        self.t = self.state.t
+
+    def _handle_departures(self) -> None:
+        for vid in libsumo.simulation.getDepartedIDList():
+            libsumo.vehicle.subscribe(vid, _VARS)
+            if vid in (EGO_ID, BROKEN_ID):
+                continue
+            eta_c = libsumo.vehicle.getParameter(vid, "eta_c")
+            eta_p = libsumo.vehicle.getParameter(vid, "eta_p")
+            self.coop.register(
+                vid, float(eta_c or 0.0), float(eta_p or 0.0), libsumo.vehicle.getMinGap(vid)
+            )
+        for vid in libsumo.simulation.getArrivedIDList():
+            self.coop.forget(vid)
+            self.tracks.pop(vid, None)
+
+    def _snapshot(self) -> TrafficState:
+        res = libsumo.vehicle.getAllSubscriptionResults()
+        ids = sorted(res)
+        n = len(ids)
+        arr = np.empty((n, 5))
+        for k, vid in enumerate(ids):
+            r = res[vid]
+            pos = r[_VARS[0]]
+            arr[k] = (pos[0], pos[1], r[_VARS[1]], r[_VARS[2]], r[_VARS[3]])
+        width = np.array([res[vid][_VARS[4]] for vid in ids])
+        psi = frames.nav_deg_to_heading(arr[:, 2])
+        cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
+        return TrafficState.build(
+            libsumo.simulation.getTime(),
+            ids,
+            np.column_stack([cx, cy]),
+            psi,
+            arr[:, 3],
+            arr[:, 4],
+            width,
+            self.road,
+        )
+
+    # -- the tick ------------------------------------------------------------------------------
+
+    def _enter(self, phase: Phase) -> None:
+        expected = Phase((self._phase + 1) % len(Phase))
+        if phase is not expected:
+            raise RuntimeError(f"phase {phase.name} called out of order: expected {expected.name}")
+        if not self._started:
+            raise RuntimeError("the simulation is not running")
+        self._phase = phase
+
+    def tick(self) -> None:
+        """One SUMO step through every phase in order."""
+        self.observe()
+        self.plan()
+        self.track()
+        self.integrate()
+        self.write_back()
+        self.step_sumo()
+        self.check()
+
+    def observe(self) -> None:
+        self._enter(Phase.OBSERVE)
+        self._log_traffic(self.state)
+        if self.steps > 0:
+            self.ego_filter.predict(self.u, self.dt)
+        self.ego_filter.update(self.sensors.ego(self.z_true))
+        est = self.ego_filter.state
+        self.ego_history.append(est[:2].copy())
+        st = self.state
+        i_ego = st.index(EGO_ID)
+        dist = np.linalg.norm(st.xy - st.xy[i_ego], axis=1)
+        for k in np.flatnonzero(dist <= self.config.sensors.range):
+            vid = st.ids[k]
+            if vid == EGO_ID:
+                continue
+            meas = self.sensors.other(st.xy[k, 0], st.xy[k, 1], st.psi[k])
+            track = self.tracks.get(vid)
+            if track is None:
+                track = _Track(
+                    TrackFilter(meas, self.sensors, self.dt, float(st.v[k])),
+                    float(st.length[k]),
+                    float(st.width[k]),
+                    st.t,
+                    deque(maxlen=self.config.sensors.history),
+                )
+                self.tracks[vid] = track
+            else:
+                track.filt.step(meas)
+            track.last_seen = st.t
+            track.history.append(track.filt.kf.x[:2].copy())
+        for vid in [v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT]:
+            del self.tracks[vid]
+
+    def planner_input(self) -> PlannerInput:
+        """What the planner sees now: filtered estimates only."""
+        x, y, psi, v = self.ego_filter.state
+        ego = AgentEstimate(
+            EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)),
+            self.vehicle.length, self.vehicle.width, np.array(self.ego_history),
+        )  # fmt: skip
+        agents = []
+        for vid, tr in self.tracks.items():
+            if tr.last_seen < self.state.t:
+                continue
+            ax, ay, apsi, av = tr.filt.pose_speed
+            agents.append(
+                AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, np.array(tr.history))
+            )
+        return PlannerInput(self.state.t, ego, tuple(agents), self.context, self.dt)
+
+    def plan(self) -> None:
+        self._enter(Phase.PLAN)
+        self._replanned = False
+        if self.state.t + 1e-9 >= self._next_plan_t:
+            inp = self.planner_input()
+            out = self.planner.plan(inp)
+            if not self.planner.drives_ego or np.all(np.isfinite(out.waypoints)):
+                self.plan_out = out
+            else:  # a broken plan never crashes a run: stop in place
+                stop = np.tile([inp.ego.x, inp.ego.y, 0.0], (1, 1))
+                self.plan_out = PlannerOutput(
+                    stop, out.waypoint_dt, "fallback", {"fallback": "non-finite plan"}
+                )
+            self.plan_t = self.state.t
+            self._next_plan_t += self.planner.replan_period
+            self._replanned = True
+
+    def track(self) -> None:
+        self._enter(Phase.TRACK)
+        if not self.planner.drives_ego:
+            return
+        x, y, psi, v = self.ego_filter.state
+        ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
+        a, delta = self.tracker.command(self.state.t, ego, self.plan_out, self.plan_t, self.dt)
+        self.u = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
+
+    def integrate(self) -> None:
+        self._enter(Phase.INTEGRATE)
+        if self.planner.drives_ego:
+            self.z_true = bicycle_step(self.z_true, self.u, self.dt, self.vehicle)
+
+    def write_back(self) -> None:
+        self._enter(Phase.WRITE_BACK)
+        if not self.planner.drives_ego:
+            return
+        x, y, psi, v = self.z_true
+        fx, fy = frames.centre_to_front(x, y, psi, self.vehicle.length)
+        libsumo.vehicle.moveToXY(
+            EGO_ID, "", -1, fx, fy, frames.heading_to_nav_deg(psi), keepRoute=2
+        )
+        libsumo.vehicle.setSpeed(EGO_ID, float(v))
+
+    def step_sumo(self) -> None:
+        self._enter(Phase.STEP_SUMO)
+        st = self.state
+        self.coop.apply(st, self.coop.mergers(st, EGO_ID, {BROKEN_ID}))
+        self._log_ego(st)
+        libsumo.simulationStep()
+        self.steps += 1
+        self._handle_departures()
+        for c in libsumo.simulation.getCollisions():
+            self.sumo_collisions.append(
+                {
+                    "t": libsumo.simulation.getTime(),
+                    "collider": c.collider,
+                    "victim": c.victim,
+                    "type": c.type,
+                }
+            )
+        self.state = self._snapshot()
+        self.t = self.state.t
+        if EGO_ID in self.state.ids and not self.planner.drives_ego:
+            i = self.state.index(EGO_ID)
+            if self.state.lane[i] == self.target and not self._ego_lane_held:
+                # Once merged, SUMO's ego keeps the target lane (else keepRight / speed gain take
+                # it back into the free lane past the broken car before the goal).
+                libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+                self._ego_lane_held = True
+            psi_prev = self.z_true[2]
+            self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
+            yaw_rate = (
+                float((self.z_true[2] - psi_prev + math.pi) % (2 * math.pi) - math.pi) / self.dt
+            )
+            self.u = np.array(
+                [
+                    libsumo.vehicle.getAcceleration(EGO_ID),
+                    steering_for_yaw_rate(yaw_rate, self.z_true[3], self.vehicle),
+                ]
+            )
+
+    def check(self) -> None:
+        self._enter(Phase.CHECK)
+        st = self.state
+        if EGO_ID not in st.ids:
+            self.outcome, self.detail = "error", "the ego left the SUMO simulation"
+            return
+        i = st.index(EGO_ID)
+        ego_box = box_corners(*self.z_true[:3], self.vehicle.length, self.vehicle.width)[0]
+        others = [
+            k
+            for k in range(len(st.ids))
+            if k != i and np.linalg.norm(st.xy[k] - self.z_true[:2]) < 8.0
+        ]
+        if others:
+            boxes = box_corners(
+                st.xy[others, 0],
+                st.xy[others, 1],
+                st.psi[others],
+                st.length[others],
+                st.width[others],
+            )
+            hit = boxes_overlap(ego_box, boxes)
+            for k in np.asarray(others)[hit]:
+                rel = st.xy[k] - self.z_true[:2]
+                ahead = rel @ np.array([math.cos(self.z_true[2]), math.sin(self.z_true[2])]) > 0
+                self.collisions.append(
+                    {"t": st.t, "other": st.ids[k], "striker": EGO_ID if ahead else st.ids[k]}
+                )
+                if st.ids[k] not in self.collided_with:
+                    self.collided_with.append(st.ids[k])
+        if self.collided_with:
+            self.outcome = "collision"
+            return
+        s_tgt = st.s[i, self.target]
+        if st.lane[i] == self.target and s_tgt >= self.goal_s - GOAL_TOLERANCE:
+            self.outcome = "success"
+            self.completion_time = st.t
+            return
+        if st.t >= self.config.sim.time_limit - 1e-9:
+            self.outcome = "timeout"
+
+    # -- logs --------------------------------------------------------------------------------
+
+    def _log_traffic(self, st: TrafficState) -> None:
+        self._traj.append(
+            (
+                st.t,
+                st.ids,
+                st.xy.copy(),
+                st.psi.copy(),
+                st.v.copy(),
+                st.length,
+                st.width,
+                st.lane.copy(),
+            )
+        )
+
+    def _log_ego(self, st: TrafficState) -> None:
+        est = self.ego_filter.state
+        i = st.index(EGO_ID)
+        row = {
+            "t": st.t,
+            "accel_cmd": float(self.u[0]),
+            "steer_cmd": float(self.u[1]),
+            "intention": self.plan_out.intention if self.plan_out else "",
+            "replanned": self._replanned,
+            "x_est": est[0], "y_est": est[1], "heading_est": est[2], "speed_est": est[3],
+            "x_true": self.z_true[0], "y_true": self.z_true[1],
+            "heading_true": self.z_true[2], "speed_true": self.z_true[3],
+            "lane_index": int(st.lane[i]),
+            "yielding_drivers": len(self.coop.yielding()),
+            "plan_ms": self.planner.step_ms[-1] if self._replanned else np.nan,
+        }  # fmt: skip
+        if self._replanned and self.plan_out is not None:
+            for key, value in self.plan_out.diagnostics.items():
+                row[f"diag_{key}"] = value
+        self.ego_rows.append(row)
+
+    # -- whole run -----------------------------------------------------------------------------
+
+    def run(self) -> None:
+        """Tick until an outcome (success, collision, timeout, error)."""
+        while self.outcome is None:
+            self.tick()
+        self._log_traffic(self.state)
+
+    def summary(self, wall_time_s: float) -> dict:
+        """The run's ``summary.json`` content (INTERFACES.md)."""
+        ego = self.ego_rows
+        t = np.array([r["t"] for r in ego])
+        in_target = np.array([r["lane_index"] == self.target for r in ego], dtype=bool)
+        accel = np.array([r["accel_cmd"] for r in ego])
+        steer = np.array([r["steer_cmd"] for r in ego])
+        step_ms = np.array(self.planner.step_ms) if self.planner.step_ms else np.array([np.nan])
+        encounters = self.coop.encounters if hasattr(self, "coop") else []
+        out = {
+            "scenario": self.config.scenario.name,
+            "planner": self.planner.name,
+            "seed": self.config.scenario.seed,
+            "outcome": self.outcome,
+            "detail": self.detail,
+            "completion_time_s": self.completion_time,
+            "time_to_merge_s": time_to_merge(t, in_target) if self.outcome == "success" else None,
+            "collided_with": list(self.collided_with),
+            "collisions": self.collisions[:20],
+            "sumo_collisions": [
+                c for c in self.sumo_collisions if EGO_ID in (c["collider"], c["victim"])
+            ][:20],
+            "yield_encounters": len(encounters),
+            "yield_encounters_yielded": sum(e.yields or e.forced for e in encounters),
+        }
+        out.update(comfort_metrics(accel, steer, self.dt, self.vehicle))
+        out.update(
+            {
+                "planner_step_ms_median": float(np.nanmedian(step_ms)),
+                "planner_step_ms_p99": float(np.nanpercentile(step_ms, 99)),
+                "sim_steps": self.steps,
+                "sim_time_s": self.t,
+                "wall_time_s": wall_time_s,
+                "config": self.config.to_dict(),
+            }
+        )
+        return out
+
+    def trajectories(self):
+        """One row per vehicle per step (true states), as a pandas DataFrame."""
+        import pandas as pd
+
+        cols = {
+            k: []
+            for k in (
+                "t",
+                "vehicle_id",
+                "is_ego",
+                "x",
+                "y",
+                "heading",
+                "speed",
+                "length",
+                "width",
+                "lane_index",
+            )
+        }
+        for t, ids, xy, psi, v, length, width, lane in self._traj:
+            n = len(ids)
+            cols["t"].append(np.full(n, t))
+            cols["vehicle_id"].append(np.array(ids, dtype=object))
+            cols["is_ego"].append(np.array([vid == EGO_ID for vid in ids]))
+            cols["x"].append(xy[:, 0])
+            cols["y"].append(xy[:, 1])
+            cols["heading"].append(psi)
+            cols["speed"].append(v)
+            cols["length"].append(length)
+            cols["width"].append(width)
+            cols["lane_index"].append(lane.astype(np.int64))
+        df = pd.DataFrame({k: np.concatenate(v) if v else [] for k, v in cols.items()})
+        df["vehicle_id"] = df["vehicle_id"].astype(str)
+        return df
+
+    def ego_log(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.ego_rows)
+
+
+def run_simulation(
+    config: RunConfig, planner: Planner, fcd_file: Path | None = None
+) -> tuple[Simulation, float]:
+    """Build, run and close a simulation; returns it (logs inside) and its wall time [s]."""
+    t0 = time.perf_counter()
+    sim = Simulation(config, planner, fcd_file=fcd_file)
+    with sim:
+        sim.run()
+    return sim, time.perf_counter() - t0

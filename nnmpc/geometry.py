@@ -1,0 +1,116 @@
+"""Plane geometry shared by the planner and the co-simulation: lane polylines and vehicle boxes.
+
+Frame: project frame, metres, angles in radians counter-clockwise from +x.
+
+A :class:`Polyline` is a lane centre line with arc length ``s`` along it; a point is described by
+its Frenet coordinates ``(s, d)``: ``s`` the arc length of its nearest point on the line, ``d``
+the signed lateral offset, positive to the left of the driving direction.
+
+A vehicle box is an oriented rectangle with centre ``(x, y)``, heading ``psi``, length ``L`` and
+width ``W``; its corners are ``c + R(psi) (+-L/2, +-W/2)``.  Two boxes overlap iff no separating
+axis exists among the four edge normals (separating axis theorem).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Polyline:
+    """A piecewise-linear curve through ``points`` (n, 2), n >= 2, with arc-length queries."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        pts = np.asarray(points, dtype=float)
+        keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
+        pts = pts[keep]
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise ValueError(f"a polyline needs at least two distinct 2-D points, got {points!r}")
+        self.points = pts
+        seg = np.diff(pts, axis=0)
+        self._seg_len = np.linalg.norm(seg, axis=1)
+        self._seg_dir = seg / self._seg_len[:, None]
+        self.s_knots = np.r_[0.0, np.cumsum(self._seg_len)]
+        self.length = float(self.s_knots[-1])
+
+    def project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Frenet coordinates of points ``xy`` (n, 2) -> ``s`` (n,), ``d`` (n,).
+
+        Points beyond the ends are projected on the extension of the end segments, so ``s`` may
+        be negative or exceed ``length``.
+        """
+        p = np.atleast_2d(np.asarray(xy, dtype=float))
+        rel = p[:, None, :] - self.points[None, :-1, :]  # (n, m, 2)
+        t = np.einsum("nmk,mk->nm", rel, self._seg_dir)
+        t_clip = np.clip(t, 0.0, self._seg_len[None, :])
+        t_clip[:, 0] = np.minimum(t[:, 0], self._seg_len[0])  # extend before the start
+        t_clip[:, -1] = np.maximum(t[:, -1], 0.0)  # and past the end
+        foot = self.points[None, :-1, :] + t_clip[..., None] * self._seg_dir[None]
+        dist2 = np.sum((p[:, None, :] - foot) ** 2, axis=2)
+        k = np.argmin(dist2, axis=1)
+        idx = np.arange(len(p))
+        s = self.s_knots[k] + t_clip[idx, k]
+        off = p - foot[idx, k]
+        d = self._seg_dir[k, 0] * off[:, 1] - self._seg_dir[k, 1] * off[:, 0]
+        return s, d
+
+    def point_at(self, s: np.ndarray) -> np.ndarray:
+        """Points at arc lengths ``s`` (n,) -> (n, 2); extrapolates linearly past the ends."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        k = np.clip(np.searchsorted(self.s_knots, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        return self.points[k] + (s - self.s_knots[k])[:, None] * self._seg_dir[k]
+
+    def heading_at(self, s: np.ndarray) -> np.ndarray:
+        """Tangent angle [rad] at arc lengths ``s`` (n,) -> (n,)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        k = np.clip(np.searchsorted(self.s_knots, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        return np.arctan2(self._seg_dir[k, 1], self._seg_dir[k, 0])
+
+    def resample(self, step: float) -> np.ndarray:
+        """Points every ``step`` metres along the line (always including both ends) -> (n, 2)."""
+        n = max(2, int(np.ceil(self.length / step)) + 1)
+        return self.point_at(np.linspace(0.0, self.length, n))
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Angle(s) wrapped into [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def box_corners(x, y, psi, length, width) -> np.ndarray:
+    """Corners of oriented boxes; scalar or (n,) inputs -> (n, 4, 2), counter-clockwise."""
+    x, y, psi, length, width = np.broadcast_arrays(
+        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, psi, length, width))
+    )
+    c, s = np.cos(psi), np.sin(psi)
+    hl, hw = length / 2.0, width / 2.0
+    local = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # (4, 2)
+    lx = local[None, :, 0] * hl[:, None]
+    ly = local[None, :, 1] * hw[:, None]
+    return np.stack(
+        [
+            x[:, None] + c[:, None] * lx - s[:, None] * ly,
+            y[:, None] + s[:, None] * lx + c[:, None] * ly,
+        ],
+        axis=2,
+    )
+
+
+def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether box ``a`` overlaps each box ``b`` (separating axis test).
+
+    ``a``: corners (4, 2); ``b``: corners (n, 4, 2) -> (n,) bool.  Touching counts as overlap.
+    """
+    b = np.asarray(b, dtype=float).reshape(-1, 4, 2)
+    edges_a = np.roll(a, -1, axis=0) - a  # (4, 2)
+    edges_b = np.roll(b, -1, axis=1) - b  # (n, 4, 2)
+    # Two independent edge directions per rectangle are enough.
+    axes = np.concatenate(
+        [np.broadcast_to(edges_a[None, :2], (len(b), 2, 2)), edges_b[:, :2]], axis=1
+    )  # (n, 4, 2)
+    axes = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)
+    proj_a = np.einsum("nak,ck->nac", axes, a)  # (n, 4 axes, 4 corners)
+    proj_b = np.einsum("nak,nck->nac", axes, b)
+    separated = (proj_a.max(axis=2) < proj_b.min(axis=2)) | (
+        proj_b.max(axis=2) < proj_a.min(axis=2)
+    )
+    return ~separated.any(axis=1)

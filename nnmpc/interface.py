@@ -1,0 +1,119 @@
+"""The planner interface: frozen inputs in, frozen outputs out, timed by the base class.
+
+A planner sees only filtered estimates (SPEC §5) and a static road context; it returns waypoints
+``(x, y, v)`` that the trackers follow until the next plan.  The base class measures every call so
+that every planner reports its latency the same way.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from nnmpc.geometry import Polyline
+
+
+@dataclass(frozen=True)
+class AgentEstimate:
+    """Filtered estimate of one vehicle.
+
+    ``history``: past centre positions (n_hist, 2), oldest first, the last row the current
+    position, spaced by ``PlannerInput.history_dt``.
+    """
+
+    agent_id: str
+    x: float  # [m] centre
+    y: float  # [m]
+    psi: float  # [rad]
+    v: float  # [m/s]
+    length: float = 4.0  # [m]
+    width: float = 1.8  # [m]
+    history: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+
+@dataclass(frozen=True)
+class RoadContext:
+    """What the map tells the planner; constant over a run.
+
+    ``lanes``: centre lines of all lanes, right to left; ``source`` and ``target`` index them.
+    ``dead_end``: the point (2,) in the source lane that must not be passed (the broken car's
+    rear); ``road_heading``: the road's direction there [rad]; ``goal``: the goal point (2,).
+    """
+
+    lanes: tuple[Polyline, ...]
+    source: int
+    target: int
+    lane_width: float  # [m]
+    dead_end: np.ndarray
+    road_heading: float  # [rad]
+    goal: np.ndarray
+
+    @property
+    def source_line(self) -> Polyline:
+        return self.lanes[self.source]
+
+    @property
+    def target_line(self) -> Polyline:
+        return self.lanes[self.target]
+
+
+@dataclass(frozen=True)
+class PlannerInput:
+    t: float  # [s] simulation time of the estimates
+    ego: AgentEstimate
+    agents: tuple[AgentEstimate, ...]  # tracked vehicles around the ego, the broken car included
+    road: RoadContext
+    history_dt: float  # [s] spacing of every ``history``
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """Waypoints ``(x, y, v)`` (n, 3) at times ``t + k * waypoint_dt``, k = 1..n.
+
+    ``diagnostics``: flat name -> number or string, logged per planning step.
+    """
+
+    waypoints: np.ndarray
+    waypoint_dt: float  # [s]
+    intention: str
+    diagnostics: Mapping[str, float | str] = field(default_factory=dict)
+
+
+class Planner(ABC):
+    """Base class of every planner; subclasses implement :meth:`_plan`.
+
+    ``drives_ego`` is False for a planner that hands the ego to the simulator's own driver model
+    (then :meth:`plan` is still called, for logging, but its waypoints are ignored).
+    """
+
+    name: ClassVar[str] = "planner"
+    drives_ego: ClassVar[bool] = True
+    replan_period: float = 0.1  # [s] the planner runs at 10 Hz (SPEC §4)
+
+    def __init__(self) -> None:
+        self._step_ms: list[float] = []
+
+    def plan(self, inp: PlannerInput) -> PlannerOutput:
+        """Plan from ``inp``; the wall time of the call is recorded in :attr:`step_ms`."""
+        t0 = time.perf_counter()
+        out = self._plan(inp)
+        self._step_ms.append((time.perf_counter() - t0) * 1e3)
+        return out
+
+    @abstractmethod
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        """Compute the plan; must not keep references to mutable simulator state."""
+
+    @property
+    def step_ms(self) -> list[float]:
+        """Wall time [ms] of every planning call so far."""
+        return list(self._step_ms)

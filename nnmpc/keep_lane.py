@@ -1,0 +1,82 @@
+"""The ``keep-lane`` planner: stay centred in the source lane and stop before what blocks it.
+
+Longitudinal profile along the lane: the reference speed is capped by the speed from which the
+ego can still stop with the comfortable deceleration ``b`` before the stop point,
+
+    v(s) = min(v_ref, sqrt(v_lead^2 + 2 b max(0, s_stop - s))),
+
+where ``s_stop`` is the rear of the nearest vehicle ahead in the lane (the broken car, or a
+leader) minus ``stop_gap`` and half the ego's length.  It can never reach a goal in another lane:
+it is the reference that shows what doing nothing costs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nnmpc.interface import Planner, PlannerInput, PlannerOutput
+
+STANDSTILL_BAND = 0.5  # [m]
+
+
+@dataclass(frozen=True)
+class KeepLaneParams:
+    v_ref: float = 5.0  # [m/s]
+    decel: float = 2.0  # [m/s^2] comfortable deceleration of the speed profile
+    stop_gap: float = 2.0  # [m] bumper-to-bumper distance kept to what is ahead
+    horizon: float = 2.4  # [s]
+    dt: float = 0.1  # [s] waypoint spacing
+
+    def __post_init__(self) -> None:
+        for name in ("v_ref", "decel", "horizon", "dt"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"KeepLaneParams.{name} must be > 0, got {getattr(self, name)!r}")
+        if self.stop_gap < 0:
+            raise ValueError(f"KeepLaneParams.stop_gap must be >= 0, got {self.stop_gap!r}")
+
+
+class KeepLanePlanner(Planner):
+    name = "keep-lane"
+
+    def __init__(self, params: KeepLaneParams | None = None) -> None:
+        super().__init__()
+        self.params = params or KeepLaneParams()
+
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        p = self.params
+        lane = inp.road.source_line
+        half_w = inp.road.lane_width / 2.0
+        s_ego = float(lane.project(inp.ego.xy)[0][0])
+        dead_end_s = float(lane.project(inp.road.dead_end)[0][0])
+        s_stop, v_lead = dead_end_s, 0.0
+        if inp.agents:
+            xy = np.array([[a.x, a.y] for a in inp.agents])
+            s, d = lane.project(xy)
+            for k, agent in enumerate(inp.agents):
+                rear = s[k] - agent.length / 2.0
+                if abs(d[k]) < half_w and s[k] > s_ego and rear < s_stop:
+                    s_stop, v_lead = rear, agent.v
+        s_stop -= p.stop_gap + inp.ego.length / 2.0
+        n = int(round(p.horizon / p.dt))
+        s_k, v_k = s_ego, inp.ego.v
+        wps = np.empty((n, 3))
+        for k in range(n):
+            # Within STANDSTILL_BAND of the stop point the target is 0, so that localisation
+            # noise cannot make the car creep forward.
+            room = s_stop - s_k - STANDSTILL_BAND
+            v_cap = np.sqrt(v_lead**2 + 2.0 * p.decel * room) if room > 0 else 0.0
+            v_target = min(p.v_ref, v_cap)
+            v_k = float(
+                np.clip(v_target, v_k - 4.0 * p.dt, v_k + 2.0 * p.dt)
+            )  # within a_min, a_max
+            s_k += v_k * p.dt
+            wps[k, :2] = lane.point_at(np.array([s_k]))[0]
+            wps[k, 2] = v_k
+        return PlannerOutput(
+            waypoints=wps,
+            waypoint_dt=p.dt,
+            intention="source",
+            diagnostics={"stop_distance_m": s_stop - s_ego},
+        )

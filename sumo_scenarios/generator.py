@@ -1,0 +1,523 @@
+"""Write the SUMO inputs of a scenario: network, routes with one vType per driver, layout.
+
+``build(spec)`` returns a :class:`ScenarioFiles`.  A generated road is written as plain node and
+edge XML and converted with ``netconvert``; a brought network is used as it is.  Either way the
+*layout* is derived from the network the same way: the chain of lanes that carries the source
+lane through the route's edges, the parallel chains of the other lanes, and SUMO positions
+``(lane_id, pos)`` of the ego, the broken car and the goal.  Results are cached under a hash of
+the spec (``LANECHANGE_CACHE`` or ``~/.cache/lanechange/scenarios``), written to a temporary
+folder and renamed into place so that concurrent builds never see half-written files.
+
+Driver parameters (SPEC §3, per background vehicle, one vType each): desired speed, IDM tau,
+accel, decel, delta, minGap, and the project-layer cooperativeness eta_c and perception range
+eta_p, stored as vehicle ``<param>`` entries.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import sumo
+import sumolib
+
+from sumo_scenarios.spec import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioSpec
+
+EGO_ID = "ego"
+BROKEN_ID = "broken"
+INFLOW_DURATION = 150.0  # [s] upstream traffic keeps coming this long
+EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
+MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
+SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
+LAYOUT_VERSION = 3  # bump when the layout or the routes change meaning
+
+
+class ScenarioError(ValueError):
+    """A scenario cannot be built from the given spec or network."""
+
+
+@dataclass(frozen=True)
+class LaneChain:
+    """Lanes carrying one lane of the road through the route, in driving order."""
+
+    lane_ids: tuple[str, ...]
+    offsets: tuple[float, ...]  # [m] chain arc length at each lane's start (junctions included)
+    length: float  # [m]
+
+    def locate(self, s: float) -> tuple[str, float]:
+        """SUMO (lane_id, pos) of chain arc length ``s`` (clamped into the lane)."""
+        k = int(np.searchsorted(self.offsets, s, side="right") - 1)
+        k = min(max(k, 0), len(self.lane_ids) - 1)
+        return self.lane_ids[k], s - self.offsets[k]
+
+
+@dataclass(frozen=True)
+class ScenarioFiles:
+    """Paths of a built scenario and its layout (see ``layout.json``)."""
+
+    folder: Path
+    net_file: Path
+    route_file: Path
+    layout: dict
+
+    @property
+    def chains(self) -> list[LaneChain]:
+        return [
+            LaneChain(tuple(c["lanes"]), tuple(c["offsets"]), c["length"])
+            for c in self.layout["chains"]
+        ]
+
+
+def sumo_binary(name: str) -> str:
+    """Path of a SUMO tool (``sumo``, ``netconvert``) shipped by the eclipse-sumo wheel."""
+    path = Path(sumo.SUMO_HOME) / "bin" / name
+    if not path.exists():
+        raise ScenarioError(f"SUMO tool {name!r} not found at {path}")
+    return str(path)
+
+
+def cache_root() -> Path:
+    return (
+        Path(os.environ.get("LANECHANGE_CACHE", Path.home() / ".cache" / "lanechange"))
+        / "scenarios"
+    )
+
+
+def build(spec: ScenarioSpec, cache: Path | None = None) -> ScenarioFiles:
+    """Build (or load from the cache) the SUMO files of ``spec``."""
+    if spec.net_file and not Path(spec.net_file).is_file():
+        raise ScenarioError(f"network file {spec.net_file!r} does not exist")
+    root = cache or cache_root()
+    folder = root / f"{spec.digest()}-v{LAYOUT_VERSION}"
+    if not (folder / "layout.json").exists():
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
+        try:
+            _write_all(spec, tmp)
+            try:
+                tmp.rename(folder)
+            except OSError:  # another process built it first
+                shutil.rmtree(tmp, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+    layout = json.loads((folder / "layout.json").read_text())
+    net = Path(layout["net_file"]) if spec.net_file else folder / "road.net.xml"
+    return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout)
+
+
+# -- network -----------------------------------------------------------------------------------
+
+
+def reference_line(spec: ScenarioSpec, s: np.ndarray) -> np.ndarray:
+    """Points of the road's reference line at arc lengths ``s`` (n,) -> (n, 2)."""
+    theta = math.radians(spec.road.heading_deg)
+    kappa = spec.road.curvature
+    if abs(kappa) < 1e-9:
+        return np.column_stack([s * math.cos(theta), s * math.sin(theta)])
+    return np.column_stack(
+        [
+            (np.sin(theta + kappa * s) - math.sin(theta)) / kappa,
+            (math.cos(theta) - np.cos(theta + kappa * s)) / kappa,
+        ]
+    )
+
+
+def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
+    road = spec.road
+    n_seg = max(1, round(road.length / road.segment_length))
+    cuts = np.linspace(0.0, road.length, n_seg + 1)
+    nodes = reference_line(spec, cuts)
+    node_xml = "\n".join(
+        f'  <node id="n{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>'
+        for i, (x, y) in enumerate(nodes)
+    )
+    edge_xml = []
+    for i in range(n_seg):
+        shape = ""
+        if abs(road.curvature) > 1e-9:
+            n_pts = max(2, int(math.ceil((cuts[i + 1] - cuts[i]) / SHAPE_STEP)) + 1)
+            pts = reference_line(spec, np.linspace(cuts[i], cuts[i + 1], n_pts))
+            shape = ' shape="' + " ".join(f"{x:.3f},{y:.3f}" for x, y in pts) + '"'
+        edge_xml.append(
+            f'  <edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{road.lanes}" '
+            f'speed="{road.speed_limit}" width="{road.lane_width}" spreadType="center"{shape}/>'
+        )
+    (folder / "road.nod.xml").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<nodes>\n' + node_xml + "\n</nodes>\n"
+    )
+    (folder / "road.edg.xml").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<edges>\n' + "\n".join(edge_xml) + "\n</edges>\n"
+    )
+    net = folder / "road.net.xml"
+    cmd = [
+        sumo_binary("netconvert"),
+        "--node-files", str(folder / "road.nod.xml"),
+        "--edge-files", str(folder / "road.edg.xml"),
+        "--output-file", str(net),
+        "--no-turnarounds", "true",
+        "--offset.disable-normalization", "true",
+        "--geometry.remove", "false",
+        "--junctions.corner-detail", "0",
+        "--no-warnings", "true",
+    ]  # fmt: skip
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise ScenarioError(f"netconvert failed: {res.stderr.strip().splitlines()[-1:]}")
+    return net
+
+
+def _read_net(path: Path) -> sumolib.net.Net:
+    try:
+        return sumolib.net.readNet(str(path), withInternal=True)
+    except Exception as exc:  # sumolib raises whatever the XML parser raises
+        raise ScenarioError(f"cannot read network {str(path)!r}: {exc}") from None
+
+
+# -- layout ------------------------------------------------------------------------------------
+
+
+def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
+    """The lane that continues ``lane`` (straight preferred) and the junction length between."""
+    conns = [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
+    if not conns:
+        return None
+    conns.sort(key=lambda c: (c.getDirection() != "s", c.getToLane().getID()))
+    conn = conns[0]
+    via = conn.getViaLaneID()
+    gap = net.getLane(via).getLength() if via else 0.0
+    return conn.getToLane(), gap
+
+
+def _prev_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
+    """The lane that ``lane`` continues (straight preferred) and the junction length between."""
+    cands = []
+    for edge in lane.getEdge().getIncoming():
+        if edge.getFunction() == "internal":
+            continue
+        for from_lane in edge.getLanes():
+            for conn in from_lane.getOutgoing():
+                if conn.getToLane() is lane:
+                    via = conn.getViaLaneID()
+                    gap = net.getLane(via).getLength() if via else 0.0
+                    cands.append((conn.getDirection() != "s", from_lane.getID(), from_lane, gap))
+    if not cands:
+        return None
+    cands.sort(key=lambda c: c[:2])
+    return cands[0][2], cands[0][3]
+
+
+def _source_route(net, closed_lane, upstream: float, downstream: float) -> tuple[list, list]:
+    """Lanes of the source chain around ``closed_lane``: ``upstream`` m back, ``downstream`` on.
+
+    Returns the lanes in driving order and the junction lengths between consecutive lanes.
+    """
+    lanes, gaps = [closed_lane], []
+    seen = {closed_lane.getEdge().getID()}
+    back = 0.0
+    while back < upstream:
+        prev = _prev_lane(net, lanes[0])
+        if prev is None or prev[0].getEdge().getID() in seen:
+            break
+        lanes.insert(0, prev[0])
+        gaps.insert(0, prev[1])
+        seen.add(prev[0].getEdge().getID())
+        back += prev[0].getLength() + prev[1]
+    ahead = 0.0
+    while ahead < downstream:
+        nxt = _next_lane(net, lanes[-1])
+        if nxt is None or nxt[0].getEdge().getID() in seen:
+            break
+        gaps.append(nxt[1])
+        lanes.append(nxt[0])
+        seen.add(nxt[0].getEdge().getID())
+        ahead += nxt[0].getLength() + nxt[1]
+    return lanes, gaps
+
+
+def _chain(lanes: list, gaps: list[float]) -> dict:
+    offsets, s = [], 0.0
+    for k, lane in enumerate(lanes):
+        offsets.append(s)
+        s += lane.getLength() + (gaps[k] if k < len(gaps) else 0.0)
+    return {
+        "lanes": [lane.getID() for lane in lanes],
+        "offsets": offsets,
+        "length": offsets[-1] + lanes[-1].getLength(),
+    }
+
+
+def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
+    """Chains, ego, broken car and goal of ``spec`` on the network at ``net_path``."""
+    net = _read_net(net_path)
+    if spec.net_file:
+        lane_id, closure_local = spec.closed_lane_id, spec.closure_pos
+    else:
+        lane_id, closure_local = f"e0_{spec.closed_lane}", spec.ego_start + spec.ego_gap
+    if not net.hasEdge(lane_id.rsplit("_", 1)[0]) or lane_id not in {
+        ln.getID() for ln in net.getEdge(lane_id.rsplit("_", 1)[0]).getLanes()
+    }:
+        raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
+    closed = net.getLane(lane_id)
+    if spec.net_file and closure_local > closed.getLength():
+        raise ScenarioError(
+            f"closure position {closure_local} m is past the end of lane {lane_id!r} "
+            f"({closed.getLength():.1f} m)"
+        )
+    # Generated: the whole road from its start.  Brought: room for the queue behind the ego.
+    upstream = 1e9 if not spec.net_file else spec.ego_gap + 150.0
+    downstream = 1e9 if not spec.net_file else spec.goal_offset + 150.0
+    if not spec.net_file:
+        closure_local = _walk(net, closed, closure_local)
+        closed, closure_local = closure_local
+    src_lanes, gaps = _source_route(net, closed, upstream, downstream)
+    edges = [ln.getEdge() for ln in src_lanes]
+    src_index = closed.getIndex()
+    n_common = min(e.getLaneNumber() for e in edges)
+    if src_index >= n_common:
+        raise ScenarioError(f"lane {lane_id!r} does not continue along the route at the same index")
+    if spec.net_file:
+        if spec.target_lane_id:
+            if spec.target_lane_id.rsplit("_", 1)[0] != closed.getEdge().getID():
+                raise ScenarioError(
+                    f"target lane {spec.target_lane_id!r} is not on the edge of {lane_id!r}"
+                )
+            tgt_index = int(spec.target_lane_id.rsplit("_", 1)[1])
+        else:
+            tgt_index = src_index + 1
+    else:
+        tgt_index = spec.resolved_target_lane
+    if not 0 <= tgt_index < n_common or abs(tgt_index - src_index) != 1:
+        raise ScenarioError(
+            f"lane {lane_id!r} has no neighbouring target lane at index {tgt_index}"
+        )
+    chains = [_chain([e.getLane(i) for e in edges], gaps) for i in range(n_common)]
+    src = chains[src_index]
+    closure_s = src["offsets"][src["lanes"].index(closed.getID())] + closure_local
+    ego_s = closure_s - spec.ego_gap
+    if ego_s < VEHICLE_LENGTH:
+        raise ScenarioError(
+            f"the ego would start {ego_s:.1f} m along the source chain: move the closure "
+            f"downstream or shorten scenario.ego_gap"
+        )
+    tgt = chains[tgt_index]
+    ego_xy = _xy_on_chain(net, src, ego_s)
+    goal_s = _project_on_chain(net, tgt, ego_xy) + spec.goal_offset
+    if goal_s > tgt["length"] - 1.0:
+        raise ScenarioError(
+            f"the goal ({spec.goal_offset} m ahead of the ego) lies past the end of the target lane"
+        )
+    return {
+        "net_file": str(net_path.resolve()),
+        "route_edges": [e.getID() for e in edges],
+        "chains": chains,
+        "source_index": src_index,
+        "target_index": tgt_index,
+        "lane_width": float(np.mean([e.getLane(src_index).getWidth() for e in edges])),
+        "ego_s": ego_s,
+        "broken_s": closure_s,
+        "goal_s": goal_s,
+    }
+
+
+def _walk(net, lane, pos: float) -> tuple[object, float]:
+    """(lane, local pos) ``pos`` metres along the chain starting at ``lane``."""
+    while pos > lane.getLength():
+        nxt = _next_lane(net, lane)
+        if nxt is None:
+            raise ScenarioError(f"position {pos} m runs past the end of lane {lane.getID()!r}")
+        pos -= lane.getLength() + nxt[1]
+        lane = nxt[0]
+    return lane, max(pos, 0.0)
+
+
+def _xy_on_chain(net, chain: dict, s: float) -> tuple[float, float]:
+    lane_id, pos = LaneChain(
+        tuple(chain["lanes"]), tuple(chain["offsets"]), chain["length"]
+    ).locate(s)
+    lane = net.getLane(lane_id)
+    return sumolib.geomhelper.positionAtShapeOffset(
+        lane.getShape(), min(max(pos, 0.0), lane.getLength())
+    )
+
+
+def _project_on_chain(net, chain: dict, xy) -> float:
+    best = (math.inf, 0.0)
+    for lane_id, off in zip(chain["lanes"], chain["offsets"], strict=True):
+        shape = net.getLane(lane_id).getShape()
+        pos = sumolib.geomhelper.polygonOffsetWithMinimumDistanceToPoint(
+            xy, shape, perpendicular=False
+        )
+        dist = sumolib.geomhelper.distance(xy, sumolib.geomhelper.positionAtShapeOffset(shape, pos))
+        if dist < best[0]:
+            best = (dist, off + pos)
+    return best[1]
+
+
+# -- routes ------------------------------------------------------------------------------------
+
+
+def _driver_params(spec: ScenarioSpec, rng: np.random.Generator) -> dict[str, float]:
+    """One background driver's parameters (SPEC §3, paper Table II)."""
+    t = spec.traffic
+    return {
+        "maxSpeed": rng.uniform(t.desired_speed_min, t.desired_speed_max),
+        "tau": rng.uniform(t.headway * (1 - t.headway_spread), t.headway * (1 + t.headway_spread)),
+        "accel": rng.uniform(2.5, 3.5),
+        "decel": rng.uniform(1.5, 2.5),
+        "delta": rng.uniform(3.5, 4.5),
+        "minGap": rng.uniform(1.0, 3.0),
+        "eta_c": rng.uniform(t.eta_c_min, t.eta_c_max),
+        "eta_p": rng.uniform(t.eta_p_min, t.eta_p_max),
+    }
+
+
+def _route_edges(layout: dict, lane_id: str) -> str:
+    edge = lane_id.rsplit("_", 1)[0]
+    edges = layout["route_edges"]
+    return " ".join(edges[edges.index(edge) :])
+
+
+def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
+    """Write the routes file; returns the number of background vehicles."""
+    rng = np.random.default_rng([spec.seed, 0x5EED])
+    t = spec.traffic
+    chains = [
+        LaneChain(tuple(c["lanes"]), tuple(c["offsets"]), c["length"]) for c in layout["chains"]
+    ]
+    src = layout["source_index"]
+    lc_off = (
+        "" if t.lane_changes else ' lcSpeedGain="0" lcKeepRight="0" lcCooperative="0" lcSublane="0"'
+    )
+    types, vehicles = [], []  # vehicles: (depart, xml)
+
+    def add_vehicle(vid: str, lane_idx: int, depart: float, s: float | None) -> None:
+        p = _driver_params(spec, rng)
+        types.append(
+            f'  <vType id="{vid}_t" carFollowModel="IDM" length="{VEHICLE_LENGTH}" '
+            f'width="{VEHICLE_WIDTH}" maxSpeed="{p["maxSpeed"]:.4f}" tau="{p["tau"]:.4f}" '
+            f'accel="{p["accel"]:.4f}" decel="{p["decel"]:.4f}" delta="{p["delta"]:.4f}" '
+            f'minGap="{p["minGap"]:.4f}" emergencyDecel="9" speedDev="0" '
+            f'latAlignment="center"{lc_off}/>'
+        )
+        chain = chains[lane_idx]
+        if s is None:  # upstream inflow: enter at the start of the chain when there is room
+            lane_id, pos, extra = chain.lane_ids[0], "base", 'departSpeed="max"'
+        else:
+            lane_id, local = chain.locate(s + VEHICLE_LENGTH / 2)  # SUMO positions: front bumper
+            speed = min(t.speed, p["maxSpeed"])
+            pos, extra = f"{local:.3f}", f'departSpeed="{speed:.4f}" insertionChecks="none"'
+        vehicles.append(
+            (
+                depart,
+                f'  <vehicle id="{vid}" type="{vid}_t" depart="{depart:.2f}" '
+                f'departLane="{lane_id.rsplit("_", 1)[1]}" departPos="{pos}" {extra}>\n'
+                f'    <route edges="{_route_edges(layout, lane_id)}"/>\n'
+                f'    <param key="eta_c" value="{p["eta_c"]:.4f}"/>\n'
+                f'    <param key="eta_p" value="{p["eta_p"]:.4f}"/>\n'
+                "  </vehicle>",
+            )
+        )
+
+    count = 0
+    for lane_idx, chain in enumerate(chains):
+        closed = lane_idx == src
+        if closed and not t.closed_lane_vehicles:
+            continue
+        mean_gap = t.closed_lane_gap if closed else t.mean_gap
+        # Closed lane: only behind the ego's start, so the ego is not boxed in at t = 0.
+        s_hi = layout["ego_s"] - VEHICLE_LENGTH - mean_gap if closed else chain.length - EDGE_MARGIN
+        s = s_hi - VEHICLE_LENGTH / 2 - rng.uniform(0.0, mean_gap)
+        while s > EDGE_MARGIN + VEHICLE_LENGTH / 2:
+            add_vehicle(f"bg{count}", lane_idx, 0.0, s)
+            count += 1
+            s -= VEHICLE_LENGTH + max(MIN_GAP_PLACED, rng.normal(mean_gap, t.gap_std))
+        interval = (mean_gap + VEHICLE_LENGTH) / max(t.speed, 0.5)
+        depart = interval
+        while depart < INFLOW_DURATION:
+            add_vehicle(f"bg{count}", lane_idx, depart, None)
+            count += 1
+            depart += interval
+
+    ego_lane, ego_pos = chains[src].locate(layout["ego_s"] + VEHICLE_LENGTH / 2)
+    br_lane, br_pos = chains[src].locate(layout["broken_s"] + VEHICLE_LENGTH / 2)
+    ego_speed = t.speed if spec.ego_speed < 0 else spec.ego_speed
+    vehicles.append(
+        (
+            0.0,
+            f'  <vehicle id="{BROKEN_ID}" type="broken_t" depart="0.00" '
+            f'departLane="{br_lane.rsplit("_", 1)[1]}" departPos="{br_pos:.3f}" departSpeed="0" '
+            'insertionChecks="none">\n'
+            f'    <route edges="{_route_edges(layout, br_lane)}"/>\n'
+            f'    <stop lane="{br_lane}" endPos="{br_pos:.3f}" duration="1000000"/>\n'
+            "  </vehicle>",
+        )
+    )
+    vehicles.append(
+        (
+            0.0,
+            f'  <vehicle id="{EGO_ID}" type="ego_t" depart="0.00" '
+            f'departLane="{ego_lane.rsplit("_", 1)[1]}" departPos="{ego_pos:.3f}" '
+            f'departSpeed="{ego_speed}" insertionChecks="none">\n'
+            f'    <route edges="{_route_edges(layout, ego_lane)}"/>\n'
+            "  </vehicle>",
+        )
+    )
+    vehicles.sort(key=lambda v: v[0])  # SUMO reads route files in departure order
+    static_types = [
+        f'  <vType id="ego_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="10" '
+        'accel="3" decel="5" emergencyDecel="9" minGap="1" latAlignment="center" color="0,200,0"/>',
+        f'  <vType id="broken_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="1" '
+        'color="40,40,40"/>',
+    ]
+    body = "\n".join(static_types + types + [v[1] for v in vehicles])
+    path.write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
+        'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/routes_file.xsd">\n'
+        f"{body}\n</routes>\n"
+    )
+    return count
+
+
+def _write_all(spec: ScenarioSpec, folder: Path) -> None:
+    net = Path(spec.net_file) if spec.net_file else _write_network(spec, folder)
+    layout = _layout(spec, net)
+    layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
+    layout["spec"] = spec.to_dict()
+    (folder / "layout.json").write_text(json.dumps(layout, indent=1))
+
+
+def validate_xml(path: Path, schema: str) -> None:
+    """Validate ``path`` against SUMO's XML schema ``schema`` (e.g. ``"net_file.xsd"``).
+
+    Raises ``ScenarioError`` with the first schema violation.
+    """
+    from lxml import etree
+
+    xsd = Path(sumo.SUMO_HOME) / "data" / "xsd" / schema
+    parser = etree.XMLParser(resolve_entities=False)
+    schema_doc = etree.XMLSchema(etree.parse(str(xsd), parser))
+    doc = etree.parse(str(path), parser)
+    if not schema_doc.validate(doc):
+        raise ScenarioError(f"{path} violates {schema}: {schema_doc.error_log.last_error}")
+
+
+__all__ = [
+    "BROKEN_ID",
+    "EGO_ID",
+    "LaneChain",
+    "ScenarioError",
+    "ScenarioFiles",
+    "build",
+    "reference_line",
+    "sumo_binary",
+    "validate_xml",
+]

@@ -1,0 +1,185 @@
+"""Scenario specification: a lane-closure road, its traffic and its drivers (SPEC §2-3).
+
+All quantities are SI (m, s, m/s); the road heading is given in degrees because that is how
+users think of it, and converted once where the geometry is built.
+
+Geometry of a generated road: the reference line starts at the origin with heading theta and
+constant curvature kappa (kappa = 0: straight), so a point at arc length s is
+
+    x(s) = (sin(theta + kappa s) - sin theta) / kappa,
+    y(s) = (cos theta - cos(theta + kappa s)) / kappa
+
+(the limit kappa -> 0 is the straight line).  Lanes are numbered as SUMO numbers them: 0 is the
+rightmost.  The source (closed) lane holds the ego and the broken car; the target lane is the one
+to its left unless named.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field
+
+VEHICLE_LENGTH = 4.0  # [m] every vehicle, SPEC §3 (half length h = 2)
+VEHICLE_WIDTH = 1.8  # [m] every vehicle, SPEC §3 (half width w = 0.9)
+
+
+def _check_range(name: str, value: float, lo: float | None = None, hi: float | None = None) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``lo <= value <= hi`` and finite."""
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if lo is not None and value < lo:
+        raise ValueError(f"{name} must be >= {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise ValueError(f"{name} must be <= {hi}, got {value!r}")
+
+
+def _check_interval(name: str, lo: float, hi: float) -> None:
+    if lo > hi:
+        raise ValueError(f"{name}_min ({lo}) must not exceed {name}_max ({hi})")
+
+
+@dataclass(frozen=True)
+class RoadSpec:
+    """Generated road: ``lanes`` parallel lanes of ``lane_width`` along the reference line."""
+
+    length: float = 300.0  # [m]
+    lanes: int = 2
+    lane_width: float = 3.2  # [m]
+    heading_deg: float = 0.0  # [deg] direction of the road at its start, CCW from +x
+    curvature: float = 0.0  # [1/m] constant, positive bends left
+    speed_limit: float = 13.89  # [m/s] lane speed; drivers' desired speeds are below it
+    segment_length: float = 100.0  # [m] the road is split into edges of about this length
+
+    def __post_init__(self) -> None:
+        _check_range("road.length", self.length, 100.0, 5000.0)
+        if self.lanes not in (2, 3):
+            raise ValueError(f"road.lanes must be 2 or 3, got {self.lanes!r}")
+        _check_range("road.lane_width", self.lane_width, 2.5, 5.0)
+        _check_range("road.heading_deg", self.heading_deg, -360.0, 360.0)
+        # A tighter bend than this makes inner lanes degenerate within one lane width.
+        _check_range("road.curvature", self.curvature, -0.02, 0.02)
+        if abs(self.curvature) * self.length > 1.5 * math.pi:
+            raise ValueError(
+                f"road.curvature {self.curvature} bends the {self.length} m road by more than "
+                "270 deg"
+            )
+        _check_range("road.speed_limit", self.speed_limit, 1.0, 50.0)
+        _check_range("road.segment_length", self.segment_length, 20.0, 5000.0)
+
+
+@dataclass(frozen=True)
+class TrafficSpec:
+    """Background traffic in the open lanes and its drivers' parameter distributions.
+
+    Gaps are bumper to bumper.  ``headway`` is the centre of the IDM safe time headway tau,
+    drawn from U(headway * (1 - headway_spread), headway * (1 + headway_spread)); the training
+    family instead uses the paper's U(1, 2) by setting headway 1.5 and spread 1/3.
+    """
+
+    mean_gap: float = 10.0  # [m] initial gap in the open lanes, mean
+    gap_std: float = 1.0  # [m] spread of the initial gaps (normal, clipped to >= min_gap_m)
+    headway: float = 1.75  # [s] centre of the IDM time headway
+    headway_spread: float = 0.2  # relative half-width of the headway distribution
+    speed: float = 3.0  # [m/s] initial speed of the traffic
+    desired_speed_min: float = 2.0  # [m/s] IDM desired speed ~ U(min, max)
+    desired_speed_max: float = 5.0
+    eta_c_min: float = 0.6  # cooperativeness ~ U(min, max), within [0, 1]
+    eta_c_max: float = 1.0
+    eta_p_min: float = -0.15  # [m] vertical perception range ~ U(min, max)
+    eta_p_max: float = 0.15
+    closed_lane_vehicles: bool = False  # training family: SUMO-driven vehicles merge themselves
+    closed_lane_gap: float = 25.0  # [m] mean gap of those vehicles
+    lane_changes: bool = False  # let open-lane drivers change lanes (MOBIL-like) for speed
+
+    def __post_init__(self) -> None:
+        _check_range("traffic.mean_gap", self.mean_gap, 0.5, 200.0)
+        _check_range("traffic.gap_std", self.gap_std, 0.0, 50.0)
+        _check_range("traffic.headway", self.headway, 0.1, 10.0)
+        _check_range("traffic.headway_spread", self.headway_spread, 0.0, 0.9)
+        _check_range("traffic.speed", self.speed, 0.0, 40.0)
+        _check_range("traffic.desired_speed_min", self.desired_speed_min, 0.1, 40.0)
+        _check_range("traffic.desired_speed_max", self.desired_speed_max, 0.1, 40.0)
+        _check_interval("traffic.desired_speed", self.desired_speed_min, self.desired_speed_max)
+        _check_range("traffic.eta_c_min", self.eta_c_min, 0.0, 1.0)
+        _check_range("traffic.eta_c_max", self.eta_c_max, 0.0, 1.0)
+        _check_interval("traffic.eta_c", self.eta_c_min, self.eta_c_max)
+        _check_range("traffic.eta_p_min", self.eta_p_min, -1.0, 1.0)
+        _check_range("traffic.eta_p_max", self.eta_p_max, -1.0, 1.0)
+        _check_interval("traffic.eta_p", self.eta_p_min, self.eta_p_max)
+        _check_range("traffic.closed_lane_gap", self.closed_lane_gap, 1.0, 500.0)
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One lane-closure scenario: road (generated or brought), closure, ego, goal, traffic.
+
+    Generated road: the ego's centre starts ``ego_start`` metres along the source lane and the
+    broken car stands ``ego_gap`` metres ahead of it (centre to centre).  Brought network
+    (``net_file`` set): ``closed_lane_id`` is closed by a broken car ``closure_pos`` metres along
+    that lane and the ego starts ``ego_gap`` metres before it.  The goal lies ``goal_offset``
+    metres ahead of the ego start, on the target lane.
+    """
+
+    name: str = "custom"
+    road: RoadSpec = field(default_factory=RoadSpec)
+    traffic: TrafficSpec = field(default_factory=TrafficSpec)
+    closed_lane: int = 0  # lane index of the source lane (generated road)
+    target_lane: int = -1  # lane index of the target lane; -1: the lane left of the source
+    ego_start: float = 150.0  # [m] ego centre along the source lane (generated road)
+    ego_gap: float = 30.0  # [m] ego start to broken car, centre to centre
+    goal_offset: float = 50.0  # [m] goal ahead of the ego start, on the target lane
+    ego_speed: float = -1.0  # [m/s] initial ego speed; -1: the traffic speed
+    seed: int = 0
+    net_file: str = ""  # bring-your-own network (.net.xml); empty: generate
+    closed_lane_id: str = ""  # SUMO lane id to close (brought network)
+    closure_pos: float = -1.0  # [m] along closed_lane_id (brought network)
+    target_lane_id: str = ""  # SUMO lane id of the target lane; empty: the lane to the left
+
+    def __post_init__(self) -> None:
+        _check_range("scenario.ego_gap", self.ego_gap, VEHICLE_LENGTH + 0.5, 500.0)
+        _check_range("scenario.goal_offset", self.goal_offset, 5.0, 2000.0)
+        if self.ego_speed != -1.0:
+            _check_range("scenario.ego_speed", self.ego_speed, 0.0, 40.0)
+        if self.seed < 0:
+            raise ValueError(f"scenario.seed must be >= 0, got {self.seed!r}")
+        if self.net_file:
+            if not self.closed_lane_id:
+                raise ValueError("a brought network (net_file) needs closed_lane_id")
+            _check_range("scenario.closure_pos", self.closure_pos, 0.0, 1e6)
+            return
+        if not 0 <= self.closed_lane < self.road.lanes:
+            raise ValueError(
+                f"scenario.closed_lane must be a lane index in [0, {self.road.lanes - 1}], "
+                f"got {self.closed_lane!r}"
+            )
+        target = self.resolved_target_lane
+        if not 0 <= target < self.road.lanes or abs(target - self.closed_lane) != 1:
+            raise ValueError(
+                f"scenario.target_lane {target!r} must be a lane index next to the closed lane "
+                f"{self.closed_lane} on a {self.road.lanes}-lane road"
+            )
+        _check_range("scenario.ego_start", self.ego_start, 10.0, self.road.length - 10.0)
+        end = self.ego_start + max(self.ego_gap, self.goal_offset) + VEHICLE_LENGTH
+        if end > self.road.length - 5.0:
+            raise ValueError(
+                f"road.length {self.road.length} m is too short for ego_start {self.ego_start} m "
+                f"+ max(ego_gap, goal_offset) {max(self.ego_gap, self.goal_offset)} m"
+            )
+
+    @property
+    def resolved_target_lane(self) -> int:
+        """Target lane index on a generated road (the lane to the left by default)."""
+        return self.closed_lane + 1 if self.target_lane == -1 else self.target_lane
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def digest(self) -> str:
+        """Stable hash of everything that changes the generated SUMO files (cache key)."""
+        payload = json.dumps(self.to_dict(), sort_keys=True)
+        if self.net_file:
+            with open(self.net_file, "rb") as f:
+                payload += hashlib.sha256(f.read()).hexdigest()
+        return hashlib.sha256(payload.encode()).hexdigest()[:16]
