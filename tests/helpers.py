@@ -1,0 +1,85 @@
+"""Planners and staging tools used by the tests (real SUMO, real filters: nothing mocked)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from cosim.config import RunConfig
+from nnmpc.interface import Planner, PlannerInput, PlannerOutput
+from sumo_scenarios import get_scenario
+
+
+class OffsetPlanner(Planner):
+    """Drive along the source lane at lateral offset ``offset`` [m] (to the left) and ``speed``."""
+
+    name = "offset"
+
+    def __init__(self, offset: float, speed: float, horizon: int = 24, dt: float = 0.1) -> None:
+        super().__init__()
+        self.offset, self.speed, self.n, self.dt = offset, speed, horizon, dt
+
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        lane = inp.road.source_line
+        s0 = float(lane.project(inp.ego.xy)[0][0])
+        s = s0 + self.speed * self.dt * np.arange(1, self.n + 1) + 2.0
+        pts = lane.point_at(s)
+        psi = lane.heading_at(s)
+        pts = pts + self.offset * np.column_stack([-np.sin(psi), np.cos(psi)])
+        return PlannerOutput(np.column_stack([pts, np.full(self.n, self.speed)]), self.dt, "offset")
+
+
+def config(preset: str = "agg-sparse", seed: int = 0, **sections) -> RunConfig:
+    """A run configuration for ``preset``; ``sections`` replace fields (sim={"time_limit": 5})."""
+    cfg = RunConfig(scenario=get_scenario(preset, seed))
+    for section, values in sections.items():
+        if section in ("road", "traffic"):
+            sub = dataclasses.replace(getattr(cfg.scenario, section), **values)
+            cfg = dataclasses.replace(
+                cfg, scenario=dataclasses.replace(cfg.scenario, **{section: sub})
+            )
+        elif section == "scenario":
+            cfg = dataclasses.replace(cfg, scenario=dataclasses.replace(cfg.scenario, **values))
+        else:
+            sub = dataclasses.replace(getattr(cfg, section), **values)
+            cfg = dataclasses.replace(cfg, **{section: sub})
+    return cfg
+
+
+def follower_behind(sim, lane: int, s_ref: float) -> str:
+    """Id of the vehicle in ``lane`` whose front is nearest behind arc length ``s_ref``."""
+    st = sim.state
+    best, best_gap = None, np.inf
+    for k, vid in enumerate(st.ids):
+        if st.lane[k] != lane:
+            continue
+        gap = s_ref - (st.s[k, lane] + st.length[k] / 2)
+        if 0 < gap < best_gap:
+            best, best_gap = vid, gap
+    assert best is not None, "no follower found"
+    return best
+
+
+def shift_ego(sim, lateral: float) -> None:
+    """Stage: move the ego's true pose ``lateral`` metres to its left (before the first tick)."""
+    x, y, psi, _ = sim.z_true
+    sim.z_true[0] = x - lateral * np.sin(psi)
+    sim.z_true[1] = y + lateral * np.cos(psi)
+
+
+def encounter_outcome(sim, follower: str, seconds: float) -> tuple[bool, float]:
+    """Tick ``seconds``; (whether ``follower`` got past the ego's front, its minimum speed)."""
+    from sumo_scenarios import EGO_ID
+
+    passed, v_min = False, np.inf
+    for _ in range(int(round(seconds / sim.dt))):
+        sim.tick()
+        if sim.outcome is not None:
+            break
+        st = sim.state
+        k, e = st.index(follower), st.index(EGO_ID)
+        tgt = sim.target
+        passed |= st.s[k, tgt] - st.length[k] / 2 > st.s[e, tgt] + st.length[e] / 2
+        v_min = min(v_min, float(st.v[k]))
+    return passed, v_min

@@ -1,0 +1,157 @@
+"""``cosim`` as a user calls it: outputs per INTERFACES.md, one-line errors with status 2."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from sumo_scenarios import PRESETS, RoadSpec, build
+
+
+def cosim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "cosim", *args],
+        capture_output=True,
+        text=True,
+        env=os.environ.copy(),
+    )
+
+
+def test_run_writes_every_output(tmp_path):
+    out = tmp_path / "run"
+    res = cosim(
+        "run", "--scenario", "agg-dense", "--planner", "sumo", "--seed", "2", "--out", str(out),
+        "--set", "sim.time_limit=20", "--set", "sensors.localization_scale=2",
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in out.iterdir()) == [
+        "ego.parquet", "fcd.xml", "plot.png", "summary.json", "trajectories.parquet",
+    ]  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    for key in (
+        "scenario", "planner", "seed", "outcome", "completion_time_s", "time_to_merge_s",
+        "collided_with", "brake_avg", "throttle_avg", "accel_max", "brake_jerk_avg",
+        "throttle_jerk_avg", "steer_rate_avg", "steer_rate_max", "steer_jerk_avg",
+        "steer_jerk_max", "planner_step_ms_median", "planner_step_ms_p99", "sim_steps",
+        "wall_time_s", "config",
+    ):  # fmt: skip
+        assert key in summary
+    assert summary["config"]["sim"]["time_limit"] == 20.0
+    assert summary["config"]["sensors"]["localization_scale"] == 2.0
+    assert summary["outcome"] in ("success", "timeout", "collision")
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    for col in (
+        "t",
+        "vehicle_id",
+        "is_ego",
+        "x",
+        "y",
+        "heading",
+        "speed",
+        "length",
+        "width",
+        "lane_index",
+    ):
+        assert col in traj.columns
+    assert traj["is_ego"].sum() == summary["sim_steps"] + 1
+    assert traj["lane_index"].dtype.kind == "i"
+    ego = pd.read_parquet(out / "ego.parquet")
+    for col in ("t", "accel_cmd", "steer_cmd", "intention", "x_est", "y_est", "heading_est"):
+        assert col in ego.columns
+    assert (out / "fcd.xml").read_text().rstrip().endswith("</fcd-export>")
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_the_run_can_be_repeated_from_its_summary(tmp_path):
+    from cosim.config import RunConfig
+
+    out = tmp_path / "run"
+    assert cosim("run", "--scenario", "coop-sparse", "--planner", "keep-lane", "--out", str(out),
+                 "--set", "sim.time_limit=5").returncode == 0  # fmt: skip
+    cfg = RunConfig.from_dict(json.loads((out / "summary.json").read_text())["config"])
+    assert cfg.sim.time_limit == 5.0 and cfg.scenario == PRESETS["coop-sparse"]
+
+
+def test_scenarios_lists_presets_and_parameters():
+    res = cosim("scenarios")
+    assert res.returncode == 0
+    for name in (*PRESETS, "training", "road.heading_deg", "traffic.mean_gap", "sim.time_limit"):
+        assert name in res.stdout
+    data = json.loads(cosim("scenarios", "--json").stdout)
+    assert data["parameters"]["road.lane_width"] == 3.2
+
+
+def test_bring_your_own_network(tmp_path):
+    gen = build(PRESETS["coop-sparse"].__class__(road=RoadSpec(curvature=0.003)))
+    net = tmp_path / "mine.net.xml"
+    shutil.copy(gen.net_file, net)
+    out = tmp_path / "byo"
+    res = cosim(
+        "run", "--net", str(net), "--closed-lane", "e1_0", "--closure-pos", "70",
+        "--planner", "sumo", "--seed", "1", "--out", str(out), "--set", "sim.time_limit=10",
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert (
+        summary["scenario"] == "mine" and summary["config"]["scenario"]["closed_lane_id"] == "e1_0"
+    )
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--scenario", "agg-denze"], "agg-denze"),
+        (["--scenario", "agg-dense", "--planner", "warp"], "warp"),
+        (["--scenario", "agg-dense", "--set", "traffic.eta_c_max=1.5"], "eta_c_max"),
+        (["--scenario", "agg-dense", "--set", "traffic.mean_gap=-2"], "mean_gap"),
+        (["--scenario", "agg-dense", "--set", "traffic.no_such_key=1"], "traffic.no_such_key"),
+        (["--scenario", "agg-dense", "--set", "road.lanes=many"], "road.lanes"),
+        (["--scenario", "agg-dense", "--set", "planner.predictor=oracle"], "oracle"),
+        (
+            ["--scenario", "agg-dense", "--set", "sensors.localization_scale=-1"],
+            "localization_scale",
+        ),
+        (["--scenario", "agg-dense", "--seed", "-3"], "-3"),
+        (["--net", "NET", "--closed-lane", "e1_0", "--closure-pos", "30"], "bad.net.xml"),
+        (
+            ["--net", "missing.net.xml", "--closed-lane", "e1_0", "--closure-pos", "30"],
+            "missing.net.xml",
+        ),
+        (["--scenario", "agg-dense", "--config", "missing.toml"], "missing.toml"),
+    ],
+)
+def test_bad_input_is_one_line_with_status_2_and_no_output(tmp_path, args, needle):
+    bad = tmp_path / "bad.net.xml"
+    bad.write_text("<net><edge id='x'")  # truncated XML
+    args = [str(bad) if a == "NET" else a for a in args]
+    out = tmp_path / "out"
+    res = cosim("run", *args, "--out", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], res.stderr
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["bad.net.xml"]
+
+
+def test_a_toml_config_file_sets_fields(tmp_path):
+    toml = tmp_path / "cfg.toml"
+    toml.write_text("[sim]\ntime_limit = 3.0\n[traffic]\nmean_gap = 12.0\n")
+    out = tmp_path / "run"
+    res = cosim(
+        "run",
+        "--scenario",
+        "agg-dense",
+        "--planner",
+        "keep-lane",
+        "--config",
+        str(toml),
+        "--out",
+        str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    cfg = json.loads((out / "summary.json").read_text())["config"]
+    assert cfg["sim"]["time_limit"] == 3.0 and cfg["scenario"]["traffic"]["mean_gap"] == 12.0

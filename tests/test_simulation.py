@@ -1,0 +1,103 @@
+"""The co-simulation against the real SUMO (libsumo): coupling, geometry, tick order."""
+
+import math
+
+import libsumo
+import numpy as np
+import pytest
+
+from cosim.planners import make_planner
+from cosim.simulation import Simulation
+from nnmpc.keep_lane import KeepLanePlanner
+from sumo_scenarios import BROKEN_ID, EGO_ID, RoadSpec
+from tests.helpers import OffsetPlanner, config, follower_behind
+
+ROADS = {
+    "theta0": RoadSpec(),
+    "theta35": RoadSpec(heading_deg=35.0),
+    "theta-120": RoadSpec(heading_deg=-120.0),
+    "three-lanes": RoadSpec(lanes=3, heading_deg=35.0),
+    "curved": RoadSpec(curvature=0.004, heading_deg=-120.0),
+}
+
+
+@pytest.mark.parametrize("road", ROADS.values(), ids=ROADS.keys())
+def test_lane_shapes_place_ego_broken_car_and_goal(road):
+    cfg = config("coop-sparse", seed=1, road=road.__dict__)
+    with Simulation(cfg, KeepLanePlanner()) as sim:
+        st = sim.state
+        i, b = st.index(EGO_ID), st.index(BROKEN_ID)
+        assert st.lane[i] == sim.source and abs(st.d[i, sim.source]) < 0.05
+        assert st.lane[b] == sim.source
+        assert st.s[b, sim.source] - st.s[i, sim.source] == pytest.approx(30.0, abs=0.3)
+        s_goal, d_goal = sim.road.lanes[sim.target].project(sim.context.goal[None])
+        assert abs(d_goal[0]) < 1e-6
+        assert s_goal[0] - st.s[i, sim.target] == pytest.approx(50.0, abs=0.5)
+        # The road heading at the ego is the spec's heading (plus the bend so far).
+        expected = math.radians(road.heading_deg) + road.curvature * st.s[i, sim.source]
+        assert math.cos(st.psi[i] - expected) > math.cos(0.02)
+        # Other lanes' traffic is where the lanes are: every vehicle is on some lane.
+        assert np.all(st.lane >= 0)
+        for _ in range(40):
+            sim.tick()
+        # What SUMO reports for the ego (front bumper -> centre) is the pose we integrated.
+        i = sim.state.index(EGO_ID)
+        assert np.linalg.norm(sim.state.xy[i] - sim.z_true[:2]) < 1e-3
+        assert sim.state.lane[i] == sim.source
+
+
+def test_phases_called_out_of_order_raise():
+    with Simulation(config("agg-dense"), KeepLanePlanner()) as sim:
+        with pytest.raises(RuntimeError, match="out of order"):
+            sim.plan()
+        sim.observe()
+        with pytest.raises(RuntimeError, match="out of order"):
+            sim.integrate()
+
+
+def test_only_one_simulation_per_process():
+    with Simulation(config("agg-dense"), KeepLanePlanner()):
+        with pytest.raises(RuntimeError, match="already running"):
+            Simulation(config("agg-dense"), KeepLanePlanner()).start()
+    # ... and the first one closed cleanly, so a new one starts.
+    with Simulation(config("agg-dense"), KeepLanePlanner()) as sim:
+        sim.tick()
+
+
+def _follower_speeds(offset: float, seed: int, seconds: float = 12.0):
+    """Speeds of the target-lane follower behind the ego while the ego holds ``offset``."""
+    cfg = config("agg-sparse", seed=seed)
+    with Simulation(cfg, OffsetPlanner(offset=offset, speed=1.0)) as sim:
+        st = sim.state
+        i = st.index(EGO_ID)
+        f = follower_behind(sim, sim.target, st.s[i, sim.target] + 2.0)
+        speeds, passed = [], False
+        for _ in range(int(seconds / sim.dt)):
+            sim.tick()
+            st = sim.state
+            k, e = st.index(f), st.index(EGO_ID)
+            speeds.append(st.v[k])
+            passed |= st.s[k, sim.target] - 2.0 > st.s[e, sim.target] + 2.0
+        return np.array(speeds), passed, sim.outcome
+
+
+def test_follower_brakes_for_an_ego_half_across_the_boundary():
+    # Centre on the boundary: half the ego's width is in the target lane (zone A).
+    half_across, passed, outcome = _follower_speeds(offset=1.6, seed=3)
+    assert outcome is None  # no collision
+    # It falls in behind the ego, which creeps at 1 m/s, instead of driving through it.
+    assert not passed and half_across.min() < 0.5 * half_across[0]
+    assert half_across[-40:].max() < 1.3
+    # Staying in its lane, the ego is no obstacle: the follower drives past at its own speed.
+    in_lane, passed_in_lane, _ = _follower_speeds(offset=0.0, seed=3)
+    assert passed_in_lane and in_lane.min() > 0.8 * in_lane[0]
+
+
+def test_sumo_drives_the_ego_for_the_sumo_planner():
+    cfg = config("coop-sparse", seed=2, planner={"name": "sumo"})
+    with Simulation(cfg, make_planner(cfg)) as sim:
+        assert libsumo.vehicle.getSpeedMode(EGO_ID) != 0
+        for _ in range(100):
+            sim.tick()
+        assert sim.state.v[sim.state.index(EGO_ID)] > 0
+        assert sim.outcome is None

@@ -1,0 +1,92 @@
+"""Vehicle model, filters and metrics, without SUMO."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.config import SensorConfig
+from cosim.metrics import comfort_metrics, time_to_merge
+from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
+from nnmpc.vehicle import BicycleParams, bicycle_step, steering_for_yaw_rate
+
+P = BicycleParams()
+
+
+def test_bicycle_goes_straight_and_turns_left_for_positive_steer():
+    z = np.array([0.0, 0.0, 0.0, 5.0])
+    straight = bicycle_step(z, np.array([0.0, 0.0]), 0.1, P)
+    assert straight == pytest.approx([0.5, 0.0, 0.0, 5.0])
+    zl = z
+    for _ in range(20):
+        zl = bicycle_step(zl, np.array([0.0, 0.2]), 0.05, P)
+    assert zl[1] > 0 and zl[2] > 0
+
+
+def test_bicycle_never_reverses():
+    z = bicycle_step(np.array([0.0, 0.0, 0.0, 0.1]), np.array([-9.0, 0.0]), 0.1, P)
+    assert z[3] == 0.0
+
+
+def test_steering_for_yaw_rate_inverts_the_model():
+    delta = 0.15
+    z0 = np.array([0.0, 0.0, 0.3, 4.0])
+    z1 = bicycle_step(z0, np.array([0.0, delta]), 0.05, P)
+    yaw_rate = (z1[2] - z0[2]) / 0.05
+    assert steering_for_yaw_rate(yaw_rate, 4.0, P) == pytest.approx(delta, rel=1e-6)
+
+
+def test_ego_filter_beats_raw_localisation():
+    rng = np.random.default_rng(0)
+    sensors = NoisySensors(SensorConfig(), rng)
+    z = np.array([0.0, 0.0, 0.4, 3.0])
+    filt = EgoFilter(sensors.ego(z), P, sensors)
+    raw_err, est_err = [], []
+    u = np.array([0.0, 0.02])
+    for _ in range(400):
+        z = bicycle_step(z, u, 0.05, P)
+        filt.predict(u, 0.05)
+        meas = sensors.ego(z)
+        filt.update(meas)
+        raw_err.append(np.linalg.norm(meas[:2] - z[:2]))
+        est_err.append(np.linalg.norm(filt.state[:2] - z[:2]))
+    assert np.mean(est_err[50:]) < 0.6 * np.mean(raw_err[50:])
+
+
+def test_track_filter_estimates_speed_and_heading():
+    rng = np.random.default_rng(1)
+    sensors = NoisySensors(SensorConfig(perception_scale=2.0), rng)
+    psi, v = math.radians(35), 3.0
+    pos = lambda k: np.array([k * 0.05 * v * math.cos(psi), k * 0.05 * v * math.sin(psi)])  # noqa: E731
+    trk = TrackFilter(sensors.other(*pos(0), psi), sensors, 0.05, 0.0)
+    for k in range(1, 200):
+        trk.step(sensors.other(*pos(k), psi))
+    x, y, h, speed = trk.pose_speed
+    assert speed == pytest.approx(v, abs=0.3)
+    assert h == pytest.approx(psi, abs=0.05)
+    assert np.hypot(x - pos(199)[0], y - pos(199)[1]) < 0.2
+
+
+def test_comfort_metrics_on_known_sequences():
+    dt = 0.1
+    accel = np.array([0.0, 1.5, 3.0, 0.0, -2.5, -5.0])
+    steer = np.array([0.0, 0.05, 0.1, 0.1, 0.1, 0.1])
+    m = comfort_metrics(accel, steer, dt, P)
+    assert m["throttle_avg"] == pytest.approx((0.5 + 1.0) / 2)
+    assert m["brake_avg"] == pytest.approx((-0.5 - 1.0) / 2)
+    assert m["accel_max"] == pytest.approx(1.0)
+    assert m["accel_max_si"] == pytest.approx(5.0)
+    assert m["steer_rate_max_si"] == pytest.approx(0.5)
+    assert m["steer_rate_max"] == pytest.approx(1.0)  # 0.05 / 0.5 per 0.1 s
+    assert m["brake_jerk_avg"] < 0 < m["throttle_jerk_avg"]
+
+
+def test_time_to_merge_takes_the_last_entry():
+    t = np.arange(8) * 1.0
+    assert time_to_merge(t, np.array([0, 1, 1, 0, 1, 1, 1, 1], bool)) == 4.0
+    assert time_to_merge(t, np.array([0, 1, 1, 0, 1, 1, 1, 0], bool)) is None
+
+
+def test_bad_vehicle_parameters_are_rejected():
+    with pytest.raises(ValueError, match="delta_max"):
+        BicycleParams(delta_max=0.0)
