@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/cosim run --scenario agg-dense --planner keep-lane --seed 1 --out runs/demo
+	$(BIN)/cosim run --scenario agg-dense --planner sumo --seed 1 --out runs/demo
 	@echo "demo outputs: $(CURDIR)/runs/demo (summary.json, trajectories.parquet, ego.parquet, fcd.xml, plot.png)"
 
 # pytest exits 5 when it collects no test; that is not a failure of the suite.

@@ -45,11 +45,14 @@ def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -
         ax.add_patch(Polygon(poly, closed=True, facecolor=colour, alpha=0.8, zorder=4))
     ax.plot(*road.goal, marker="*", ms=14, color="gold", mec="k", zorder=5, label="goal")
     ax.plot(*road.dead_end, marker="x", ms=10, color="k", zorder=5, label="dead end")
-    # Frame the interesting part: the ego's path and 40 m around it.
-    xs, ys = ego["x"].to_numpy(), ego["y"].to_numpy()
-    pad = 40.0
-    ax.set_xlim(min(xs.min(), road.goal[0]) - pad, max(xs.max(), road.goal[0]) + pad)
-    ax.set_ylim(min(ys.min(), road.goal[1]) - pad / 4, max(ys.max(), road.goal[1]) + pad / 4)
+    # Frame the ego's path and the goal with a margin, widened to the axes' aspect ratio.
+    pts = np.vstack([ego[["x", "y"]].to_numpy(), road.goal[None], road.dead_end[None]])
+    lo, hi = pts.min(axis=0) - 15.0, pts.max(axis=0) + 15.0
+    centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+    aspect = 2.6  # width / height of the drawing area
+    half = np.maximum(half, [half[1] * aspect, half[0] / aspect])
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
     ax.set_aspect("equal")
     outcome = summary.get("outcome", "?")
     title = f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}"

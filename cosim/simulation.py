@@ -51,6 +51,7 @@ _VARS = (
 )
 TRACK_TIMEOUT = 1.0  # [s] a track not perceived this long is dropped
 GOAL_TOLERANCE = 0.0  # [m] the ego's centre must reach the goal's arc length
+LANE_HOLD_OFFSET = 0.3  # [m] SUMO's ego counts as settled in the target lane this near its centre
 
 
 class Phase(enum.IntEnum):
@@ -372,9 +373,11 @@ class Simulation:
         self.t = self.state.t
         if EGO_ID in self.state.ids and not self.planner.drives_ego:
             i = self.state.index(EGO_ID)
-            if self.state.lane[i] == self.target and not self._ego_lane_held:
+            settled = abs(self.state.d[i, self.target]) < LANE_HOLD_OFFSET
+            if settled and not self._ego_lane_held:
                 # Once merged, SUMO's ego keeps the target lane (else keepRight / speed gain take
-                # it back into the free lane past the broken car before the goal).
+                # it back into the free lane past the broken car before the goal).  Only once it
+                # is centred: a sublane change frozen half-way leaves it blocked by the broken car.
                 libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
                 self._ego_lane_held = True
             psi_prev = self.z_true[2]
