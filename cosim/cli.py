@@ -43,7 +43,7 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--target-lane", help="with --net: target lane id (default: the lane to the left)"
     )
-    run.add_argument("--planner", default=None, help="planner name (default: keep-lane)")
+    run.add_argument("--planner", default=None, help="planner name (default: nnmpc)")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--out", type=Path, required=True, help="output folder (replaced if present)")
     run.add_argument(

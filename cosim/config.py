@@ -64,7 +64,7 @@ class SensorConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    name: str = "keep-lane"  # see ``cosim.planners.PLANNERS``
+    name: str = "nnmpc"  # see ``cosim.planners.PLANNERS``
     predictor: str = "cv"  # prediction model of the NNMPC
     v_ref: float = 5.0  # [m/s] reference speed
 

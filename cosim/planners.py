@@ -9,6 +9,8 @@ import numpy as np
 from cosim.config import RunConfig
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
 from nnmpc.keep_lane import KeepLaneParams, KeepLanePlanner
+from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
+from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 
 
 class SumoPlanner(Planner):
@@ -25,7 +27,21 @@ class SumoPlanner(Planner):
         return PlannerOutput(np.zeros((0, 3)), 0.1, "sumo")
 
 
+def make_predictor(config: RunConfig, dt: float) -> Predictor:
+    """The predictor ``config.planner.predictor`` at prediction step ``dt``."""
+    name = config.planner.predictor
+    if name == "cv":
+        return ConstantVelocityPredictor(dt=dt)
+    raise KeyError(f"predictor {name!r} is not available yet; use planner.predictor=cv")
+
+
+def _nnmpc(config: RunConfig) -> Planner:
+    params = NNMPCParams(v_ref=config.planner.v_ref)
+    return NNMPCPlanner(params, make_predictor(config, params.dt))
+
+
 PLANNERS: dict[str, Callable[[RunConfig], Planner]] = {
+    "nnmpc": _nnmpc,
     "keep-lane": lambda cfg: KeepLanePlanner(KeepLaneParams(v_ref=cfg.planner.v_ref)),
     "sumo": lambda cfg: SumoPlanner(),
 }

@@ -79,13 +79,15 @@ class PlannerInput:
 class PlannerOutput:
     """Waypoints ``(x, y, v)`` (n, 3) at times ``t + k * waypoint_dt``, k = 1..n.
 
-    ``diagnostics``: flat name -> number or string, logged per planning step.
+    ``diagnostics``: flat name -> number or string, logged per planning step.  ``controls``: the
+    planned (a, delta) sequence (n, 2) behind the waypoints, when the planner has one.
     """
 
     waypoints: np.ndarray
     waypoint_dt: float  # [s]
     intention: str
     diagnostics: Mapping[str, float | str] = field(default_factory=dict)
+    controls: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 class Planner(ABC):

@@ -1,23 +1,29 @@
 """Trackers that turn waypoints into commands every simulation step (paper §II-B, SPEC §7).
 
-Longitudinal: PID on speed,
+Longitudinal: PID on speed with a feed-forward of the reference's slope,
 
-    a = a_ff + k_p e + k_i int(e) dt + k_d e',   e = v_ref - v,
-    a_ff = (v_ref(t + T) - v_ref(t)) / T,
+    a = a_ff + k_p e + k_i int(e) dt + k_d e',   e = v_ref(t + dt) - v,
+    a_ff = (v_ref(t + dt + T) - v_ref(t + dt)) / T,
 
-with the reference speed ``v_ref`` interpolated from the waypoints and the integral clamped
-against wind-up.  Lateral (until the CasADi MPC lands): pure pursuit on the waypoint path,
+``v_ref`` interpolated from the waypoints (spacing T), the integral clamped against wind-up.
 
-    delta = atan(2 (l_f + l_r) sin(alpha) / L_d),
+Lateral: a one-input MPC (the paper's Eq. 1).  The steering delta, held over the preview
+``T_p``, propagates the bicycle in ``M`` Euler steps from the estimated state to (x~, y~, psi~);
+with (x_r, y_r, psi_r) the waypoint path at t + T_p,
 
-``alpha`` the bearing of the look-ahead point (at distance ``L_d`` along the path) relative to the
-heading.  Both return commands within the vehicle's bounds.
+    delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2
+                   + lambda_rate (delta - delta_prev)^2,   |delta| <= delta_max.
+
+The small rate term keeps the choice unique when the car stands (then position and heading do
+not depend on delta).  The NLP is built once with CasADi and solved per step with parameters and
+a warm start.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from nnmpc.geometry import wrap_angle
@@ -34,23 +40,95 @@ class TrackerParams:
     k_i: float = 0.3  # [1/s^2]
     k_d: float = 0.0  # [-]
     integral_limit: float = 2.0  # [m/s] bound of the integral of the speed error
-    lookahead_min: float = 3.0  # [m] pure-pursuit look-ahead distance, lower bound
-    lookahead_time: float = 0.8  # [s] look-ahead grows with speed
+    preview: float = 0.6  # [s] T_p of the lateral MPC
+    preview_min_distance: float = 2.0  # [m] the preview point is at least this far ahead
+    substeps: int = 4  # M Euler steps over the preview
+    lambda_psi: float = 2.0  # [m^2/rad^2]
+    lambda_rate: float = 0.05  # [m^2/rad^2]
 
     def __post_init__(self) -> None:
-        for name in ("k_p", "k_i", "k_d", "integral_limit", "lookahead_min", "lookahead_time"):
+        for name in (
+            "k_p",
+            "k_i",
+            "k_d",
+            "integral_limit",
+            "lambda_psi",
+            "lambda_rate",
+            "preview_min_distance",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrackerParams.{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.preview > 0 or self.substeps < 1:
+            raise ValueError("TrackerParams.preview must be > 0 and substeps >= 1")
+
+
+class LateralMPC:
+    """The lateral MPC of the module docstring, built once."""
+
+    def __init__(self, vehicle: BicycleParams, params: TrackerParams) -> None:
+        self.vehicle = vehicle
+        self.params = params
+        delta = ca.SX.sym("delta")
+        par = ca.SX.sym("par", 9)  # x, y, psi, v, x_r, y_r, psi_r, delta_prev, T_p
+        x, y, psi, v = par[0], par[1], par[2], par[3]
+        h = par[8] / params.substeps
+        beta = ca.atan(vehicle.l_r / (vehicle.l_f + vehicle.l_r) * ca.tan(delta))
+        for _ in range(params.substeps):
+            x = x + h * v * ca.cos(psi + beta)
+            y = y + h * v * ca.sin(psi + beta)
+            psi = psi + h * v / vehicle.l_r * ca.sin(beta)
+        cost = (
+            (par[4] - x) ** 2
+            + (par[5] - y) ** 2
+            + params.lambda_psi * (par[6] - psi) ** 2
+            + params.lambda_rate * (delta - par[7]) ** 2
+        )
+        opts = {
+            "qpsol": "qrqp",
+            "print_header": False,
+            "print_iteration": False,
+            "print_time": False,
+            "print_status": False,
+            "error_on_fail": False,
+            "max_iter": 30,
+            "qpsol_options": {
+                "print_iter": False,
+                "print_header": False,
+                "print_info": False,
+                "error_on_fail": False,
+            },
+        }
+        self._solver = ca.nlpsol(
+            "lateral_mpc", "sqpmethod", {"x": delta, "p": par, "f": cost}, opts
+        )
+
+    def solve(self, state: np.ndarray, ref: np.ndarray, delta_prev: float, preview: float) -> float:
+        """Steering [rad] for ``state`` (x, y, psi, v) towards ``ref`` (x_r, y_r, psi_r)."""
+        ref = np.asarray(ref, dtype=float).copy()
+        ref[2] = state[2] + wrap_angle(ref[2] - state[2])  # heading error without a 2 pi jump
+        dmax = self.vehicle.delta_max
+        res = self._solver(
+            x0=np.clip(delta_prev, -dmax, dmax),
+            p=np.r_[state, ref, delta_prev, preview],
+            lbx=-dmax,
+            ubx=dmax,
+        )
+        delta = float(res["x"])
+        if not np.isfinite(delta):
+            return float(np.clip(delta_prev, -dmax, dmax))
+        return float(np.clip(delta, -dmax, dmax))
 
 
 class WaypointTracker:
-    """PID speed + pure-pursuit steering following the latest :class:`PlannerOutput`."""
+    """PID speed + lateral MPC following the latest :class:`PlannerOutput`."""
 
     def __init__(self, vehicle: BicycleParams, params: TrackerParams | None = None) -> None:
         self.vehicle = vehicle
         self.params = params or TrackerParams()
+        self.lateral = LateralMPC(vehicle, self.params)
         self._integral = 0.0
         self._prev_error: float | None = None
+        self._delta_prev = 0.0
 
     def command(
         self, t: float, ego: AgentEstimate, plan: PlannerOutput, plan_t: float, dt: float
@@ -64,6 +142,7 @@ class WaypointTracker:
         v_next = float(np.interp(t + dt + plan.waypoint_dt, times, wp[:, 2], left=wp[0, 2]))
         a = self._speed_command(v_now, v_next, plan.waypoint_dt, ego.v, dt)
         delta = self._steer_command(ego, wp[:, :2])
+        self._delta_prev = delta
         return a, delta
 
     def _speed_command(
@@ -84,26 +163,23 @@ class WaypointTracker:
         return float(np.clip(a, self.vehicle.a_min, self.vehicle.a_max))
 
     def _steer_command(self, ego: AgentEstimate, path: np.ndarray) -> float:
+        """Reference: the point of the waypoint path (ego position prepended) ``d`` ahead."""
         p = self.params
-        lookahead = max(p.lookahead_min, p.lookahead_time * ego.v)
+        d = max(p.preview_min_distance, p.preview * ego.v)
         pts = np.vstack([ego.xy, path])
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         cum = np.r_[0.0, np.cumsum(seg)]
-        if cum[-1] < 1e-3:
-            return 0.0
-        if cum[-1] < lookahead:  # extend the path along its last direction
-            last = (
-                pts[-1] - pts[-2]
-                if seg[-1] > 1e-6
-                else np.array([np.cos(ego.psi), np.sin(ego.psi)])
-            )
-            target = pts[-1] + last / max(np.linalg.norm(last), 1e-9) * (lookahead - cum[-1])
+        if cum[-1] < 0.2:  # the plan stands still: keep the wheel where it is
+            return self._delta_prev
+        if cum[-1] <= d:
+            k = len(seg) - 1
+            direction = (pts[-1] - pts[-2]) / max(seg[-1], 1e-9)
+            target = pts[-1] + direction * (d - cum[-1])
         else:
-            k = int(np.searchsorted(cum, lookahead) - 1)
-            frac = (lookahead - cum[k]) / max(seg[k], 1e-9)
-            target = pts[k] + frac * (pts[k + 1] - pts[k])
-        rel = target - ego.xy
-        alpha = float(wrap_angle(np.arctan2(rel[1], rel[0]) - ego.psi))
-        wheelbase = self.vehicle.l_f + self.vehicle.l_r
-        delta = np.arctan2(2.0 * wheelbase * np.sin(alpha), max(np.linalg.norm(rel), 1e-3))
-        return float(np.clip(delta, -self.vehicle.delta_max, self.vehicle.delta_max))
+            k = int(np.searchsorted(cum, d) - 1)
+            direction = (pts[k + 1] - pts[k]) / max(seg[k], 1e-9)
+            target = pts[k] + direction * (d - cum[k])
+        psi_ref = float(np.arctan2(direction[1], direction[0]))
+        preview = d / max(ego.v, 0.5)
+        state = np.array([ego.x, ego.y, ego.psi, max(ego.v, 0.5)])
+        return self.lateral.solve(state, np.r_[target, psi_ref], self._delta_prev, preview)

@@ -1,0 +1,530 @@
+"""The intention-based NNMPC planner (paper §III, Algorithm 1; SPEC §6).
+
+Every planning step:
+
+1. Candidates: one control sequence u_k = (a_k, delta_k), k = 0..N-1, spaced ``dt``, per driving
+   intention: change to the target lane (cubic spirals to the target lane's centre at several
+   look-ahead distances), keep the source lane (spiral back to its centre), constant
+   acceleration, constant deceleration.  A spiral's curvature K(s) becomes steering through the
+   bicycle's steady state, K = sin(beta) / l_r, beta = atan(l_r / (l_f + l_r) tan delta).
+2. Evaluation of all candidates at once, step by step: predict every vehicle's next centre from
+   the histories and the candidate's planned ego positions, propagate the ego, check the
+   three-circle safety constraint with the adaptive margin (``nnmpc.safety``), accumulate
+
+       J = sum_l gamma^l [ lambda_div(l) D(l) + lambda_v (v(l) - v_ref)^2 ]
+         + sum_k gamma^k [ lambda_delta delta_k^2 + lambda_a a_k^2
+                           + lambda_ddelta (delta_k - delta_{k-1})^2
+                           + lambda_da (a_k - a_{k-1})^2 ],
+
+   with D the distance of the ego's centre from the target lane's centre line, lambda_div(l) =
+   lambda_div / (distance to the dead end) and (a_{-1}, delta_{-1}) the command applied last.  The
+   terminal position must lie in the terminal set.  A candidate that violates a constraint is
+   discarded (or, with ``soft_collision``, pays lambda_g (eps - g)^2 per violation instead).
+3. The feasible candidate of least cost is propagated into waypoints (x, y, v); with none
+   feasible, maximum brake and zero steering.
+
+The real-time prediction error (one-step-ahead, per vehicle, over the last ``ade_window``
+planning steps, split along and across each vehicle's heading) widens the safety margin.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from nnmpc.geometry import Polyline, wrap_angle
+from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
+from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
+from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
+from nnmpc.spiral import CasadiSpiralSolver
+from nnmpc.vehicle import BicycleParams, bicycle_step
+
+SLACK_TOLERANCE = 1e-3  # [m] numerical slack of "not closer than now"
+HARD_GAP = 0.5  # [m] never plan closer than this to anything (more than the localisation error)
+STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
+INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
+SPEED_RULES = ("hold", "faster", "slower")
+
+
+@dataclass(frozen=True)
+class NNMPCParams:
+    """Planner parameters; defaults from the authors' public code where SPEC §6 names them."""
+
+    dt: float = 0.3  # [s] prediction / planning step
+    horizon: float = 2.4  # [s] (8 steps)
+    v_ref: float = 5.0  # [m/s]
+    lambda_v: float = 3000.0
+    lambda_div: float = 15000.0  # times 1 / (distance to the dead end [m])
+    lambda_delta: float = 3000.0
+    lambda_a: float = 1000.0
+    lambda_ddelta: float = 3000.0
+    lambda_da: float = 1000.0
+    discount: float = 0.9
+    eps_lng: float = 1.0  # [m] default buffer along the other vehicle's heading (front / rear)
+    eps_lat: float = 0.3  # [m] across it (not in the paper; a nudge needs it below 0.5)
+    ade_window: int = 8  # planning steps of real-time prediction error
+    ade_cap: float = 1.5  # [m] upper bound of each part of the adaptive margin
+    lane_change_lookaheads: tuple[float, ...] = (8.0, 12.0, 18.0)  # [m] short / mid / long
+    # Speed rules of the lane-change paths: change now at the current speed, move forward
+    # (accelerate towards v_ref) and change, slow down and change (the paper's future work).
+    lane_change_speeds: tuple[str, ...] = ("hold", "faster", "slower")
+    # Lateral offsets [m] from the source lane's centre towards the target lane: edge near the
+    # boundary (zone B of the drivers there) and just across it (zone A).
+    nudge_offsets: tuple[float, ...] = (0.5, 0.9)
+    source_lookahead: float = 12.0  # [m]
+    accel: float = 1.0  # [m/s^2] the accelerate intention, and speed tracking of spirals
+    decel: float = 2.0  # [m/s^2] the decelerate intention, and the stop profile
+    terminal_setback: float = 4.0  # [m] terminal line this far before the dead end
+    soft_collision: bool = False  # paper §V: the safety constraint as a penalty
+    lambda_g: float = 1e6  # weight of the soft safety penalty
+    perception_radius: float = 40.0  # [m] vehicles considered
+    max_agents: int = 12
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool | tuple):
+                continue
+            if not math.isfinite(value):
+                raise ValueError(f"NNMPCParams.{f.name} must be finite, got {value!r}")
+            if f.name.startswith("lambda") and value < 0:
+                raise ValueError(f"NNMPCParams.{f.name} must be >= 0, got {value!r}")
+        for name in (
+            "dt",
+            "horizon",
+            "v_ref",
+            "accel",
+            "decel",
+            "perception_radius",
+            "source_lookahead",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"NNMPCParams.{name} must be > 0, got {getattr(self, name)!r}")
+        steps = self.horizon / self.dt
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise ValueError(
+                f"NNMPCParams.horizon ({self.horizon} s) must be a multiple of dt ({self.dt} s)"
+            )
+        if not 0 < self.discount <= 1:
+            raise ValueError(f"NNMPCParams.discount must be in (0, 1], got {self.discount!r}")
+        if self.eps_lng < 0 or self.eps_lat < 0 or self.ade_cap < 0 or self.terminal_setback < 0:
+            raise ValueError("NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback must be >= 0")
+        if not self.lane_change_lookaheads or min(self.lane_change_lookaheads) <= 0:
+            raise ValueError(
+                "NNMPCParams.lane_change_lookaheads must be positive, "
+                f"got {self.lane_change_lookaheads!r}"
+            )
+        unknown = set(self.lane_change_speeds) - set(SPEED_RULES)
+        if unknown:
+            raise ValueError(
+                f"NNMPCParams.lane_change_speeds: unknown {sorted(unknown)}; use {SPEED_RULES}"
+            )
+        if any(not 0 <= o < 3.0 for o in self.nudge_offsets):
+            raise ValueError(
+                f"NNMPCParams.nudge_offsets must be in [0, 3) m, got {self.nudge_offsets!r}"
+            )
+        if self.ade_window < 1 or self.max_agents < 1:
+            raise ValueError("NNMPCParams.ade_window and max_agents must be >= 1")
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.horizon / self.dt))
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A control sequence ``controls`` (N, 2) and the ego states ``states`` (N+1, 4) it produces."""
+
+    name: str
+    intention: str
+    controls: np.ndarray
+    states: np.ndarray
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Costs (C,), feasibility (C,), the rejecting constraint per candidate ('' if feasible),
+    the smallest safety slack g - margin over the horizon (C,), and the first-step predictions
+    of every agent under every candidate (C, A, 2)."""
+
+    cost: np.ndarray
+    feasible: np.ndarray
+    reason: list[str]
+    min_slack: np.ndarray
+    first_prediction: np.ndarray
+
+
+def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
+    """Steering [rad] whose steady state drives path curvature ``kappa`` [1/m], within bounds."""
+    sin_beta = np.clip(np.asarray(kappa) * vehicle.l_r, -0.999, 0.999)
+    beta = np.arcsin(sin_beta)
+    delta = np.arctan(np.tan(beta) * (vehicle.l_f + vehicle.l_r) / vehicle.l_r)
+    return np.clip(delta, -vehicle.delta_max, vehicle.delta_max)
+
+
+def steer_to_curvature(delta: float, vehicle: BicycleParams) -> float:
+    beta = math.atan(vehicle.l_r / (vehicle.l_f + vehicle.l_r) * math.tan(delta))
+    return math.sin(beta) / vehicle.l_r
+
+
+def lane_curvature(lane: Polyline, s: float, ds: float = 2.0) -> float:
+    """Curvature [1/m] of a lane centre line around arc length ``s``, by finite differences."""
+    h = lane.heading_at(np.array([s - ds, s + ds]))
+    return float(wrap_angle(h[1] - h[0]) / (2 * ds))
+
+
+class NNMPCPlanner(Planner):
+    """The NNMPC of the paper with a pluggable predictor (see the module docstring)."""
+
+    name = "nnmpc"
+
+    def __init__(
+        self,
+        params: NNMPCParams | None = None,
+        predictor: Predictor | None = None,
+        vehicle: BicycleParams | None = None,
+    ) -> None:
+        super().__init__()
+        self.params = params or NNMPCParams()
+        self.vehicle = vehicle or BicycleParams()
+        self.predictor = predictor or ConstantVelocityPredictor(dt=self.params.dt)
+        if abs(self.predictor.dt - self.params.dt) > 1e-9:
+            raise ValueError(
+                f"predictor dt {self.predictor.dt} s differs from the planner dt {self.params.dt} s"
+            )
+        self.spiral = CasadiSpiralSolver(self.vehicle.delta_max)
+        self._warm: dict[str, np.ndarray] = {}
+        self._u_prev = np.zeros(2)
+        self._errors: dict[str, deque] = {}
+        self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
+        self._lines: dict[tuple[int, float], Polyline] = {}
+
+    # -- candidates ----------------------------------------------------------------------------
+
+    def _solve_spiral(self, name: str, ego: AgentEstimate, lane: Polyline, lookahead: float):
+        """Spiral from the ego's pose to ``lane``'s centre ``lookahead`` metres ahead, or None."""
+        s_end = float(lane.project(ego.xy)[0][0]) + lookahead
+        end_xy = lane.point_at(np.array([s_end]))[0]
+        end_psi = float(lane.heading_at(np.array([s_end]))[0])
+        c, s = math.cos(ego.psi), math.sin(ego.psi)
+        rel = end_xy - ego.xy
+        end_local = np.array(
+            [c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], wrap_angle(end_psi - ego.psi)]
+        )
+        if end_local[0] <= 0.5:
+            self._rejected_early[name] = "spiral:end behind the ego"
+            return None
+        p0 = float(np.clip(steer_to_curvature(self._u_prev[1], self.vehicle), -0.4, 0.4))
+        sol = self.spiral.solve(
+            end_local, p0=p0, p3=lane_curvature(lane, s_end), warm=self._warm.get(name)
+        )
+        self._spiral_ms += sol.solve_ms
+        if not sol.success:
+            self._warm.pop(name, None)
+            self._rejected_early[name] = f"spiral:{sol.status}"
+            return None
+        self._warm[name] = np.array([sol.p[1], sol.p[2], sol.sf])
+        return sol
+
+    def _follow(self, name, intention, ego: AgentEstimate, speeds, sol) -> Candidate:
+        """Controls and states that drive spiral ``sol`` with the speed rule ``speeds``."""
+        p, veh = self.params, self.vehicle
+        n = p.steps
+        z = np.empty((n + 1, 4))
+        z[0] = (ego.x, ego.y, ego.psi, ego.v)
+        u = np.empty((n, 2))
+        arc = 0.0
+        for k in range(n):
+            v = z[k, 3]
+            a = float(np.clip(speeds(k, v, z[k]), veh.a_min, veh.a_max))
+            v_next = max(v + a * p.dt, 0.0)
+            mid = arc + 0.25 * (v + v_next) * p.dt
+            kappa = sol.curvature(mid) if mid < sol.sf else sol.p[3]
+            u[k] = (a, curvature_to_steer(kappa, veh))
+            z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
+            arc += 0.5 * (v + v_next) * p.dt
+        return Candidate(name, intention, u, z)
+
+    def _constant(self, name: str, intention: str, ego: AgentEstimate, accel: float) -> Candidate:
+        p = self.params
+        u = np.tile([accel, 0.0], (p.steps, 1))
+        z = np.empty((p.steps + 1, 4))
+        z[0] = (ego.x, ego.y, ego.psi, ego.v)
+        for k in range(p.steps):
+            z[k + 1] = bicycle_step(z[k], u[k], p.dt, self.vehicle)
+        return Candidate(name, intention, u, z)
+
+    def candidates(self, inp: PlannerInput) -> list[Candidate]:
+        """Every candidate of this planning step (intentions in ``INTENTIONS``)."""
+        p, road, ego = self.params, inp.road, inp.ego
+        self._spiral_ms = 0.0
+        self._rejected_early = {}
+        src = road.source_line
+        s_stop = float(src.project(road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
+
+        def speed_rule(rule: str):
+            def accel(k: int, v: float, z: np.ndarray) -> float:
+                if rule == "hold":
+                    return 0.0
+                if rule == "slower":
+                    return -min(p.accel, v / p.dt)
+                if rule == "faster":
+                    return float(np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel))
+                # "stop": v_ref, but able to stop at the terminal line in the source lane
+                room = s_stop - float(src.project(z[None, :2])[0][0])
+                v_cap = math.sqrt(2 * p.decel * room) if room > 0 else 0.0
+                return float(np.clip((min(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel))
+
+            return accel
+
+        cands: list[Candidate] = []
+        for look in p.lane_change_lookaheads:
+            sol = self._solve_spiral(f"target-{look:g}m", ego, road.target_line, look)
+            if sol is not None:
+                for rule in p.lane_change_speeds:
+                    cands.append(
+                        self._follow(
+                            f"target-{look:g}m-{rule}", "target", ego, speed_rule(rule), sol
+                        )
+                    )
+        for offset in p.nudge_offsets:
+            sol = self._solve_spiral(
+                f"nudge-{offset:g}m", ego, self._offset_line(road, offset), p.source_lookahead
+            )
+            if sol is not None:
+                cands.append(
+                    self._follow(f"nudge-{offset:g}m", "nudge", ego, speed_rule("stop"), sol)
+                )
+        sol = self._solve_spiral("source", ego, src, p.source_lookahead)
+        if sol is not None:
+            cands.append(self._follow("source", "source", ego, speed_rule("stop"), sol))
+        cands.append(self._constant("accelerate", "accelerate", ego, p.accel))
+        cands.append(self._constant("decelerate", "decelerate", ego, -p.decel))
+        return cands
+
+    def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
+        """The source lane's centre line shifted ``offset`` towards the target lane (cached)."""
+        key = (id(road), offset)
+        if key not in self._lines:
+            src = road.source_line
+            pts = src.points
+            psi = src.heading_at(src.project(pts)[0])
+            side = 1.0 if road.target > road.source else -1.0
+            normal = side * np.column_stack([-np.sin(psi), np.cos(psi)])
+            self._lines = {k: v for k, v in self._lines.items() if k[0] == id(road)}
+            self._lines[key] = Polyline(pts + offset * normal)
+        return self._lines[key]
+
+    # -- evaluation ----------------------------------------------------------------------------
+
+    def _agents(self, inp: PlannerInput) -> list[AgentEstimate]:
+        p = self.params
+        near = [
+            a
+            for a in inp.agents
+            if np.hypot(a.x - inp.ego.x, a.y - inp.ego.y) <= p.perception_radius
+        ]
+        near.sort(key=lambda a: np.hypot(a.x - inp.ego.x, a.y - inp.ego.y))
+        return near[: p.max_agents]
+
+    def evaluate(
+        self, inp: PlannerInput, cands: list[Candidate], agents: list[AgentEstimate]
+    ) -> Evaluation:
+        """Cost and feasibility of every candidate against the predicted ``agents``."""
+        p, veh, road = self.params, self.vehicle, inp.road
+        n_c, n = len(cands), p.steps
+        controls = np.stack([c.controls for c in cands])  # (C, N, 2)
+        states = np.stack([c.states for c in cands])  # (C, N+1, 4)
+        stride = max(1, int(round(p.dt / inp.history_dt)))
+        t_obs = self.predictor.t_obs
+        ego_hist = np.broadcast_to(
+            resample_history(inp.ego.history, stride, t_obs), (n_c, t_obs, 2)
+        ).copy()
+        ego_hist[:, -1] = states[:, 0, :2]
+        n_a = len(agents)
+        if n_a:
+            hist = np.stack([resample_history(a.history, stride, t_obs) for a in agents])
+            hist[:, -1] = [a.xy for a in agents]
+            agent_hist = np.broadcast_to(hist, (n_c, n_a, t_obs, 2)).copy()
+            hl = np.array([a.length / 2 for a in agents])
+            hw = np.array([a.width / 2 for a in agents])
+            psi = np.broadcast_to(np.array([a.psi for a in agents]), (n_c, n_a)).copy()
+        eps_lng, eps_lat = self.adaptive_margin()
+        if n_a:
+            # Inside the margin already (a vehicle cut in close, or noise): a candidate may stay
+            # there but must not get closer, so that the ego can always back out.
+            g0, phi0 = three_circle_distance(
+                states[:, 0, :2], states[:, 0, 2], veh.length / 2, veh.width / 2,
+                agent_hist[:, :, -1], psi, hl, hw,
+            )  # fmt: skip
+            allowed = np.minimum(0.0, g0 - safety_margin(phi0, eps_lng, eps_lat)) - SLACK_TOLERANCE
+            g_floor = np.minimum(HARD_GAP, g0) - SLACK_TOLERANCE
+        cost = np.zeros(n_c)
+        feasible = np.ones(n_c, dtype=bool)
+        reason = [""] * n_c
+        min_slack = np.full(n_c, np.inf)
+        first = np.zeros((n_c, n_a, 2))
+        target = road.target_line
+        for step in range(1, n + 1):
+            z = states[:, step]
+            if n_a:
+                nxt = self.predictor.predict_next(agent_hist, ego_hist)
+                moved = nxt - agent_hist[:, :, -1]
+                moving = np.linalg.norm(moved, axis=-1) > 0.05
+                psi = np.where(moving, np.arctan2(moved[..., 1], moved[..., 0]), psi)
+                agent_hist = np.concatenate([agent_hist[:, :, 1:], nxt[:, :, None]], axis=2)
+                if step == 1:
+                    first = nxt.copy()
+                g, phi = three_circle_distance(
+                    z[:, :2], z[:, 2], veh.length / 2, veh.width / 2, nxt, psi, hl, hw
+                )
+                slack = g - safety_margin(phi, eps_lng, eps_lat)
+                min_slack = np.minimum(min_slack, slack.min(axis=1))
+                bad = (slack < allowed) | (g < g_floor)
+                if p.soft_collision:
+                    cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=1)
+                else:
+                    for c in np.flatnonzero(bad.any(axis=1) & feasible):
+                        k = int(np.argmin(slack[c]))
+                        reason[c] = f"collision:{agents[k].agent_id}@{step * p.dt:.1f}s"
+                    feasible &= ~bad.any(axis=1)
+            ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
+            d = np.abs(target.project(z[:, :2])[1])
+            to_end = np.maximum(np.linalg.norm(z[:, :2] - road.dead_end, axis=1), 1.0)
+            cost += p.discount**step * (
+                p.lambda_div / to_end * d + p.lambda_v * (z[:, 3] - p.v_ref) ** 2
+            )
+        u_prev = np.concatenate(
+            [np.broadcast_to(self._u_prev, (n_c, 1, 2)), controls[:, :-1]], axis=1
+        )
+        du = controls - u_prev
+        w = p.discount ** np.arange(n)
+        cost += np.sum(
+            w
+            * (
+                p.lambda_a * controls[..., 0] ** 2
+                + p.lambda_delta * controls[..., 1] ** 2
+                + p.lambda_da * du[..., 0] ** 2
+                + p.lambda_ddelta * du[..., 1] ** 2
+            ),
+            axis=1,
+        )
+        bounds_ok = (
+            (controls[..., 0] >= veh.a_min - 1e-9).all(axis=1)
+            & (controls[..., 0] <= veh.a_max + 1e-9).all(axis=1)
+            & (np.abs(controls[..., 1]) <= veh.delta_max + 1e-9).all(axis=1)
+        )
+        side = 1.0 if road.target > road.source else -1.0
+        term_ok = terminal_feasible(
+            states[:, -1, :2], road.dead_end, road.road_heading, side, veh.delta_max,
+            p.terminal_setback, road.lane_width / 2,
+        )  # fmt: skip
+        for c in range(n_c):
+            if feasible[c] and not bounds_ok[c]:
+                reason[c] = "bounds"
+            elif feasible[c] and not term_ok[c]:
+                reason[c] = "terminal"
+        feasible &= bounds_ok & term_ok
+        feasible &= np.isfinite(cost)
+        return Evaluation(cost, feasible, reason, min_slack, first)
+
+    # -- prediction error ---------------------------------------------------------------------
+
+    def adaptive_margin(self) -> tuple[float, float]:
+        """(eps_lng, eps_lat): the default buffers plus the largest recent prediction errors."""
+        p = self.params
+        e_lng = e_lat = 0.0
+        for errs in self._errors.values():
+            if errs:
+                arr = np.abs(np.array(errs))
+                e_lng = max(e_lng, float(arr[:, 0].mean()))
+                e_lat = max(e_lat, float(arr[:, 1].mean()))
+        return p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap)
+
+    def _update_errors(self, inp: PlannerInput) -> None:
+        """Compare predictions made ``dt`` ago with the vehicles' current estimates."""
+        now = {a.agent_id: a for a in inp.agents}
+        keep = []
+        for t_target, preds in self._pending:
+            if t_target > inp.t + 1e-6:
+                keep.append((t_target, preds))
+                continue
+            for vid, xy in preds.items():
+                a = now.get(vid)
+                if a is None:
+                    continue
+                err = a.xy - xy
+                c, s = math.cos(a.psi), math.sin(a.psi)
+                self._errors.setdefault(vid, deque(maxlen=self.params.ade_window)).append(
+                    (c * err[0] + s * err[1], -s * err[0] + c * err[1])
+                )
+        self._pending = keep
+        for vid in [v for v in self._errors if v not in now]:
+            del self._errors[vid]
+
+    # -- the step ------------------------------------------------------------------------------
+
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        p = self.params
+        t0 = time.perf_counter()
+        self._update_errors(inp)
+        agents = self._agents(inp)
+        diag: dict[str, float | str] = {}
+        try:
+            cands = self.candidates(inp)
+            t1 = time.perf_counter()
+            ev = self.evaluate(inp, cands, agents)
+        except (FloatingPointError, ValueError, np.linalg.LinAlgError, RuntimeError) as exc:
+            return self._fallback(inp, {"fallback": f"{type(exc).__name__}: {exc}"})
+        t2 = time.perf_counter()
+        for c, cand in enumerate(cands):
+            diag[f"cost_{cand.name}"] = float(ev.cost[c]) if ev.feasible[c] else float("nan")
+            diag[f"reject_{cand.name}"] = ev.reason[c]
+        for name, why in self._rejected_early.items():
+            diag[f"reject_{name}"] = why
+        eps_lng, eps_lat = self.adaptive_margin()
+        diag.update(
+            {
+                "n_agents": len(agents),
+                "eps_lng": eps_lng,
+                "eps_lat": eps_lat,
+                "spiral_ms": self._spiral_ms,
+                "candidates_ms": (t1 - t0) * 1e3,
+                "evaluate_ms": (t2 - t1) * 1e3,
+            }
+        )
+        if not ev.feasible.any():
+            return self._fallback(inp, {**diag, "fallback": "no feasible candidate"})
+        best = int(np.argmin(np.where(ev.feasible, ev.cost, np.inf)))
+        chosen = cands[best]
+        diag["chosen"] = chosen.name
+        diag["min_slack_m"] = float(ev.min_slack[best])
+        if agents:
+            self._pending.append(
+                (
+                    inp.t + p.dt,
+                    {a.agent_id: ev.first_prediction[best, k] for k, a in enumerate(agents)},
+                )
+            )
+        self._u_prev = chosen.controls[0].copy()
+        wps = np.column_stack([chosen.states[1:, :2], chosen.states[1:, 3]])
+        return PlannerOutput(wps, p.dt, chosen.intention, diag, controls=chosen.controls.copy())
+
+    def _fallback(self, inp: PlannerInput, diag: dict) -> PlannerOutput:
+        """Maximum brake, zero steering (paper Fig. 5)."""
+        p, veh = self.params, self.vehicle
+        u = np.tile([veh.a_min, 0.0], (p.steps, 1))
+        z = np.empty((p.steps + 1, 4))
+        z[0] = (inp.ego.x, inp.ego.y, inp.ego.psi, inp.ego.v)
+        for k in range(p.steps):
+            z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
+        self._u_prev = u[0].copy()
+        wps = np.column_stack([z[1:, :2], z[1:, 3]])
+        return PlannerOutput(wps, p.dt, "brake", {**diag, "chosen": "brake"}, controls=u)
+
+
+__all__ = ["INTENTIONS", "Candidate", "Evaluation", "NNMPCParams", "NNMPCPlanner", "RoadContext"]

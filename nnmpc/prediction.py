@@ -1,0 +1,63 @@
+"""Predictors: the next position of every tracked vehicle, given histories and the ego's plan.
+
+The planner calls :meth:`Predictor.predict_next` once per step of its horizon, batched over all
+candidates (paper §III-C, Fig. 5: predict, propagate the ego, check, accumulate):
+
+    agents (n_cand, n_agents, t_obs, 2)  observed + already predicted centres, oldest first,
+    ego    (n_cand, t_obs, 2)            the ego's past and planned centres,
+    ->     (n_cand, n_agents, 2)         every agent's centre one prediction step later.
+
+Histories are spaced by the predictor's ``dt``.  An interactive predictor (the Social-GAN) uses
+``ego`` to condition its prediction on the candidate; the constant-velocity one ignores it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class Predictor(ABC):
+    """Base class of every predictor."""
+
+    name: str = "predictor"
+
+    def __init__(self, dt: float = 0.3, t_obs: int = 8) -> None:
+        if not dt > 0:
+            raise ValueError(f"predictor dt must be > 0, got {dt!r}")
+        if t_obs < 2:
+            raise ValueError(f"predictor t_obs must be >= 2, got {t_obs!r}")
+        self.dt = dt  # [s] spacing of histories and predictions
+        self.t_obs = t_obs  # samples of history the predictor looks at
+
+    @abstractmethod
+    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+        """Next centres (n_cand, n_agents, 2); see the module docstring for the shapes."""
+
+
+class ConstantVelocityPredictor(Predictor):
+    """x_{k+1} = x_k + (x_k - x_{k-m}) / m, the velocity averaged over the last m steps.
+
+    m = ``VELOCITY_WINDOW`` (or fewer when the history is short) smooths sensor noise.
+    """
+
+    name = "cv"
+    VELOCITY_WINDOW = 2
+
+    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+        m = min(self.VELOCITY_WINDOW, agents.shape[2] - 1)
+        vel = (agents[:, :, -1] - agents[:, :, -1 - m]) / m
+        return agents[:, :, -1] + vel
+
+
+def resample_history(history: np.ndarray, stride: int, t_obs: int) -> np.ndarray:
+    """Every ``stride``-th row of ``history`` (n, 2) back from the last -> (t_obs, 2), oldest first.
+
+    A short history is padded with its oldest sample (the vehicle is assumed to have stood).
+    """
+    h = np.asarray(history, dtype=float).reshape(-1, 2)
+    picked = h[::-1][::stride][:t_obs][::-1]
+    if len(picked) < t_obs:
+        picked = np.vstack([np.repeat(picked[:1], t_obs - len(picked), axis=0), picked])
+    return picked
