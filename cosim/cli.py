@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from cosim.config import SECTIONS, RunConfig, apply_overrides, load_toml
+from cosim.config import SECTIONS, RunConfig, apply_overrides, apply_values, load_toml
 from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
 from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
 
@@ -44,7 +44,7 @@ def _build_parser() -> argparse.ArgumentParser:
         "--target-lane", help="with --net: target lane id (default: the lane to the left)"
     )
     run.add_argument("--planner", default=None, help="planner name (default: nnmpc)")
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--seed", type=int, default=None, help="scenario seed (default 0)")
     run.add_argument("--out", type=Path, required=True, help="output folder (replaced if present)")
     run.add_argument(
         "--config", type=Path, help="TOML file with [road], [traffic], [sensors], ... tables"
@@ -61,9 +61,14 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
-    """The resolved run configuration, or ``UserError`` naming what is wrong."""
-    if args.seed < 0:
-        raise UserError(f"--seed must be >= 0, got {args.seed}")
+    """The resolved run configuration, or ``UserError`` naming what is wrong.
+
+    Precedence, lowest first: the preset (or brought network), ``--config`` file, the flags
+    ``--planner`` and ``--seed``, then ``--set``.
+    """
+    seed = 0 if args.seed is None else args.seed
+    if not 0 <= seed < 2**31:
+        raise UserError(f"--seed must be in [0, 2^31), got {seed}")
     if args.net is not None:
         if not args.closed_lane or args.closure_pos is None:
             raise UserError("--net needs --closed-lane and --closure-pos")
@@ -75,7 +80,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
             closed_lane_id=args.closed_lane,
             closure_pos=args.closure_pos,
             target_lane_id=args.target_lane or "",
-            seed=args.seed,
+            seed=seed,
         )
     else:
         if args.closed_lane or args.closure_pos is not None or args.target_lane:
@@ -83,16 +88,18 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not args.scenario:
             raise UserError("give --scenario NAME or --net FILE")
         try:
-            spec = get_scenario(args.scenario, args.seed)
+            spec = get_scenario(args.scenario, seed)
         except KeyError as exc:
             raise UserError(exc.args[0]) from None
     config = RunConfig(scenario=spec)
-    if args.planner:
-        config = dataclasses.replace(
-            config, planner=dataclasses.replace(config.planner, name=args.planner)
-        )
     if args.config:
         config = load_toml(config, args.config)
+    flags = {}
+    if args.planner:
+        flags["planner.name"] = args.planner
+    if args.seed is not None:
+        flags["scenario.seed"] = args.seed
+    config = apply_values(config, flags)
     return apply_overrides(config, args.overrides)
 
 

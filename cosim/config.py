@@ -90,8 +90,10 @@ class SimConfig:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
         if self.step_length > 0.5:
             raise ValueError(f"sim.step_length must be <= 0.5 s, got {self.step_length!r}")
-        if self.zone_b_base < 0 or self.encounter_release < 0:
-            raise ValueError("sim.zone_b_base and sim.encounter_release must be >= 0")
+        for name in ("zone_b_base", "encounter_release"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"sim.{name} must be a finite number >= 0, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -135,11 +137,14 @@ def _from_dict(cls: type, data: dict) -> Any:
     return cls(**kwargs)
 
 
-def _parse_like(template: Any, text: str, key: str) -> Any:
-    """Parse ``text`` as the type of ``template`` (bool, int, float or str)."""
+def _parse_like(template: Any, value: Any, key: str) -> Any:
+    """``value`` (text from ``--set``, or a TOML value) as the type of ``template``."""
+    text = str(value).strip()
     try:
         if isinstance(template, bool):
-            low = text.strip().lower()
+            if isinstance(value, bool):
+                return value
+            low = text.lower()
             if low not in ("true", "false", "1", "0", "yes", "no"):
                 raise ValueError
             return low in ("true", "1", "yes")
@@ -147,55 +152,74 @@ def _parse_like(template: Any, text: str, key: str) -> Any:
             return int(text)
         if isinstance(template, float):
             return float(text)
+        if isinstance(template, tuple):
+            items = value if isinstance(value, list | tuple) else [v for v in text.split(",") if v]
+            kind = type(template[0]) if template else str
+            return tuple(kind(v) for v in items)
     except ValueError:
         raise ValueError(f"{key}={text!r}: expected a {type(template).__name__}") from None
     return text
 
 
-def override(config: RunConfig, key: str, text: str) -> RunConfig:
-    """A copy of ``config`` with ``key`` (``section.field``) set to the parsed ``text``.
-
-    Unknown keys and invalid values raise ``ValueError`` naming them.
-    """
-    section, _, name = key.partition(".")
-    if section not in SECTIONS or not name or "." in name:
+def _resolve(key: str) -> tuple[str, ...]:
+    """Attribute path of ``section.field`` (or a full path such as ``scenario.road.length``)."""
+    section, _, rest = key.partition(".")
+    if section not in SECTIONS or not rest:
         raise ValueError(f"unknown configuration key {key!r} (sections: {', '.join(SECTIONS)})")
-    path = SECTIONS[section]
-    objs = [config]
-    for attr in path:
-        objs.append(getattr(objs[-1], attr))
-    target = objs[-1]
-    if name not in {f.name for f in fields(target)} or is_dataclass(getattr(target, name)):
-        raise ValueError(f"unknown configuration key {key!r}")
-    new = dataclasses.replace(target, **{name: _parse_like(getattr(target, name), text, key)})
-    for parent, attr in zip(reversed(objs[:-1]), reversed(path), strict=True):
-        new = dataclasses.replace(parent, **{attr: new})
-    return new
+    return SECTIONS[section] + tuple(rest.split("."))
+
+
+def apply_values(config: RunConfig, values: dict[str, Any]) -> RunConfig:
+    """A copy of ``config`` with every ``key -> value`` set, validated once at the end.
+
+    Keys are ``section.field`` (``--set`` style); values are text or TOML values parsed as the
+    field's type.  Unknown keys and invalid values raise ``ValueError`` naming them.  Setting all
+    keys before validating makes the result independent of their order (eta_c_min and
+    eta_c_max, say, may both move past each other's old value).
+    """
+    data = config.to_dict()
+    for key, value in values.items():
+        path = _resolve(key)
+        node, template = data, config
+        for attr in path[:-1]:
+            if not isinstance(node.get(attr), dict):
+                raise ValueError(f"unknown configuration key {key!r}")
+            node, template = node[attr], getattr(template, attr)
+        if path[-1] not in node or isinstance(node[path[-1]], dict):
+            raise ValueError(f"unknown configuration key {key!r}")
+        node[path[-1]] = _parse_like(getattr(template, path[-1]), value, key)
+    return RunConfig.from_dict(data)
 
 
 def apply_overrides(config: RunConfig, assignments: list[str]) -> RunConfig:
-    """Apply ``key=value`` strings in order."""
+    """Apply ``key=value`` strings (``--set``)."""
+    values: dict[str, str] = {}
     for item in assignments:
         key, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"--set expects key=value, got {item!r}")
-        config = override(config, key.strip(), value.strip())
-    return config
+        values[key.strip()] = value.strip()
+    return apply_values(config, values)
 
 
 def load_toml(config: RunConfig, path: Path) -> RunConfig:
-    """Apply the sections of a TOML file (``[road]``, ``[sensors]``, ...) to ``config``."""
+    """Apply a TOML file: tables ``[road]``, ``[sensors]``, ... or the nested form of
+    ``summary.json``'s ``config`` (``[scenario.road]``, ...)."""
     try:
         data = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ValueError(f"cannot read configuration file {str(path)!r}: {exc}") from None
-    for section, table in data.items():
-        if not isinstance(table, dict):
-            raise ValueError(f"{path}: {section!r} must be a table")
+    values: dict[str, Any] = {}
+
+    def walk(prefix: str, table: dict) -> None:
         for name, value in table.items():
-            config = override(
-                config,
-                f"{section}.{name}",
-                str(value).lower() if isinstance(value, bool) else str(value),
-            )
-    return config
+            key = f"{prefix}.{name}" if prefix else name
+            if isinstance(value, dict):
+                walk(key, value)
+            elif not prefix:
+                raise ValueError(f"{path}: {name!r} must be a table such as [road]")
+            else:
+                values[key] = value
+
+    walk("", data)
+    return apply_values(config, values)

@@ -5,6 +5,9 @@ clockwise from north (+y).  Project: the vehicle centre; heading in radians coun
 from +x.  With ``L`` the vehicle length and ``psi`` the heading,
 
     centre = front - (L / 2) (cos psi, sin psi),      psi = radians(90 - angle_nav).
+
+Along a lane, SUMO's ``pos`` of a vehicle is its front bumper too: pos = s_centre + L / 2.
+This module has no dependencies beyond numpy, so the scenario generator uses it as well.
 """
 
 from __future__ import annotations
@@ -32,3 +35,8 @@ def front_to_centre(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: np.nd
 def centre_to_front(x: float, y: float, psi: float, length: float) -> tuple[float, float]:
     """Centre position -> front-bumper position."""
     return x + 0.5 * length * math.cos(psi), y + 0.5 * length * math.sin(psi)
+
+
+def centre_to_front_lane_pos(s_centre: float, length: float) -> float:
+    """Lane position of the front bumper (what SUMO's ``departPos`` means) from the centre's."""
+    return s_centre + 0.5 * length

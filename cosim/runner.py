@@ -9,10 +9,13 @@ the simulation still yields a complete folder, with outcome ``error`` and the re
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import time
 from pathlib import Path
+
+import numpy as np
 
 from cosim.config import RunConfig
 from cosim.planners import make_planner
@@ -31,12 +34,29 @@ def prepare(config: RunConfig) -> Simulation:
     return Simulation(config, planner, files=files)
 
 
+def check_out_dir(out: Path) -> Path:
+    """``out`` resolved, or ``ValueError`` if writing there could destroy something else.
+
+    An existing folder is replaced only when it is empty or holds a previous run (a
+    ``summary.json``), and never when it is the working folder or one of its parents.
+    """
+    out = Path(out).resolve()
+    cwd = Path.cwd().resolve()
+    if out == cwd or out in cwd.parents:
+        raise ValueError(f"--out {str(out)!r} is the working folder or one of its parents")
+    if out.exists():
+        if not out.is_dir():
+            raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+        if any(out.iterdir()) and not (out / "summary.json").is_file():
+            raise ValueError(f"--out {str(out)!r} exists and is not a previous run's folder")
+    return out
+
+
 def run_to_dir(config: RunConfig, out: Path) -> dict:
     """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, fcd.xml, plot.png."""
     sim = prepare(config)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} exists and is not a folder")
+    out = check_out_dir(out)
+    created = [p for p in (out.parent, *out.parent.parents) if not p.exists()]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -57,19 +77,29 @@ def run_to_dir(config: RunConfig, out: Path) -> dict:
         sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)
         if len(traj) and hasattr(sim, "context"):
             plot_run(traj, sim.context, summary, tmp / "plot.png")
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=1, default=_json_default))
+        (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
         if out.exists():
             shutil.rmtree(out)
         tmp.rename(out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for folder in created:  # innermost first
+            try:
+                folder.rmdir()
+            except OSError:
+                break
         raise
     return summary
 
 
-def _json_default(obj):
-    import numpy as np
-
+def json_safe(obj):
+    """``obj`` with numpy scalars as Python numbers and NaN / inf as None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
     if isinstance(obj, np.generic):
-        return obj.item()
-    raise TypeError(f"cannot serialise {type(obj).__name__}")
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -116,10 +116,11 @@ class EgoFilter:
 class TrackFilter:
     """Linear Kalman filter of one perceived vehicle (see module docstring)."""
 
-    def __init__(self, meas: np.ndarray, sensors: NoisySensors, dt: float, speed0: float) -> None:
+    def __init__(self, meas: np.ndarray, sensors: NoisySensors, dt: float) -> None:
         self.kf = KalmanFilter(dim_x=6, dim_z=3)
         x, y, psi = meas
-        self.kf.x = np.array([x, y, speed0 * np.cos(psi), speed0 * np.sin(psi), psi, 0.0])
+        # Velocity unknown at first sight: start at rest with a wide prior (std 3 m/s).
+        self.kf.x = np.array([x, y, 0.0, 0.0, psi, 0.0])
         f = np.eye(6)
         f[0, 2] = f[1, 3] = f[4, 5] = dt
         self.kf.F = f
@@ -133,7 +134,7 @@ class TrackFilter:
         self.kf.H[0, 0] = self.kf.H[1, 1] = self.kf.H[2, 4] = 1.0
         std = np.maximum(sensors.per_std, 1e-3)
         self._std = std
-        self.kf.P = np.diag([std[0] ** 2, std[0] ** 2, 1.0, 1.0, std[2] ** 2, 0.1])
+        self.kf.P = np.diag([std[0] ** 2, std[0] ** 2, 9.0, 9.0, std[2] ** 2, 0.1])
 
     def step(self, meas: np.ndarray) -> None:
         """Predict one step and update with ``meas`` = [x, y, psi]."""

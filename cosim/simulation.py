@@ -51,6 +51,8 @@ _VARS = (
 )
 TRACK_TIMEOUT = 1.0  # [s] a track not perceived this long is dropped
 GOAL_TOLERANCE = 0.0  # [m] the ego's centre must reach the goal's arc length
+ROAD_EDGE_TOLERANCE = 0.3  # [m] the ego's body may overhang the outer lanes' edges this much
+ROAD_EDGE_ID = "road-edge"  # the party of a collision with the edge of the road
 LANE_HOLD_OFFSET = 0.3  # [m] SUMO's ego counts as settled in the target lane this near its centre
 
 
@@ -111,6 +113,7 @@ class Simulation:
         self.completion_time: float | None = None
         self.tracks: dict[str, _Track] = {}
         self._ego_lane_held = False
+        self._off_road = False
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -168,30 +171,36 @@ class Simulation:
         self.road = RoadGeometry(tuple(lanes), float(layout["lane_width"]))
         src, tgt = layout["source_index"], layout["target_index"]
         self.source, self.target = src, tgt
-        # Layout arc lengths are along SUMO's chain (with junction lengths); re-derive points.
-        src_line, tgt_line = lanes[src], lanes[tgt]
-        broken_rear = layout["broken_s"] - 0.5 * self.vehicle.length
-        self.goal_s = float(layout["goal_s"])
+        self.coop = CooperationLayer(self.road, src, tgt, self.config.sim, self._coop_rng)
+        libsumo.simulationStep()  # inserts the vehicles that depart at t = 0
+        self._handle_departures()
+        for vid in (EGO_ID, BROKEN_ID):
+            if vid not in libsumo.vehicle.getIDList():
+                raise RuntimeError(f"SUMO did not insert {vid!r}")
+        self.state = self._snapshot()
+        # The dead end is the broken car's rear, the goal the generator's point on the target
+        # lane; both as SUMO places them (true geometry, bends included).
+        b = self.state.index(BROKEN_ID)
+        heading = float(self.state.psi[b])
+        rear = self.state.xy[b] - 0.5 * self.state.length[b] * np.array(
+            [np.cos(heading), np.sin(heading)]
+        )
+        goal = np.array(layout["goal_xy"], dtype=float)
+        self.goal_s = float(lanes[tgt].project(goal[None])[0][0])
         self.context = RoadContext(
             lanes=tuple(lanes),
             source=src,
             target=tgt,
             lane_width=self.road.lane_width,
-            dead_end=src_line.point_at(np.array([broken_rear]))[0],
-            road_heading=float(src_line.heading_at(np.array([broken_rear]))[0]),
-            goal=tgt_line.point_at(np.array([self.goal_s]))[0],
+            dead_end=rear,
+            road_heading=heading,
+            goal=goal,
         )
-        self.coop = CooperationLayer(self.road, src, tgt, self.config.sim, self._coop_rng)
-        libsumo.simulationStep()  # inserts the vehicles that depart at t = 0
-        self._handle_departures()
-        if EGO_ID not in libsumo.vehicle.getIDList():
-            raise RuntimeError("SUMO did not insert the ego")
         if self.planner.drives_ego:
             libsumo.vehicle.setSpeedMode(EGO_ID, 0)
             libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
         else:
             libsumo.vehicle.setMaxSpeed(EGO_ID, self.config.planner.v_ref)
-        self.state = self._snapshot()
         i = self.state.index(EGO_ID)
         self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
         self.ego_filter = EgoFilter(self.sensors.ego(self.z_true), self.vehicle, self.sensors)
@@ -200,7 +209,6 @@ class Simulation:
         self.plan_out: PlannerOutput | None = None
         self.plan_t = -math.inf
         self._next_plan_t = self.state.t
-        self._psi_prev = self.z_true[2]
         self.t = self.state.t
 
     def _handle_departures(self) -> None:
@@ -279,7 +287,7 @@ class Simulation:
             track = self.tracks.get(vid)
             if track is None:
                 track = _Track(
-                    TrackFilter(meas, self.sensors, self.dt, float(st.v[k])),
+                    TrackFilter(meas, self.sensors, self.dt),
                     float(st.length[k]),
                     float(st.width[k]),
                     st.t,
@@ -346,6 +354,13 @@ class Simulation:
         if not self.planner.drives_ego:
             return
         x, y, psi, v = self.z_true
+        corners = box_corners(x, y, psi, self.vehicle.length, self.vehicle.width)[0]
+        _, d = self.road.frenet(corners)
+        if not (np.abs(d) <= self.road.lane_width / 2 + ROAD_EDGE_TOLERANCE).any(axis=1).all():
+            # Off the road: a crash into its edge.  (SUMO cannot hold a vehicle there either:
+            # libsumo 1.28 aborts when a moved vehicle's front leaves the outer lane.)
+            self._off_road = True
+            return
         fx, fy = frames.centre_to_front(x, y, psi, self.vehicle.length)
         libsumo.vehicle.moveToXY(
             EGO_ID, "", -1, fx, fy, frames.heading_to_nav_deg(psi), keepRoute=2
@@ -422,6 +437,9 @@ class Simulation:
                 )
                 if st.ids[k] not in self.collided_with:
                     self.collided_with.append(st.ids[k])
+        if self._off_road and ROAD_EDGE_ID not in self.collided_with:
+            self.collided_with.append(ROAD_EDGE_ID)
+            self.collisions.append({"t": st.t, "other": ROAD_EDGE_ID, "striker": EGO_ID})
         if self.collided_with:
             self.outcome = "collision"
             return

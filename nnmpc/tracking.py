@@ -98,9 +98,11 @@ class LateralMPC:
                 "error_on_fail": False,
             },
         }
-        self._solver = ca.nlpsol(
-            "lateral_mpc", "sqpmethod", {"x": delta, "p": par, "f": cost}, opts
-        )
+        # The steering bound as a constraint g = delta, not as bounds on x: CasADi 3.8's qrqp
+        # corrupts the heap on a one-variable problem without constraints (seen here, and the
+        # corruption then aborted libsumo).
+        nlp = {"x": delta, "p": par, "f": cost, "g": delta}
+        self._solver = ca.nlpsol("lateral_mpc", "sqpmethod", nlp, opts)
 
     def solve(self, state: np.ndarray, ref: np.ndarray, delta_prev: float, preview: float) -> float:
         """Steering [rad] for ``state`` (x, y, psi, v) towards ``ref`` (x_r, y_r, psi_r)."""
@@ -110,8 +112,8 @@ class LateralMPC:
         res = self._solver(
             x0=np.clip(delta_prev, -dmax, dmax),
             p=np.r_[state, ref, delta_prev, preview],
-            lbx=-dmax,
-            ubx=dmax,
+            lbg=-dmax,
+            ubg=dmax,
         )
         delta = float(res["x"])
         if not np.isfinite(delta):
@@ -172,8 +174,9 @@ class WaypointTracker:
         if cum[-1] < 0.2:  # the plan stands still: keep the wheel where it is
             return self._delta_prev
         if cum[-1] <= d:
-            k = len(seg) - 1
-            direction = (pts[-1] - pts[-2]) / max(seg[-1], 1e-9)
+            # A short (stopping) plan: extend it along its chord; its last segments are too
+            # short to give a direction.
+            direction = (pts[-1] - pts[0]) / max(np.linalg.norm(pts[-1] - pts[0]), 1e-9)
             target = pts[-1] + direction * (d - cum[-1])
         else:
             k = int(np.searchsorted(cum, d) - 1)

@@ -28,6 +28,7 @@ import numpy as np
 import sumo
 import sumolib
 
+from cosim.frames import centre_to_front_lane_pos  # the one SUMO <-> project conversion module
 from sumo_scenarios.spec import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioSpec
 
 EGO_ID = "ego"
@@ -36,7 +37,7 @@ INFLOW_DURATION = 150.0  # [s] upstream traffic keeps coming this long
 EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
 MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
 SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
-LAYOUT_VERSION = 3  # bump when the layout or the routes change meaning
+LAYOUT_VERSION = 4  # bump when the layout or the routes change meaning
 
 
 class ScenarioError(ValueError):
@@ -261,11 +262,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         lane_id, closure_local = spec.closed_lane_id, spec.closure_pos
     else:
         lane_id, closure_local = f"e0_{spec.closed_lane}", spec.ego_start + spec.ego_gap
-    if not net.hasEdge(lane_id.rsplit("_", 1)[0]) or lane_id not in {
-        ln.getID() for ln in net.getEdge(lane_id.rsplit("_", 1)[0]).getLanes()
-    }:
-        raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
-    closed = net.getLane(lane_id)
+    closed = _lane(net, lane_id, net_path)
     if spec.net_file and closure_local > closed.getLength():
         raise ScenarioError(
             f"closure position {closure_local} m is past the end of lane {lane_id!r} "
@@ -285,11 +282,12 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         raise ScenarioError(f"lane {lane_id!r} does not continue along the route at the same index")
     if spec.net_file:
         if spec.target_lane_id:
-            if spec.target_lane_id.rsplit("_", 1)[0] != closed.getEdge().getID():
+            target = _lane(net, spec.target_lane_id, net_path)
+            if target.getEdge() is not closed.getEdge():
                 raise ScenarioError(
                     f"target lane {spec.target_lane_id!r} is not on the edge of {lane_id!r}"
                 )
-            tgt_index = int(spec.target_lane_id.rsplit("_", 1)[1])
+            tgt_index = target.getIndex()
         else:
             tgt_index = src_index + 1
     else:
@@ -310,6 +308,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     tgt = chains[tgt_index]
     ego_xy = _xy_on_chain(net, src, ego_s)
     goal_s = _project_on_chain(net, tgt, ego_xy) + spec.goal_offset
+    goal_xy = _xy_on_chain(net, tgt, goal_s)
     if goal_s > tgt["length"] - 1.0:
         raise ScenarioError(
             f"the goal ({spec.goal_offset} m ahead of the ego) lies past the end of the target lane"
@@ -324,6 +323,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         "ego_s": ego_s,
         "broken_s": closure_s,
         "goal_s": goal_s,
+        "goal_xy": [float(goal_xy[0]), float(goal_xy[1])],
     }
 
 
@@ -338,26 +338,44 @@ def _walk(net, lane, pos: float) -> tuple[object, float]:
     return lane, max(pos, 0.0)
 
 
+def _lane(net, lane_id: str, net_path: Path):
+    """The sumolib lane ``lane_id``, or ``ScenarioError`` naming it."""
+    edge_id, sep, index = lane_id.rpartition("_")
+    if not sep or not index.isdigit() or not net.hasEdge(edge_id):
+        raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
+    lanes = {ln.getID(): ln for ln in net.getEdge(edge_id).getLanes()}
+    if lane_id not in lanes:
+        raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
+    return lanes[lane_id]
+
+
+def _shape_scale(lane) -> float:
+    """Shape length / lane length: SUMO positions count along the edge's length, which on a bend
+    differs from the drawn length of an inner or outer lane."""
+    return sumolib.geomhelper.polyLength(lane.getShape()) / max(lane.getLength(), 1e-9)
+
+
 def _xy_on_chain(net, chain: dict, s: float) -> tuple[float, float]:
     lane_id, pos = LaneChain(
         tuple(chain["lanes"]), tuple(chain["offsets"]), chain["length"]
     ).locate(s)
     lane = net.getLane(lane_id)
-    return sumolib.geomhelper.positionAtShapeOffset(
-        lane.getShape(), min(max(pos, 0.0), lane.getLength())
-    )
+    pos = min(max(pos, 0.0), lane.getLength()) * _shape_scale(lane)
+    return sumolib.geomhelper.positionAtShapeOffset(lane.getShape(), pos)
 
 
 def _project_on_chain(net, chain: dict, xy) -> float:
+    """Chain position (SUMO lane coordinates) of the point of ``chain`` nearest to ``xy``."""
     best = (math.inf, 0.0)
     for lane_id, off in zip(chain["lanes"], chain["offsets"], strict=True):
-        shape = net.getLane(lane_id).getShape()
+        lane = net.getLane(lane_id)
+        shape = lane.getShape()
         pos = sumolib.geomhelper.polygonOffsetWithMinimumDistanceToPoint(
             xy, shape, perpendicular=False
         )
         dist = sumolib.geomhelper.distance(xy, sumolib.geomhelper.positionAtShapeOffset(shape, pos))
         if dist < best[0]:
-            best = (dist, off + pos)
+            best = (dist, off + pos / _shape_scale(lane))
     return best[1]
 
 
@@ -411,7 +429,7 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
         if s is None:  # upstream inflow: enter at the start of the chain when there is room
             lane_id, pos, extra = chain.lane_ids[0], "base", 'departSpeed="max"'
         else:
-            lane_id, local = chain.locate(s + VEHICLE_LENGTH / 2)  # SUMO positions: front bumper
+            lane_id, local = chain.locate(centre_to_front_lane_pos(s, VEHICLE_LENGTH))
             speed = min(t.speed, p["maxSpeed"])
             pos, extra = f"{local:.3f}", f'departSpeed="{speed:.4f}" insertionChecks="none"'
         vehicles.append(
@@ -446,8 +464,12 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             count += 1
             depart += interval
 
-    ego_lane, ego_pos = chains[src].locate(layout["ego_s"] + VEHICLE_LENGTH / 2)
-    br_lane, br_pos = chains[src].locate(layout["broken_s"] + VEHICLE_LENGTH / 2)
+    ego_lane, ego_pos = chains[src].locate(
+        centre_to_front_lane_pos(layout["ego_s"], VEHICLE_LENGTH)
+    )
+    br_lane, br_pos = chains[src].locate(
+        centre_to_front_lane_pos(layout["broken_s"], VEHICLE_LENGTH)
+    )
     ego_speed = t.speed if spec.ego_speed < 0 else spec.ego_speed
     vehicles.append(
         (

@@ -142,8 +142,8 @@ class ScenarioSpec:
         _check_range("scenario.goal_offset", self.goal_offset, 5.0, 2000.0)
         if self.ego_speed != -1.0:
             _check_range("scenario.ego_speed", self.ego_speed, 0.0, 40.0)
-        if self.seed < 0:
-            raise ValueError(f"scenario.seed must be >= 0, got {self.seed!r}")
+        if not 0 <= self.seed < 2**31:  # SUMO's --seed is a 32-bit int
+            raise ValueError(f"scenario.seed must be in [0, 2^31), got {self.seed!r}")
         if self.net_file:
             if not self.closed_lane_id:
                 raise ValueError("a brought network (net_file) needs closed_lane_id")

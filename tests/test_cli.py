@@ -116,6 +116,24 @@ def test_bring_your_own_network(tmp_path):
             "localization_scale",
         ),
         (["--scenario", "agg-dense", "--seed", "-3"], "-3"),
+        (["--scenario", "agg-dense", "--seed", "99999999999"], "99999999999"),
+        (["--scenario", "agg-dense", "--set", "sim.zone_b_base=nan"], "zone_b_base"),
+        (["--scenario", "agg-dense", "--set", "sim.encounter_release=inf"], "encounter_release"),
+        (
+            [
+                "--net",
+                "GOOD",
+                "--closed-lane",
+                "e1_0",
+                "--closure-pos",
+                "30",
+                "--target-lane",
+                "e1",
+            ],
+            "'e1'",
+        ),
+        (["--net", "GOOD", "--closed-lane", "e1", "--closure-pos", "30"], "'e1'"),
+        (["--net", "GOOD", "--closed-lane", "e1_0", "--closure-pos", "-5"], "closure_pos"),
         (["--net", "NET", "--closed-lane", "e1_0", "--closure-pos", "30"], "bad.net.xml"),
         (
             ["--net", "missing.net.xml", "--closed-lane", "e1_0", "--closure-pos", "30"],
@@ -127,14 +145,47 @@ def test_bring_your_own_network(tmp_path):
 def test_bad_input_is_one_line_with_status_2_and_no_output(tmp_path, args, needle):
     bad = tmp_path / "bad.net.xml"
     bad.write_text("<net><edge id='x'")  # truncated XML
-    args = [str(bad) if a == "NET" else a for a in args]
-    out = tmp_path / "out"
+    good = tmp_path / "good.net.xml"
+    shutil.copy(build(PRESETS["agg-dense"]).net_file, good)
+    args = [{"NET": str(bad), "GOOD": str(good)}.get(a, a) for a in args]
+    out = tmp_path / "out" / "run"
     res = cosim("run", *args, "--out", str(out))
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], res.stderr
-    assert not out.exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["bad.net.xml"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.net.xml", "good.net.xml"]
+
+
+def test_out_never_replaces_what_is_not_a_run(tmp_path):
+    keep = tmp_path / "precious.txt"
+    keep.write_text("x")
+    for out in (".", str(tmp_path)):
+        res = subprocess.run(
+            [sys.executable, "-m", "cosim", "run", "--scenario", "agg-dense", "--out", out],
+            capture_output=True, text=True, cwd=tmp_path,
+        )  # fmt: skip
+        assert res.returncode == 2 and "--out" in res.stderr
+    assert keep.read_text() == "x"
+
+
+def test_set_is_order_independent_and_flags_beat_the_file(tmp_path):
+    from cosim.cli import _build_parser, config_from_args
+
+    def cfg(*argv):
+        return config_from_args(_build_parser().parse_args(["run", *argv, "--out", "x"]))
+
+    # agg-dense has eta_c in [0, 0]: raising both bounds works in either order.
+    for order in (("eta_c_min=0.3", "eta_c_max=0.6"), ("eta_c_max=0.6", "eta_c_min=0.3")):
+        c = cfg("--scenario", "agg-dense", *[a for o in order for a in ("--set", f"traffic.{o}")])
+        assert (c.scenario.traffic.eta_c_min, c.scenario.traffic.eta_c_max) == (0.3, 0.6)
+    toml = tmp_path / "c.toml"
+    toml.write_text('[planner]\nname = "sumo"\n[scenario]\nseed = 4\n[scenario.road]\nlanes = 3\n')
+    c = cfg("--scenario", "agg-dense", "--config", str(toml))
+    assert (c.planner.name, c.scenario.seed, c.scenario.road.lanes) == ("sumo", 4, 3)
+    c = cfg(
+        "--scenario", "agg-dense", "--config", str(toml), "--planner", "keep-lane", "--seed", "9"
+    )
+    assert (c.planner.name, c.scenario.seed) == ("keep-lane", 9)
 
 
 def test_a_toml_config_file_sets_fields(tmp_path):

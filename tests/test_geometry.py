@@ -36,33 +36,54 @@ pose = st.tuples(
 )  # fmt: skip
 
 
-def _inside(pt, x, y, psi, length, width):
-    c, s = math.cos(psi), math.sin(psi)
-    dx, dy = pt[0] - x, pt[1] - y
-    return abs(c * dx + s * dy) <= length / 2 and abs(-s * dx + c * dy) <= width / 2
+def _segments_cross(p1, p2, q1, q2) -> bool:
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    if d1 == d2 == d3 == d4 == 0:  # collinear: do the extents meet?
+        return all(
+            max(min(p1[k], p2[k]), min(q1[k], q2[k])) <= min(max(p1[k], p2[k]), max(q1[k], q2[k]))
+            for k in (0, 1)
+        )
+    return d1 * d2 <= 0 and d3 * d4 <= 0
 
 
-@settings(max_examples=300, deadline=None)
+def _contains(poly, pt) -> bool:  # convex, counter-clockwise
+    return all(
+        (poly[(k + 1) % 4][0] - poly[k][0]) * (pt[1] - poly[k][1])
+        - (poly[(k + 1) % 4][1] - poly[k][1]) * (pt[0] - poly[k][0])
+        >= 0
+        for k in range(4)
+    )
+
+
+def _overlap_reference(a, b) -> bool:
+    """Exact and independent of the SAT: an edge crossing, or one box inside the other."""
+    edges = any(
+        _segments_cross(a[i], a[(i + 1) % 4], b[j], b[(j + 1) % 4])
+        for i in range(4)
+        for j in range(4)
+    )
+    return edges or _contains(a, b[0]) or _contains(b, a[0])
+
+
+@settings(max_examples=400, deadline=None)
 @given(pose, pose)
-def test_box_overlap_agrees_with_point_sampling(a, b):
+def test_box_overlap_agrees_with_an_exact_reference(a, b):
     ca = box_corners(*a)[0]
     cb = box_corners(*b)
-    got = bool(boxes_overlap(ca, cb)[0])
-    # Sample b densely (edges included); any sample inside a proves overlap, and vice versa.
-    u = np.linspace(-0.5, 0.5, 41)
-    grid = np.array([(i, j) for i in u for j in u])
+    assert bool(boxes_overlap(ca, cb)[0]) == _overlap_reference(ca, cb[0])
 
-    def samples(p):
-        x, y, psi, length, width = p
-        c, s = math.cos(psi), math.sin(psi)
-        lx, ly = grid[:, 0] * length, grid[:, 1] * width
-        return np.column_stack([x + c * lx - s * ly, y + s * lx + c * ly])
 
-    hit = any(_inside(p, *a) for p in samples(b)) or any(_inside(p, *b) for p in samples(a))
-    if hit:
-        assert got
-    if not got:
-        assert not hit
+def test_box_overlap_known_cases():
+    ego = box_corners(0.0, 0.0, 0.0, 4.0, 1.8)[0]
+    others = box_corners(
+        np.array([4.1, 3.9, 0.0, 0.0, 3.5]), np.array([0.0, 0.0, 1.85, 1.75, 3.0]),
+        np.array([0.0, 0.0, 0.0, 0.0, math.pi / 4]), 4.0, 1.8,
+    )  # fmt: skip
+    assert boxes_overlap(ego, others).tolist() == [False, True, False, True, False]
 
 
 def test_frames_round_trip_and_conventions():

@@ -112,3 +112,11 @@ def test_noise_seeded_keep_lane_run_is_repeatable(tmp_path):
     a = run_to_dir(cfg, tmp_path / "a")
     b = run_to_dir(cfg, tmp_path / "b")
     assert _strip(a) == _strip(b)
+
+
+def test_driving_off_the_road_is_a_collision_with_its_edge():
+    # Steer hard right out of the rightmost lane on a bend (libsumo itself would abort there).
+    cfg = config("agg-dense", seed=0, road={"curvature": 0.01})
+    with Simulation(cfg, OffsetPlanner(offset=-4.0, speed=3.0)) as sim:
+        sim.run()
+    assert sim.outcome == "collision" and sim.collided_with == ["road-edge"]

@@ -18,6 +18,7 @@ ROADS = {
     "theta-120": RoadSpec(heading_deg=-120.0),
     "three-lanes": RoadSpec(lanes=3, heading_deg=35.0),
     "curved": RoadSpec(curvature=0.004, heading_deg=-120.0),
+    "sharp-bend-right": RoadSpec(curvature=-0.015),
 }
 
 
@@ -27,15 +28,27 @@ def test_lane_shapes_place_ego_broken_car_and_goal(road):
     with Simulation(cfg, KeepLanePlanner()) as sim:
         st = sim.state
         i, b = st.index(EGO_ID), st.index(BROKEN_ID)
-        assert st.lane[i] == sim.source and abs(st.d[i, sim.source]) < 0.05
+        assert st.lane[i] == sim.source and abs(st.d[i, sim.source]) < 0.1  # chords of a bend
         assert st.lane[b] == sim.source
-        assert st.s[b, sim.source] - st.s[i, sim.source] == pytest.approx(30.0, abs=0.3)
+        # Spacing along the source lane as SUMO measures it (lane length, not drawn length).
+        gap_sumo = libsumo.vehicle.getDrivingDistance(
+            EGO_ID, libsumo.vehicle.getRoadID(BROKEN_ID), libsumo.vehicle.getLanePosition(BROKEN_ID)
+        )
+        assert gap_sumo == pytest.approx(30.0, abs=0.3)
+        # The dead end is the broken car's rear as SUMO has it.
+        front = np.array(libsumo.vehicle.getPosition(BROKEN_ID))
+        rear = front - 4.0 * np.array([np.cos(st.psi[b]), np.sin(st.psi[b])])
+        assert np.linalg.norm(sim.context.dead_end - rear) < 0.05
         s_goal, d_goal = sim.road.lanes[sim.target].project(sim.context.goal[None])
-        assert abs(d_goal[0]) < 1e-6
-        assert s_goal[0] - st.s[i, sim.target] == pytest.approx(50.0, abs=0.5)
-        # The road heading at the ego is the spec's heading (plus the bend so far).
-        expected = math.radians(road.heading_deg) + road.curvature * st.s[i, sim.source]
-        assert math.cos(st.psi[i] - expected) > math.cos(0.02)
+        assert abs(d_goal[0]) < 0.05
+        # 50 m ahead along the target lane, within the bend's inner/outer length difference.
+        tol = 0.5 + 50.0 * abs(road.curvature) * cfg.scenario.road.lane_width
+        assert s_goal[0] - st.s[i, sim.target] == pytest.approx(50.0, abs=tol)
+        # The ego points along its lane: the spec's heading on a straight road.
+        lane_heading = sim.road.lanes[sim.source].heading_at(st.s[i : i + 1, sim.source])[0]
+        expected = math.radians(road.heading_deg) if road.curvature == 0 else lane_heading
+        # (on a bend the lane is a chain of 5 m chords: their heading lags the tangent)
+        assert math.cos(st.psi[i] - expected) > math.cos(0.02 + 5.0 * abs(road.curvature))
         # Other lanes' traffic is where the lanes are: every vehicle is on some lane.
         assert np.all(st.lane >= 0)
         for _ in range(40):

@@ -58,7 +58,7 @@ def test_track_filter_estimates_speed_and_heading():
     sensors = NoisySensors(SensorConfig(perception_scale=2.0), rng)
     psi, v = math.radians(35), 3.0
     pos = lambda k: np.array([k * 0.05 * v * math.cos(psi), k * 0.05 * v * math.sin(psi)])  # noqa: E731
-    trk = TrackFilter(sensors.other(*pos(0), psi), sensors, 0.05, 0.0)
+    trk = TrackFilter(sensors.other(*pos(0), psi), sensors, 0.05)
     for k in range(1, 200):
         trk.step(sensors.other(*pos(k), psi))
     x, y, h, speed = trk.pose_speed
