@@ -55,6 +55,15 @@ def _build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="print only the output folder")
 
+    batch = sub.add_parser("batch", help="run scenarios x planners x seeds on worker processes")
+    batch.add_argument("--scenarios", required=True, help="comma-separated presets")
+    batch.add_argument("--planners", required=True, help="comma-separated planners")
+    batch.add_argument("--runs", type=int, default=20, help="seeds per scenario and planner")
+    batch.add_argument("--seed", type=int, default=0, help="first seed")
+    batch.add_argument("--workers", type=int, default=2)
+    batch.add_argument("--out", type=Path, required=True)
+    batch.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+
     scen = sub.add_parser("scenarios", help="list presets and the generator's parameters")
     scen.add_argument("--json", action="store_true")
     return parser
@@ -129,6 +138,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from cosim.batch import expand, run_batch, summarize
+    from cosim.planners import PLANNERS
+
+    scenarios = [x for x in args.scenarios.split(",") if x]
+    planners = [x for x in args.planners.split(",") if x]
+    for name in scenarios:
+        if name not in scenario_names():
+            raise UserError(f"unknown scenario {name!r}; choose from {', '.join(scenario_names())}")
+    for name in planners:
+        if name not in PLANNERS:
+            raise UserError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
+    if args.runs < 1 or args.workers < 1 or not 0 <= args.seed < 2**31 - args.runs:
+        raise UserError(f"--runs, --workers must be >= 1 and --seed in range, got "
+                        f"{args.runs}, {args.workers}, {args.seed}")  # fmt: skip
+    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides)
+    specs[0].config()  # a bad --set fails here, before any run
+    df = run_batch(specs, args.out, args.workers)
+    print(summarize(df).to_string())
+    print(f"results: {args.out / 'results.parquet'}")
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     defaults = RunConfig()
     params = {}
@@ -164,7 +196,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
-    handlers = {"run": _cmd_run, "scenarios": _cmd_scenarios}
+    handlers = {"run": _cmd_run, "batch": _cmd_batch, "scenarios": _cmd_scenarios}
     try:
         return handlers[args.command](args)
     except (UserError, ValueError, ScenarioError) as exc:

@@ -44,7 +44,7 @@ from nnmpc.spiral import CasadiSpiralSolver
 from nnmpc.vehicle import BicycleParams, bicycle_step
 
 SLACK_TOLERANCE = 1e-3  # [m] numerical slack of "not closer than now"
-HARD_GAP = 0.5  # [m] never plan closer than this to anything (more than the localisation error)
+HARD_GAP = 0.5  # [m] within this of anything, a candidate must not get any closer
 STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
 SPEED_RULES = ("hold", "faster", "slower")
@@ -78,7 +78,9 @@ class NNMPCParams:
     source_lookahead: float = 12.0  # [m]
     accel: float = 1.0  # [m/s^2] the accelerate intention, and speed tracking of spirals
     decel: float = 2.0  # [m/s^2] the decelerate intention, and the stop profile
-    terminal_setback: float = 4.0  # [m] terminal line this far before the dead end
+    # [m] terminal line this far before the dead end: with slope delta_max, a terminal point
+    # 2.5 m (centre) behind the broken car's rear needs 2 m of lateral displacement, clear of it.
+    terminal_setback: float = 6.5
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     lambda_g: float = 1e6  # weight of the soft safety penalty
     perception_radius: float = 40.0  # [m] vehicles considered
@@ -362,7 +364,7 @@ class NNMPCPlanner(Planner):
                 agent_hist[:, :, -1], psi, hl, hw,
             )  # fmt: skip
             allowed = np.minimum(0.0, g0 - safety_margin(phi0, eps_lng, eps_lat)) - SLACK_TOLERANCE
-            g_floor = np.minimum(HARD_GAP, g0) - SLACK_TOLERANCE
+            g_now = g0 - SLACK_TOLERANCE
         cost = np.zeros(n_c)
         feasible = np.ones(n_c, dtype=bool)
         reason = [""] * n_c
@@ -384,7 +386,7 @@ class NNMPCPlanner(Planner):
                 )
                 slack = g - safety_margin(phi, eps_lng, eps_lat)
                 min_slack = np.minimum(min_slack, slack.min(axis=1))
-                bad = (slack < allowed) | (g < g_floor)
+                bad = (slack < allowed) | ((g < HARD_GAP) & (g < g_now))
                 if p.soft_collision:
                     cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=1)
                 else:
