@@ -64,6 +64,10 @@ def _build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--out", type=Path, required=True)
     batch.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
+    bench = sub.add_parser("bench", help="planner latency, spiral solvers, real-time factor")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--quick", action="store_true", help="shorter runs, smaller grid")
+
     scen = sub.add_parser("scenarios", help="list presets and the generator's parameters")
     scen.add_argument("--json", action="store_true")
     return parser
@@ -161,6 +165,14 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from cosim.bench import format_bench, run_bench
+
+    res = run_bench(quick=args.quick)
+    print(json.dumps(res, indent=1) if args.json else format_bench(res))
+    return 0
+
+
 def _cmd_scenarios(args: argparse.Namespace) -> int:
     defaults = RunConfig()
     params = {}
@@ -196,7 +208,12 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
-    handlers = {"run": _cmd_run, "batch": _cmd_batch, "scenarios": _cmd_scenarios}
+    handlers = {
+        "run": _cmd_run,
+        "batch": _cmd_batch,
+        "bench": _cmd_bench,
+        "scenarios": _cmd_scenarios,
+    }
     try:
         return handlers[args.command](args)
     except (UserError, ValueError, ScenarioError) as exc:

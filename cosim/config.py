@@ -67,6 +67,9 @@ class PlannerConfig:
     name: str = "nnmpc"  # see ``cosim.planners.PLANNERS``
     predictor: str = "cv"  # prediction model of the NNMPC
     v_ref: float = 5.0  # [m/s] reference speed
+    lane_change_variants: bool = True  # NNMPC: 3 look-aheads x 3 speed rules (else 1 x 1)
+    nudge: bool = True  # NNMPC: nudge candidates towards the boundary
+    soft_collision: bool = False  # NNMPC: safety as a penalty instead of a constraint
 
     def __post_init__(self) -> None:
         if self.predictor not in PREDICTORS:

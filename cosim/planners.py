@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -36,7 +37,14 @@ def make_predictor(config: RunConfig, dt: float) -> Predictor:
 
 
 def _nnmpc(config: RunConfig) -> Planner:
-    params = NNMPCParams(v_ref=config.planner.v_ref)
+    pc = config.planner
+    params = NNMPCParams(v_ref=pc.v_ref, soft_collision=pc.soft_collision)
+    if not pc.lane_change_variants:  # the paper's single lane-change candidate
+        params = dataclasses.replace(
+            params, lane_change_lookaheads=(12.0,), lane_change_speeds=("faster",)
+        )
+    if not pc.nudge:
+        params = dataclasses.replace(params, nudge_offsets=())
     return NNMPCPlanner(params, make_predictor(config, params.dt))
 
 

@@ -150,14 +150,15 @@ class Candidate:
 @dataclass(frozen=True)
 class Evaluation:
     """Costs (C,), feasibility (C,), the rejecting constraint per candidate ('' if feasible),
-    the smallest safety slack g - margin over the horizon (C,), and the first-step predictions
-    of every agent under every candidate (C, A, 2)."""
+    the smallest safety slack g - margin over the horizon (C,), the first-step predictions
+    of every agent under every candidate (C, A, 2), and the smallest slack now."""
 
     cost: np.ndarray
     feasible: np.ndarray
     reason: list[str]
     min_slack: np.ndarray
     first_prediction: np.ndarray
+    start_slack: float = np.inf  # smallest slack at the current positions
 
 
 def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
@@ -177,6 +178,10 @@ def lane_curvature(lane: Polyline, s: float, ds: float = 2.0) -> float:
     """Curvature [1/m] of a lane centre line around arc length ``s``, by finite differences."""
     h = lane.heading_at(np.array([s - ds, s + ds]))
     return float(wrap_angle(h[1] - h[0]) / (2 * ds))
+
+
+def _finite(a: AgentEstimate) -> bool:
+    return bool(np.isfinite([a.x, a.y, a.psi, a.v]).all() and np.isfinite(a.history).all())
 
 
 class NNMPCPlanner(Planner):
@@ -232,81 +237,78 @@ class NNMPCPlanner(Planner):
         self._warm[name] = np.array([sol.p[1], sol.p[2], sol.sf])
         return sol
 
-    def _follow(self, name, intention, ego: AgentEstimate, speeds, sol) -> Candidate:
-        """Controls and states that drive spiral ``sol`` with the speed rule ``speeds``."""
-        p, veh = self.params, self.vehicle
-        n = p.steps
-        z = np.empty((n + 1, 4))
-        z[0] = (ego.x, ego.y, ego.psi, ego.v)
-        u = np.empty((n, 2))
-        arc = 0.0
-        for k in range(n):
-            v = z[k, 3]
-            a = float(np.clip(speeds(k, v, z[k]), veh.a_min, veh.a_max))
-            v_next = max(v + a * p.dt, 0.0)
-            mid = arc + 0.25 * (v + v_next) * p.dt
-            kappa = sol.curvature(mid) if mid < sol.sf else sol.p[3]
-            u[k] = (a, curvature_to_steer(kappa, veh))
-            z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
-            arc += 0.5 * (v + v_next) * p.dt
-        return Candidate(name, intention, u, z)
-
-    def _constant(self, name: str, intention: str, ego: AgentEstimate, accel: float) -> Candidate:
-        p = self.params
-        u = np.tile([accel, 0.0], (p.steps, 1))
-        z = np.empty((p.steps + 1, 4))
-        z[0] = (ego.x, ego.y, ego.psi, ego.v)
-        for k in range(p.steps):
-            z[k + 1] = bicycle_step(z[k], u[k], p.dt, self.vehicle)
-        return Candidate(name, intention, u, z)
-
     def candidates(self, inp: PlannerInput) -> list[Candidate]:
         """Every candidate of this planning step (intentions in ``INTENTIONS``)."""
         p, road, ego = self.params, inp.road, inp.ego
         self._spiral_ms = 0.0
         self._rejected_early = {}
-        src = road.source_line
-        s_stop = float(src.project(road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
-
-        def speed_rule(rule: str):
-            def accel(k: int, v: float, z: np.ndarray) -> float:
-                if rule == "hold":
-                    return 0.0
-                if rule == "slower":
-                    return -min(p.accel, v / p.dt)
-                if rule == "faster":
-                    return float(np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel))
-                # "stop": v_ref, but able to stop at the terminal line in the source lane
-                room = s_stop - float(src.project(z[None, :2])[0][0])
-                v_cap = math.sqrt(2 * p.decel * room) if room > 0 else 0.0
-                return float(np.clip((min(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel))
-
-            return accel
-
-        cands: list[Candidate] = []
+        plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
         for look in p.lane_change_lookaheads:
             sol = self._solve_spiral(f"target-{look:g}m", ego, road.target_line, look)
             if sol is not None:
-                for rule in p.lane_change_speeds:
-                    cands.append(
-                        self._follow(
-                            f"target-{look:g}m-{rule}", "target", ego, speed_rule(rule), sol
-                        )
-                    )
+                plans += [(f"target-{look:g}m-{r}", "target", sol, r) for r in p.lane_change_speeds]
         for offset in p.nudge_offsets:
-            sol = self._solve_spiral(
-                f"nudge-{offset:g}m", ego, self._offset_line(road, offset), p.source_lookahead
-            )
+            line = self._offset_line(road, offset)
+            sol = self._solve_spiral(f"nudge-{offset:g}m", ego, line, p.source_lookahead)
             if sol is not None:
-                cands.append(
-                    self._follow(f"nudge-{offset:g}m", "nudge", ego, speed_rule("stop"), sol)
-                )
-        sol = self._solve_spiral("source", ego, src, p.source_lookahead)
+                plans.append((f"nudge-{offset:g}m", "nudge", sol, "stop"))
+        sol = self._solve_spiral("source", ego, road.source_line, p.source_lookahead)
         if sol is not None:
-            cands.append(self._follow("source", "source", ego, speed_rule("stop"), sol))
-        cands.append(self._constant("accelerate", "accelerate", ego, p.accel))
-        cands.append(self._constant("decelerate", "decelerate", ego, -p.decel))
-        return cands
+            plans.append(("source", "source", sol, "stop"))
+        plans.append(("accelerate", "accelerate", None, "accelerate"))
+        plans.append(("decelerate", "decelerate", None, "decelerate"))
+        controls, states = self._rollout(inp, [pl[2] for pl in plans], [pl[3] for pl in plans])
+        return [
+            Candidate(name, intention, controls[c], states[c])
+            for c, (name, intention, _, _) in enumerate(plans)
+        ]
+
+    def _rollout(self, inp: PlannerInput, spirals: list, rules: list[str]):
+        """Controls (C, N, 2) and states (C, N+1, 4) of all candidates at once.
+
+        A spiral candidate steers by the spiral's curvature at the arc length it has reached
+        (mid-step), then by the end curvature; a constant candidate keeps the wheel straight.
+        Speed rules: ``hold`` (a = 0), ``faster`` (towards v_ref), ``slower`` (-accel),
+        ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``.
+        """
+        p, veh, ego, src = self.params, self.vehicle, inp.ego, inp.road.source_line
+        n_c, n = len(spirals), p.steps
+        coef = np.zeros((n_c, 4))
+        sf = np.full(n_c, np.inf)
+        k_end = np.zeros(n_c)
+        straight = np.ones(n_c, dtype=bool)
+        for c, sol in enumerate(spirals):
+            if sol is not None:
+                coef[c] = sol.coefficients()
+                sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
+        rules_arr = np.array(rules)
+        s_stop = float(src.project(inp.road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
+        z = np.empty((n_c, n + 1, 4))
+        z[:, 0] = (ego.x, ego.y, ego.psi, ego.v)
+        u = np.empty((n_c, n, 2))
+        arc = np.zeros(n_c)
+        for k in range(n):
+            v = z[:, k, 3]
+            towards_ref = np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel)
+            room = s_stop - src.project(z[:, k, :2])[0]
+            v_cap = np.sqrt(2 * p.decel * np.maximum(room, 0.0))
+            stop = np.clip((np.minimum(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel)
+            a = np.select(
+                [rules_arr == "hold", rules_arr == "slower", rules_arr == "faster",
+                 rules_arr == "stop", rules_arr == "accelerate"],
+                [0.0, -np.minimum(p.accel, v / p.dt), towards_ref, stop, p.accel],
+                default=-p.decel,
+            )  # fmt: skip
+            a = np.clip(a, veh.a_min, veh.a_max)
+            v_next = np.maximum(v + a * p.dt, 0.0)
+            mid = arc + 0.25 * (v + v_next) * p.dt
+            poly = coef[:, 0] + mid * (coef[:, 1] + mid * (coef[:, 2] + mid * coef[:, 3]))
+            kappa = np.where(mid < sf, poly, k_end)
+            u[:, k, 0] = a
+            u[:, k, 1] = np.where(straight, 0.0, curvature_to_steer(kappa, veh))
+            z[:, k + 1] = bicycle_step(z[:, k], u[:, k], p.dt, veh)
+            arc += 0.5 * (v + v_next) * p.dt
+        return u, z
 
     def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
         """The source lane's centre line shifted ``offset`` towards the target lane (cached)."""
@@ -363,7 +365,8 @@ class NNMPCPlanner(Planner):
                 states[:, 0, :2], states[:, 0, 2], veh.length / 2, veh.width / 2,
                 agent_hist[:, :, -1], psi, hl, hw,
             )  # fmt: skip
-            allowed = np.minimum(0.0, g0 - safety_margin(phi0, eps_lng, eps_lat)) - SLACK_TOLERANCE
+            slack0 = g0 - safety_margin(phi0, eps_lng, eps_lat)
+            allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE
             g_now = g0 - SLACK_TOLERANCE
         cost = np.zeros(n_c)
         feasible = np.ones(n_c, dtype=bool)
@@ -431,8 +434,9 @@ class NNMPCPlanner(Planner):
             elif feasible[c] and not term_ok[c]:
                 reason[c] = "terminal"
         feasible &= bounds_ok & term_ok
-        feasible &= np.isfinite(cost)
-        return Evaluation(cost, feasible, reason, min_slack, first)
+        feasible &= np.isfinite(cost) & ~np.isnan(min_slack)
+        start = float(slack0.min()) if n_a else np.inf
+        return Evaluation(cost, feasible, reason, min_slack, first, start)
 
     # -- prediction error ---------------------------------------------------------------------
 
@@ -473,6 +477,9 @@ class NNMPCPlanner(Planner):
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params
         t0 = time.perf_counter()
+        bad = [a.agent_id for a in (inp.ego, *inp.agents) if not _finite(a)]
+        if bad:
+            return self._fallback(inp, {"fallback": f"non-finite estimate of {', '.join(bad)}"})
         self._update_errors(inp)
         agents = self._agents(inp)
         diag: dict[str, float | str] = {}
@@ -505,6 +512,7 @@ class NNMPCPlanner(Planner):
         chosen = cands[best]
         diag["chosen"] = chosen.name
         diag["min_slack_m"] = float(ev.min_slack[best])
+        diag["start_slack_m"] = ev.start_slack
         if agents:
             self._pending.append(
                 (
@@ -522,6 +530,8 @@ class NNMPCPlanner(Planner):
         u = np.tile([veh.a_min, 0.0], (p.steps, 1))
         z = np.empty((p.steps + 1, 4))
         z[0] = (inp.ego.x, inp.ego.y, inp.ego.psi, inp.ego.v)
+        if not np.isfinite(z[0]).all():  # no pose to brake from: stop where the last plan was
+            z[0] = np.nan_to_num(z[0], nan=0.0)
         for k in range(p.steps):
             z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
         self._u_prev = u[0].copy()

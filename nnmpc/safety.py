@@ -1,13 +1,22 @@
 """Safety measures of the NNMPC (paper §III-C and §III-D, SPEC §6.4-6.5).
 
 Three-circle distance.  A vehicle with centre c, heading psi, half length h and half width w is
-covered by three circles of radius w centred at c + q (h - w) (cos psi, sin psi), q in {-1, 0, 1}.
-Between the ego and vehicle i,
+modelled by three circles of radius w centred at c + q (h - w) (cos psi, sin psi), q in {-1, 0, 1}
+(the paper's Eq. 14).  Between the ego and vehicle i the paper's measure is
 
-    g_i = min_{p, q} |c_p - c_i,q| - (w + w_i),
+    g_circ = min_{p, q} |c_p - c_i,q| - (w + w_i),
 
-a lower bound of the distance between the two rectangles (each rectangle lies inside its
-circles), exact for aligned vehicles one behind the other (then g_i is the bumper gap).
+exact for aligned vehicles one behind the other (then it is the bumper gap).  The circles do not
+cover the rectangle's corners, though: a corner lies w (sqrt 2 - 1) (0.37 m for w = 0.9) outside
+them, so g_circ can exceed the true gap, for example for vehicles side by side and offset.  We use
+
+    g_i = max( g_circ - (w + w_i)(sqrt 2 - 1),  max_a gap_a ),
+
+both terms lower bounds of the rectangle distance: the first subtracts the corner deficit; the
+second is the largest separation of the rectangles' projections on the four edge normals a,
+gap_a = |a . (c_i - c)| - (h |a . t| + w |a . n|) - (h_i |a . t_i| + w_i |a . n_i|), exact for
+vehicles in line and for vehicles side by side.  So g_i never overestimates the gap, and it is
+the bumper gap for vehicles in line.
 
 Adaptive, direction-dependent margin.  With phi the direction from vehicle i's nearest circle to
 the ego's nearest circle, measured in vehicle i's frame, the constraint is
@@ -37,6 +46,8 @@ from __future__ import annotations
 
 import numpy as np
 
+CORNER_DEFICIT = np.sqrt(2.0) - 1.0  # a corner's distance outside the circles, per unit of w
+
 
 def circle_centres(xy: np.ndarray, psi: np.ndarray, half_length, half_width) -> np.ndarray:
     """Circle centres of vehicles: ``xy`` (..., 2), ``psi`` (...) -> (..., 3, 2)."""
@@ -60,17 +71,40 @@ def three_circle_distance(
     ``ego_xy`` (C, 2), ``ego_psi`` (C,); ``xy`` (C, A, 2), ``psi`` (C, A); ``hl``, ``hw`` (A,)
     half sizes of the vehicles -> (g (C, A) [m], phi (C, A) [rad]).
     """
-    ego_c = circle_centres(ego_xy, ego_psi, ego_hl, ego_hw)  # (C, 3, 2)
-    oth_c = circle_centres(xy, psi, np.broadcast_to(hl, psi.shape), np.broadcast_to(hw, psi.shape))
-    rel = ego_c[:, None, :, None, :] - oth_c[:, :, None, :, :]  # (C, A, 3 ego, 3 other, 2)
-    dist = np.linalg.norm(rel, axis=-1).reshape(*psi.shape, 9)
-    k = np.argmin(dist, axis=-1)
-    g = np.take_along_axis(dist, k[..., None], axis=-1)[..., 0] - (ego_hw + hw)
-    rel_min = np.take_along_axis(rel.reshape(*psi.shape, 9, 2), k[..., None, None], axis=-2)[
-        ..., 0, :
-    ]
-    phi = np.arctan2(rel_min[..., 1], rel_min[..., 0]) - psi
-    return g, phi
+    q = np.array([-1.0, 0.0, 1.0])
+    ce, se = np.cos(ego_psi)[:, None], np.sin(ego_psi)[:, None]  # (C, 1)
+    co, so = np.cos(psi), np.sin(psi)  # (C, A)
+    # Circle centres: ego (C, 3), others (C, A, 3), x and y apart (cheaper than stacking).
+    off_e = (ego_hl - ego_hw) * q
+    ex = ego_xy[:, 0:1] + off_e * ce
+    ey = ego_xy[:, 1:2] + off_e * se
+    off_o = (np.asarray(hl) - np.asarray(hw))[..., None] * q  # (A, 3) or (C, A, 3)
+    ox = xy[..., 0:1] + off_o * co[..., None]
+    oy = xy[..., 1:2] + off_o * so[..., None]
+    rx = ex[:, None, :, None] - ox[:, :, None, :]  # (C, A, 3 ego, 3 other)
+    ry = ey[:, None, :, None] - oy[:, :, None, :]
+    d2 = (rx * rx + ry * ry).reshape(*psi.shape, 9)
+    k = np.argmin(d2, axis=-1)[..., None]
+    g_circ = np.sqrt(np.take_along_axis(d2, k, axis=-1)[..., 0]) - (ego_hw + hw) * (
+        1 + CORNER_DEFICIT
+    )
+    rmx = np.take_along_axis(rx.reshape(*psi.shape, 9), k, axis=-1)[..., 0]
+    rmy = np.take_along_axis(ry.reshape(*psi.shape, 9), k, axis=-1)[..., 0]
+    phi = np.arctan2(rmy, rmx) - psi
+    # Projections on the four edge normals (separating axes): (t_e, n_e, t_o, n_o).
+    dx = xy[..., 0] - ego_xy[:, 0:1]
+    dy = xy[..., 1] - ego_xy[:, 1:2]
+    ce, se = np.broadcast_to(ce, psi.shape), np.broadcast_to(se, psi.shape)
+    cos_rel = np.abs(ce * co + se * so)  # |t_e . t_o| = |n_e . n_o|
+    sin_rel = np.abs(ce * so - se * co)  # |t_e . n_o| = |n_e . t_o|
+    gaps = (
+        np.abs(ce * dx + se * dy) - ego_hl - hl * cos_rel - hw * sin_rel,  # along t_e
+        np.abs(-se * dx + ce * dy) - ego_hw - hl * sin_rel - hw * cos_rel,  # along n_e
+        np.abs(co * dx + so * dy) - hl - ego_hl * cos_rel - ego_hw * sin_rel,  # along t_o
+        np.abs(-so * dx + co * dy) - hw - ego_hl * sin_rel - ego_hw * cos_rel,  # along n_o
+    )
+    gap_sat = np.maximum(np.maximum(gaps[0], gaps[1]), np.maximum(gaps[2], gaps[3]))
+    return np.maximum(g_circ, gap_sat), phi
 
 
 def safety_margin(phi: np.ndarray, eps_lng: float, eps_lat: float) -> np.ndarray:

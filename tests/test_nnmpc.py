@@ -1,0 +1,228 @@
+"""The NNMPC's parts without SUMO: spirals, safety geometry, terminal set, planner decisions."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nnmpc.geometry import Polyline, box_corners, boxes_overlap
+from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
+from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
+from nnmpc.safety import terminal_feasible, three_circle_distance
+from nnmpc.spiral import CasadiSpiralSolver, ScipySpiralSolver
+from nnmpc.tracking import TrackerParams
+from nnmpc.vehicle import BicycleParams
+
+K_MAX = 0.5
+GRID = [
+    np.array([length, lateral, heading])
+    for length in (8.0, 15.0, 25.0, 40.0)
+    for lateral in (0.0, 1.2, 2.4, 3.5)
+    for heading in (-0.3, 0.0, 0.3)
+]
+
+
+@pytest.fixture(scope="module")
+def solvers():
+    return CasadiSpiralSolver(K_MAX), ScipySpiralSolver(K_MAX)
+
+
+@pytest.mark.parametrize("end", GRID, ids=lambda e: f"L{e[0]:g}-y{e[1]:g}-h{e[2]:g}")
+def test_spiral_meets_end_conditions_bounds_and_the_reference_cost(solvers, end):
+    casadi, scipy = solvers
+    sol = casadi.solve(end)
+    assert sol.success, sol.status
+    pos_err, head_err = sol.end_error(end)  # against a fine integration, not Simpson's rule
+    assert pos_err < 0.05 and head_err < 0.01
+    assert abs(sol.p[1]) <= K_MAX + 1e-9 and abs(sol.p[2]) <= K_MAX + 1e-9
+    kappa = sol.sample(np.linspace(0.0, sol.sf, 400))[:, 3]
+    assert np.abs(kappa).max() <= K_MAX + 1e-6
+    ref = scipy.solve(end)
+    assert sol.cost <= ref.cost * 1.01 + 1e-9
+
+
+def test_spiral_gradient_matches_finite_differences(solvers):
+    casadi, _ = solvers
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        w = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(8, 30)])
+        end = np.array([rng.uniform(8, 30), rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)])
+        p0, p3 = rng.uniform(-0.05, 0.05, 2)
+        grad = casadi.gradient(w, p0, p3, end)
+        fd = np.zeros(3)
+        for k in range(3):
+            h = 1e-6 * max(1.0, abs(w[k]))
+            e = np.zeros(3)
+            e[k] = h
+            fd[k] = (
+                casadi.objective(w + e, p0, p3, end) - casadi.objective(w - e, p0, p3, end)
+            ) / (2 * h)
+        assert grad == pytest.approx(fd, rel=1e-4, abs=1e-3)
+
+
+def _rect_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Exact distance between two convex quadrilaterals (0 when they overlap)."""
+    if boxes_overlap(a, b[None])[0]:
+        return 0.0
+
+    def point_seg(p, s0, s1):
+        d = s1 - s0
+        t = np.clip(np.dot(p - s0, d) / np.dot(d, d), 0.0, 1.0)
+        return np.linalg.norm(p - (s0 + t * d))
+
+    return min(
+        min(point_seg(p, q[k], q[(k + 1) % 4]) for p in r for k in range(4))
+        for r, q in ((a, b), (b, a))
+    )
+
+
+pose = st.tuples(st.floats(-8, 8), st.floats(-8, 8), st.floats(-math.pi, math.pi))
+
+
+@settings(max_examples=300, deadline=None)
+@given(pose, pose)
+def test_three_circle_distance_is_a_lower_bound_of_the_rectangle_distance(a, b):
+    g, _ = three_circle_distance(
+        np.array([a[:2]]), np.array([a[2]]), 2.0, 0.9,
+        np.array([[b[:2]]]), np.array([[b[2]]]), np.array([2.0]), np.array([0.9]),
+    )  # fmt: skip
+    true = _rect_distance(box_corners(*a, 4.0, 1.8)[0], box_corners(*b, 4.0, 1.8)[0])
+    assert g[0, 0] <= true + 1e-9
+
+
+@pytest.mark.parametrize("gap", [0.5, 2.0, 7.75])
+def test_three_circle_distance_is_exact_for_vehicles_in_line(gap):
+    psi = 0.7
+    d = np.array([math.cos(psi), math.sin(psi)])
+    g, _ = three_circle_distance(
+        np.array([[1.0, 2.0]]), np.array([psi]), 2.0, 0.9,
+        np.array([[[1.0, 2.0] + (4.0 + gap) * d]]), np.array([[psi]]),
+        np.array([2.0]), np.array([0.9]),
+    )  # fmt: skip
+    assert g[0, 0] == pytest.approx(gap)
+
+
+@pytest.mark.parametrize("theta_deg", [0.0, 35.0, -120.0])
+def test_terminal_set_for_any_road_angle(theta_deg):
+    theta = math.radians(theta_deg)
+    t = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-math.sin(theta), math.cos(theta)])  # towards the target lane (left)
+    dead_end = np.array([10.0, -4.0])
+    setback, slope = 6.5, 0.5
+
+    def at(xi, eta):
+        return dead_end + xi * t + eta * n
+
+    pts = np.array([
+        at(-20, 0.0), at(-setback - 0.5, 0.0), at(-2, 2.5), at(5, 3.2),  # accepted
+        at(-setback + 0.5, 0.0), at(-2, 0.5), at(1, 1.0), at(-20, -9.0),  # past the line
+    ])  # fmt: skip
+    ok = terminal_feasible(pts, dead_end, theta, 1.0, slope, setback, eta_max=1.6)
+    assert ok.tolist() == [True] * 4 + [False] * 4
+    # Mirrored: the target lane to the right.
+    mirrored = dead_end + (pts - dead_end) @ np.outer(t, t) - (pts - dead_end) @ np.outer(n, n)
+    assert (
+        terminal_feasible(mirrored, dead_end, theta, -1.0, slope, setback, 1.6).tolist()
+        == ok.tolist()
+    )
+
+
+def _road(theta=0.0) -> RoadContext:
+    t = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    s = np.linspace(0, 300, 61)[:, None]
+    src = Polyline(s * t)
+    tgt = Polyline(s * t + 3.2 * n)
+    return RoadContext((src, tgt), 0, 1, 3.2, 180.0 * t, theta, 200.0 * t + 3.2 * n)
+
+
+def _agent(vid, x, y, v, psi=0.0, dt=0.05, n_hist=60) -> AgentEstimate:
+    k = np.arange(-n_hist + 1, 1)[:, None]
+    hist = np.array([x, y]) + k * dt * v * np.array([math.cos(psi), math.sin(psi)])
+    return AgentEstimate(vid, x, y, psi, v, 4.0, 1.8, hist)
+
+
+def _input(ego, agents, road=None, t=0.0):
+    return PlannerInput(t, ego, tuple(agents), road or _road(), 0.05)
+
+
+def test_free_target_lane_makes_the_planner_change_lanes():
+    planner = NNMPCPlanner()
+    out = planner.plan(_input(_agent("ego", 150.0, 0.0, 3.0), [_agent("broken", 182.0, 0.0, 0.0)]))
+    assert out.intention == "target"
+    assert out.waypoints[-1, 1] > 1.0  # moving towards the target lane (+y)
+
+
+def test_chosen_candidate_respects_the_safety_bound_it_was_checked_against():
+    rng = np.random.default_rng(3)
+    planner = NNMPCPlanner()
+    checked = 0
+    for trial in range(25):
+        agents = [_agent("broken", 182.0, 0.0, 0.0)]
+        x = 130.0 + rng.uniform(0, 8)
+        while x < 200:  # a target-lane platoon with random gaps and speeds
+            agents.append(_agent(f"v{len(agents)}", x, 3.2, rng.uniform(1.5, 4.0)))
+            x += 4.0 + rng.uniform(3.0, 12.0)
+        inp = _input(
+            _agent("ego", 150.0 + rng.uniform(-3, 3), rng.uniform(0, 0.8), 3.0), agents, t=trial
+        )
+        out = planner.plan(inp)
+        if out.diagnostics.get("chosen") == "brake":
+            continue
+        # Never inside a margin it started outside of; never deeper than it started.
+        start = out.diagnostics["start_slack_m"]
+        assert out.diagnostics["min_slack_m"] >= min(0.0, start) - 2e-3
+        checked += start >= 0
+    assert checked >= 10
+
+
+def test_all_candidates_blocked_gives_maximum_brake_and_zero_steering():
+    # Vehicles on every side, right at the ego: nothing may move.
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    agents = [
+        _agent("front", 154.3, 0.0, 0.0), _agent("left-front", 152.0, 2.0, 0.0),
+        _agent("left-rear", 147.0, 2.0, 6.0), _agent("broken", 182.0, 0.0, 0.0),
+    ]  # fmt: skip
+    out = NNMPCPlanner().plan(_input(ego, agents))
+    assert out.intention == "brake" and out.diagnostics["chosen"] == "brake"
+    assert np.all(out.controls[:, 0] == BicycleParams().a_min) and np.all(out.controls[:, 1] == 0)
+
+
+def test_non_finite_estimates_fall_back_to_the_safe_action():
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    bad = AgentEstimate("ghost", float("nan"), 3.2, 0.0, 3.0, 4.0, 1.8, np.full((60, 2), np.nan))
+    out = NNMPCPlanner().plan(_input(ego, [bad]))
+    assert np.all(np.isfinite(out.waypoints))
+    assert out.intention == "brake" and "fallback" in out.diagnostics
+
+
+def test_soft_collision_keeps_every_candidate_feasible():
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    agents = [_agent("front", 154.3, 0.0, 0.0), _agent("left", 152.0, 2.0, 0.0)]
+    out = NNMPCPlanner(NNMPCParams(soft_collision=True)).plan(_input(ego, agents))
+    assert out.intention != "brake" and "fallback" not in out.diagnostics
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"lambda_v": -1.0}, "lambda_v"),
+        ({"horizon": 2.5}, "horizon"),
+        ({"dt": 0.0}, "dt"),
+        ({"discount": 1.5}, "discount"),
+        ({"lane_change_speeds": ("warp",)}, "lane_change_speeds"),
+        ({"eps_lng": -0.1}, "eps_lng"),
+    ],
+)
+def test_invalid_planner_parameters_are_rejected(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        NNMPCParams(**kwargs)
+
+
+def test_invalid_vehicle_and_tracker_parameters_are_rejected():
+    with pytest.raises(ValueError, match="delta_max"):
+        NNMPCPlanner(vehicle=BicycleParams(delta_max=-0.1))
+    with pytest.raises(ValueError, match="lambda_psi"):
+        TrackerParams(lambda_psi=-1.0)
