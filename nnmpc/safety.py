@@ -103,7 +103,16 @@ def three_circle_distance(
         np.abs(co * dx + so * dy) - hl - ego_hl * cos_rel - ego_hw * sin_rel,  # along t_o
         np.abs(-so * dx + co * dy) - hw - ego_hl * sin_rel - ego_hw * cos_rel,  # along n_o
     )
-    gap_sat = np.maximum(np.maximum(gaps[0], gaps[1]), np.maximum(gaps[2], gaps[3]))
+    stacked = np.stack(gaps)
+    best = np.argmax(stacked, axis=0)
+    gap_sat = np.take_along_axis(stacked, best[None], axis=0)[0]
+    # Direction of the separation in vehicle i's frame: that of the separating axis when it
+    # gives the bound, else that of the nearest circles.
+    rel_psi = ego_psi[:, None] - psi
+    axis_phi = np.choose(
+        best, [rel_psi, rel_psi + np.pi / 2, np.zeros_like(psi), np.full_like(psi, np.pi / 2)]
+    )
+    phi = np.where(gap_sat >= g_circ, axis_phi, phi)
     return np.maximum(g_circ, gap_sat), phi
 
 
