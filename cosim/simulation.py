@@ -481,7 +481,7 @@ class Simulation:
             "heading_true": self.z_true[2], "speed_true": self.z_true[3],
             "lane_index": int(st.lane[i]),
             "yielding_drivers": len(self.coop.yielding()),
-            "plan_ms": self.planner.step_ms[-1] if self._replanned else np.nan,
+            "plan_ms": self.planner.last_step_ms if self._replanned else np.nan,
         }  # fmt: skip
         if self._replanned and self.plan_out is not None:
             for key, value in self.plan_out.diagnostics.items():

@@ -119,3 +119,8 @@ class Planner(ABC):
     def step_ms(self) -> list[float]:
         """Wall time [ms] of every planning call so far."""
         return list(self._step_ms)
+
+    @property
+    def last_step_ms(self) -> float:
+        """Wall time [ms] of the latest planning call (NaN before the first)."""
+        return self._step_ms[-1] if self._step_ms else float("nan")

@@ -179,6 +179,31 @@ def sf_bounds(end: np.ndarray) -> tuple[float, float]:
     return SF_RANGE[0] * chord, SF_RANGE[1] * chord
 
 
+def start_point(end, p0, p3, k_max, warm) -> tuple[np.ndarray, float, float]:
+    """(start (p1, p2, sf), sf lower bound, sf upper bound) shared by both solvers."""
+    lo, hi = sf_bounds(end)
+    x0 = initial_guess(end, p0, p3, k_max) if warm is None else np.asarray(warm, float).copy()
+    x0[2] = np.clip(x0[2], lo, hi)
+    return x0, lo, hi
+
+
+def quiet_sqp_options(max_iter: int, **extra) -> dict:
+    """CasADi ``sqpmethod`` options: qrqp, silent, failures reported as a status not raised."""
+    return {
+        "qpsol": "qrqp",
+        "print_header": False,
+        "print_iteration": False,
+        "print_time": False,
+        "print_status": False,
+        "error_on_fail": False,
+        "max_iter": max_iter,
+        "qpsol_options": {
+            "print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False,
+        },
+        **extra,
+    }  # fmt: skip
+
+
 class CasadiSpiralSolver:
     """The spiral NLP, built once; :meth:`solve` per call with parameters and a warm start."""
 
@@ -198,23 +223,7 @@ class CasadiSpiralSolver:
         g = ca.vertcat(*checks)
         self._objective = ca.Function("spiral_objective", [w, par], [f])
         self._gradient = ca.Function("spiral_gradient", [w, par], [ca.gradient(f, w)])
-        opts = {
-            "qpsol": "qrqp",
-            "print_header": False,
-            "print_iteration": False,
-            "print_time": False,
-            "print_status": False,
-            "error_on_fail": False,
-            "max_iter": 60,
-            "tol_du": 1e-7,
-            "tol_pr": 1e-7,
-            "qpsol_options": {
-                "print_iter": False,
-                "print_header": False,
-                "print_info": False,
-                "error_on_fail": False,
-            },
-        }
+        opts = quiet_sqp_options(60, tol_du=1e-7, tol_pr=1e-7)
         self._solver = ca.nlpsol("spiral", "sqpmethod", {"x": w, "p": par, "f": f, "g": g}, opts)
         self._lbg = np.full(N_CURV_CHECK, -k_max)
         self._ubg = np.full(N_CURV_CHECK, k_max)
@@ -231,13 +240,7 @@ class CasadiSpiralSolver:
     ) -> SpiralSolution:
         """Spiral from the origin (heading 0, curvature ``p0``) to ``end`` = (x_f, y_f, psi_f)."""
         end = np.asarray(end, dtype=float)
-        lo, hi = sf_bounds(end)
-        x0 = (
-            initial_guess(end, p0, p3, self.k_max)
-            if warm is None
-            else np.asarray(warm, float).copy()
-        )
-        x0[2] = np.clip(x0[2], lo, hi)
+        x0, lo, hi = start_point(end, p0, p3, self.k_max, warm)
         t0 = time.perf_counter()
         res = self._solver(
             x0=x0,
@@ -266,13 +269,7 @@ class ScipySpiralSolver:
         self, end: np.ndarray, p0: float = 0.0, p3: float = 0.0, warm: np.ndarray | None = None
     ) -> SpiralSolution:
         end = np.asarray(end, dtype=float)
-        lo, hi = sf_bounds(end)
-        x0 = (
-            initial_guess(end, p0, p3, self.k_max)
-            if warm is None
-            else np.asarray(warm, float).copy()
-        )
-        x0[2] = np.clip(x0[2], lo, hi)
+        x0, lo, hi = start_point(end, p0, p3, self.k_max, warm)
         t0 = time.perf_counter()
         res = minimize(
             objective_numpy,

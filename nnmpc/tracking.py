@@ -28,6 +28,7 @@ import numpy as np
 
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
+from nnmpc.spiral import quiet_sqp_options
 from nnmpc.vehicle import BicycleParams
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
@@ -83,21 +84,7 @@ class LateralMPC:
             + params.lambda_psi * (par[6] - psi) ** 2
             + params.lambda_rate * (delta - par[7]) ** 2
         )
-        opts = {
-            "qpsol": "qrqp",
-            "print_header": False,
-            "print_iteration": False,
-            "print_time": False,
-            "print_status": False,
-            "error_on_fail": False,
-            "max_iter": 30,
-            "qpsol_options": {
-                "print_iter": False,
-                "print_header": False,
-                "print_info": False,
-                "error_on_fail": False,
-            },
-        }
+        opts = quiet_sqp_options(30)
         # The steering bound as a constraint g = delta, not as bounds on x: CasADi 3.8's qrqp
         # corrupts the heap on a one-variable problem without constraints (seen here, and the
         # corruption then aborted libsumo).

@@ -41,7 +41,7 @@ def test_nnmpc_nudges_and_waits_in_dense_aggressive_traffic():
     assert sim.outcome == "success"
 
 
-NUDGE_SEED = 3
+NUDGE_SEED = 5  # a seed where the ego stands nudged for 7.8 s before it merges
 
 
 @pytest.mark.slow
