@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import enum
 import math
-import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -573,14 +572,3 @@ class Simulation:
         import pandas as pd
 
         return pd.DataFrame(self.ego_rows)
-
-
-def run_simulation(
-    config: RunConfig, planner: Planner, fcd_file: Path | None = None
-) -> tuple[Simulation, float]:
-    """Build, run and close a simulation; returns it (logs inside) and its wall time [s]."""
-    t0 = time.perf_counter()
-    sim = Simulation(config, planner, fcd_file=fcd_file)
-    with sim:
-        sim.run()
-    return sim, time.perf_counter() - t0

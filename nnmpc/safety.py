@@ -49,13 +49,6 @@ import numpy as np
 CORNER_DEFICIT = np.sqrt(2.0) - 1.0  # a corner's distance outside the circles, per unit of w
 
 
-def circle_centres(xy: np.ndarray, psi: np.ndarray, half_length, half_width) -> np.ndarray:
-    """Circle centres of vehicles: ``xy`` (..., 2), ``psi`` (...) -> (..., 3, 2)."""
-    off = (np.asarray(half_length) - np.asarray(half_width))[..., None] * np.array([-1.0, 0.0, 1.0])
-    direction = np.stack([np.cos(psi), np.sin(psi)], axis=-1)  # (..., 2)
-    return xy[..., None, :] + off[..., :, None] * direction[..., None, :]
-
-
 def three_circle_distance(
     ego_xy: np.ndarray,
     ego_psi: np.ndarray,
