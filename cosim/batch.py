@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,18 +50,12 @@ def run_one(spec: RunSpec) -> dict:
     from cosim.planners import make_planner
     from cosim.simulation import Simulation
 
-    t0 = time.perf_counter()
     row = {"scenario": spec.scenario, "planner": spec.planner, "seed": spec.seed}
     row["overrides"] = ";".join(spec.overrides)
     try:
         cfg = spec.config()
         sim = Simulation(cfg, make_planner(cfg))
-        try:
-            with sim:
-                sim.run()
-        except Exception as exc:
-            sim.outcome, sim.detail = "error", f"{type(exc).__name__}: {exc}"
-        summary = sim.summary(time.perf_counter() - t0)
+        summary = sim.summary(sim.run_captured())
     except Exception as exc:  # the spec itself is bad
         return {**row, "outcome": "error", "detail": f"{type(exc).__name__}: {exc}"}
     summary.pop("config", None)

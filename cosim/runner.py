@@ -12,7 +12,6 @@ import json
 import math
 import os
 import shutil
-import time
 from pathlib import Path
 
 import numpy as np
@@ -64,14 +63,7 @@ def run_to_dir(config: RunConfig, out: Path) -> dict:
     try:
         if config.sim.fcd_output:
             sim.fcd_file = tmp / "fcd.xml"
-        t0 = time.perf_counter()
-        try:
-            with sim:
-                sim.run()
-        except Exception as exc:  # the run ends in outcome "error"; the folder is still complete
-            sim.outcome, sim.detail = "error", f"{type(exc).__name__}: {exc}"
-        wall = time.perf_counter() - t0
-        summary = sim.summary(wall)
+        summary = sim.summary(sim.run_captured())  # a failed run still fills the folder
         traj = sim.trajectories()
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
         sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)

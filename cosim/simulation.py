@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import enum
 import math
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +36,7 @@ from cosim.cooperation import CooperationLayer
 from cosim.metrics import comfort_metrics, time_to_merge
 from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
 from cosim.traffic import RoadGeometry, TrafficState
-from nnmpc.geometry import Polyline, box_corners, boxes_overlap
+from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.tracking import WaypointTracker
 from nnmpc.vehicle import BicycleParams, bicycle_step, clip_input, steering_for_yaw_rate
@@ -353,9 +354,11 @@ class Simulation:
         if not self.planner.drives_ego:
             return
         x, y, psi, v = self.z_true
-        corners = box_corners(x, y, psi, self.vehicle.length, self.vehicle.width)[0]
-        _, d = self.road.frenet(corners)
-        if not (np.abs(d) <= self.road.lane_width / 2 + ROAD_EDGE_TOLERANCE).any(axis=1).all():
+        veh = self.vehicle
+        road = self.road
+        if not boxes_on_road(
+            road.lanes, road.lane_width, x, y, psi, veh.length, veh.width, ROAD_EDGE_TOLERANCE
+        )[0]:
             # Off the road: a crash into its edge.  (SUMO cannot hold a vehicle there either:
             # libsumo 1.28 aborts when a moved vehicle's front leaves the outer lane.)
             self._off_road = True
@@ -494,6 +497,19 @@ class Simulation:
         while self.outcome is None:
             self.tick()
         self._log_traffic(self.state)
+
+    def run_captured(self) -> float:
+        """Start, run and close; an exception ends the run in outcome ``error`` with its reason.
+
+        Returns the wall time [s].  The logs so far stay available for the outputs.
+        """
+        t0 = time.perf_counter()
+        try:
+            with self:
+                self.run()
+        except Exception as exc:
+            self.outcome, self.detail = "error", f"{type(exc).__name__}: {exc}"
+        return time.perf_counter() - t0
 
     def summary(self, wall_time_s: float) -> dict:
         """The run's ``summary.json`` content (INTERFACES.md)."""

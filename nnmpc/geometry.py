@@ -114,3 +114,15 @@ def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         proj_b.max(axis=2) < proj_a.min(axis=2)
     )
     return ~separated.any(axis=1)
+
+
+def boxes_on_road(lanes, lane_width: float, x, y, psi, length, width, margin: float) -> np.ndarray:
+    """Whether every corner of each box lies within ``lane_width / 2 + margin`` of some lane.
+
+    ``lanes``: centre lines (Polyline); box arguments scalar or (n,) -> (n,) bool.
+    """
+    corners = box_corners(x, y, psi, length, width).reshape(-1, 2)
+    inside = np.zeros(len(corners), dtype=bool)
+    for lane in lanes:
+        inside |= np.abs(lane.project(corners)[1]) <= lane_width / 2 + margin
+    return inside.reshape(-1, 4).all(axis=1)

@@ -36,7 +36,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from nnmpc.geometry import Polyline, box_corners, wrap_angle
+from nnmpc.geometry import Polyline, boxes_on_road, wrap_angle
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
@@ -399,7 +399,10 @@ class NNMPCPlanner(Planner):
                         reason[c] = f"collision:{agents[k].agent_id}@{step * p.dt:.1f}s"
                     feasible &= ~bad.any(axis=1)
             ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
-            on_road = self._on_road(z, road)
+            on_road = boxes_on_road(
+                road.lanes, road.lane_width, z[:, 0], z[:, 1], z[:, 2],
+                self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
+            )  # fmt: skip
             for c in np.flatnonzero(~on_road & feasible):
                 reason[c] = f"road-edge@{step * p.dt:.1f}s"
             feasible &= on_road
@@ -442,15 +445,6 @@ class NNMPCPlanner(Planner):
         feasible &= np.isfinite(cost) & ~np.isnan(min_slack)
         start = float(slack0.min()) if n_a else np.inf
         return Evaluation(cost, feasible, reason, min_slack, first, start)
-
-    def _on_road(self, z: np.ndarray, road: RoadContext) -> np.ndarray:
-        """Whether every corner of the ego at states ``z`` (C, 4) lies on some lane (C,)."""
-        veh = self.vehicle
-        corners = box_corners(z[:, 0], z[:, 1], z[:, 2], veh.length, veh.width).reshape(-1, 2)
-        inside = np.zeros(len(corners), dtype=bool)
-        for lane in road.lanes:
-            inside |= np.abs(lane.project(corners)[1]) <= road.lane_width / 2 + ROAD_EDGE_MARGIN
-        return inside.reshape(-1, 4).all(axis=1)
 
     # -- prediction error ---------------------------------------------------------------------
 
