@@ -1,17 +1,36 @@
-"""Batches of runs: scenarios x planners x seeds, each run in its own worker process.
+"""Monte Carlo batches: scenarios x planners x grid values x runs, resumable, fault isolated.
 
-libsumo runs one simulation per process, so every run gets a fresh process
-(``max_tasks_per_child=1``).  Rows (the run's spec and its ``summary.json`` fields, the nested
-configuration left out) are appended to ``results.parquet`` as runs finish, by rewriting the file
-atomically.  Run seeds are ``seed + k`` for the k-th run of every scenario and planner, so the
-same seeds meet every planner.
+A batch expands into :class:`RunSpec` s with deterministic seeds (``seed + k`` for the k-th run of
+every scenario, planner and grid point, so the same seeds meet every planner and every grid
+value).  Each spec runs in a worker process (:mod:`cosim.worker`) on one of two executors:
+
+- ``process``: ``workers`` local child processes;
+- ``dask``: the workers of a ``distributed`` cluster (``scheduler`` address), or of a local
+  cluster of ``workers`` processes it starts itself.  Each Dask task still runs its simulation in
+  a child process of the Dask worker, so a libsumo crash or a hung run never takes a Dask
+  worker down.
+
+Every finished run's row (its spec columns and its ``summary.json`` fields, the nested
+configuration left out) is added to ``results.parquet`` at once, by writing the whole table to a
+temporary file and renaming it over the old one, so a batch killed at any moment leaves a
+readable table.  Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
+resolved configuration), so rerunning a command runs only the specs without a row, and two specs
+that resolve to the same configuration (``sensors.localization_scale=1`` and the default, say)
+run once.  ``paths.parquet`` holds each run's ego path in the road frame (for the report).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
+import hashlib
+import itertools
+import json
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import queue
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,11 +38,25 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.config import RunConfig, apply_overrides
+from cosim.runner import check_out_dir
 from sumo_scenarios import get_scenario
+
+RESULTS = "results.parquet"
+PATHS = "paths.parquet"
+LOG = "batch.log"
+LOCK = ".batch.lock"
+EXECUTORS = ("process", "dask")
+DEFAULT_RUN_TIMEOUT = 600.0  # [s] wall clock per run; a normal run takes 2-20 s here
+
+
+class BatchLocked(RuntimeError):
+    """Another batch is writing into the same folder."""
 
 
 @dataclass(frozen=True)
 class RunSpec:
+    """One run: a preset, a planner, a scenario seed and ``--set`` assignments."""
+
     scenario: str
     planner: str
     seed: int
@@ -34,57 +67,278 @@ class RunSpec:
         cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, name=self.planner))
         return apply_overrides(cfg, list(self.overrides))
 
+    @property
+    def key(self) -> str:
+        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal."""
+        text = json.dumps(self.config().to_dict(), sort_keys=True, default=str)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:10]
+        return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
 
-def expand(scenarios, planners, runs: int, seed: int, overrides=()) -> list[RunSpec]:
-    """Every (scenario, planner, seed) with the same seeds for every planner."""
+    def columns(self) -> dict:
+        """The spec's columns in a result row: names, seed, the overrides and the noise scales.
+
+        Each ``--set`` / ``--grid`` key also gets a column of its own (``traffic.mean_gap``...),
+        so a report can group by it.
+        """
+        row = {
+            "run_key": self.key,
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "seed": self.seed,
+            "overrides": ";".join(self.overrides),
+        }
+        sensors = self.config().sensors
+        row["localization_scale"] = sensors.localization_scale
+        row["perception_scale"] = sensors.perception_scale
+        for item in self.overrides:
+            key, _, value = item.partition("=")
+            row[key.strip()] = value.strip()
+        return row
+
+
+def parse_grid(items: list[str]) -> list[tuple[str, list[str]]]:
+    """``["sensors.localization_scale=1,2,5"]`` -> ``[("sensors.localization_scale", [...])]``."""
+    grid = []
+    for item in items:
+        key, sep, values = item.partition("=")
+        vals = [v.strip() for v in values.split(",") if v.strip()]
+        if not sep or not key.strip() or not vals:
+            raise ValueError(f"--grid expects key=v1,v2,..., got {item!r}")
+        if key.strip() in [k for k, _ in grid]:
+            raise ValueError(f"--grid key {key.strip()!r} given twice")
+        grid.append((key.strip(), vals))
+    return grid
+
+
+def expand(
+    scenarios: list[str],
+    planners: list[str],
+    runs: int,
+    seed: int,
+    overrides: list[str] | tuple[str, ...] = (),
+    grid: list[tuple[str, list[str]]] = (),
+) -> list[RunSpec]:
+    """Every scenario x planner x grid point x run; run k has seed ``seed + k`` everywhere.
+
+    ``grid`` values multiply (two keys of three values each make nine points); a grid value
+    is applied after ``overrides``.
+    """
+    points = list(itertools.product(*[[f"{k}={v}" for v in vals] for k, vals in grid]))
     return [
-        RunSpec(sc, pl, seed + k, tuple(overrides))
+        RunSpec(sc, pl, seed + k, (*overrides, *point))
         for sc in scenarios
         for pl in planners
+        for point in points
         for k in range(runs)
     ]
 
 
-def run_one(spec: RunSpec) -> dict:
-    """Run ``spec`` in this (fresh) process and return its result row."""
+def _flat(summary: dict) -> dict:
+    summary = dict(summary)
+    summary.pop("config", None)
+    for key in ("collided_with", "collisions", "sumo_collisions"):
+        summary[key] = str(summary.get(key))
+    return summary
+
+
+def error_row(spec: RunSpec, reason: str) -> dict:
+    """The row of a run that produced no summary: outcome ``error`` and ``reason``."""
+    try:
+        cols = spec.columns()
+    except Exception:  # noqa: BLE001 - a spec that cannot even be resolved
+        cols = {"scenario": spec.scenario, "planner": spec.planner, "seed": spec.seed}
+        cols["run_key"] = f"{spec.scenario}/{spec.planner}/{spec.seed}/unresolved"
+    return {**cols, "outcome": "error", "detail": reason}
+
+
+def run_one(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
+    """Run ``spec`` in this process: its result row and the ego's road-frame path."""
     from cosim.planners import make_planner
     from cosim.simulation import Simulation
 
-    row = {"scenario": spec.scenario, "planner": spec.planner, "seed": spec.seed}
-    row["overrides"] = ";".join(spec.overrides)
     try:
         cfg = spec.config()
         sim = Simulation(cfg, make_planner(cfg))
         summary = sim.summary(sim.run_captured())
-    except Exception as exc:  # the spec itself is bad
-        return {**row, "outcome": "error", "detail": f"{type(exc).__name__}: {exc}"}
-    summary.pop("config", None)
-    for key in ("collided_with", "collisions", "sumo_collisions"):
-        summary[key] = str(summary.get(key))
-    return {**summary, **row}
+    except Exception as exc:  # the spec itself is bad, or SUMO refused the scenario
+        return error_row(spec, f"{type(exc).__name__}: {exc}"), None
+    return {**_flat(summary), **spec.columns()}, sim.ego_path()
 
 
-def run_batch(specs: list[RunSpec], out: Path, workers: int = 2) -> pd.DataFrame:
-    """Run every spec (``workers`` processes) and write ``out / results.parquet``."""
-    out = Path(out)
+class ResultStore:
+    """``results.parquet`` and ``paths.parquet`` of a batch folder, one row per ``run_key``."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        for tmp in out.glob(".*.tmp-*"):  # left by a batch killed while writing
+            tmp.unlink(missing_ok=True)
+        self.rows: dict[str, dict] = {}
+        self.paths: dict[str, pd.DataFrame] = {}
+        if (out / RESULTS).is_file():
+            old = read_results(out)
+            self.rows = {r["run_key"]: r for r in old.to_dict("records")}
+        if (out / PATHS).is_file():
+            old_paths = pd.read_parquet(out / PATHS)
+            self.paths = {k: g.drop(columns="run_key") for k, g in old_paths.groupby("run_key")}
+
+    def done(self, retry_errors: bool = False) -> set[str]:
+        return {k for k, r in self.rows.items() if not (retry_errors and r["outcome"] == "error")}
+
+    def add(self, row: dict, path: pd.DataFrame | None) -> None:
+        """Record one run; the path first, so that every row's path is already on disk."""
+        key = row["run_key"]
+        if path is not None and len(path):
+            self.paths[key] = path
+            frames = [p.assign(run_key=k) for k, p in self.paths.items()]
+            _write_atomic(pd.concat(frames, ignore_index=True), self.out / PATHS)
+        self.rows[key] = row
+        _write_atomic(pd.DataFrame(list(self.rows.values())), self.out / RESULTS)
+
+
+def _write_atomic(df: pd.DataFrame, path: Path) -> None:
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    df.to_parquet(tmp, index=False)
+    tmp.replace(path)
+
+
+def read_results(folder: Path) -> pd.DataFrame:
+    """``folder / results.parquet``, or ``ValueError`` naming what is wrong with it."""
+    path = Path(folder) / RESULTS
+    if not path.is_file():
+        raise ValueError(f"{str(path)!r} does not exist (run cosim batch --out {folder} first)")
+    try:
+        df = pd.read_parquet(path)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to fix
+        raise ValueError(f"{str(path)!r} is not a readable parquet file: {exc}") from None
+    missing = {"run_key", "scenario", "planner", "seed", "outcome"} - set(df.columns)
+    if missing:
+        raise ValueError(
+            f"{str(path)!r} is not a cosim batch table: no {', '.join(sorted(missing))}"
+        )
+    return df
+
+
+@contextlib.contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    with open(out / LOCK, "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise BatchLocked(f"another cosim batch is writing into {str(out)!r}") from None
+        yield
+
+
+def _process_results(
+    specs: list[RunSpec], workers: int, timeout: float, log: Path
+) -> Iterator[tuple[dict, pd.DataFrame | None]]:
+    from cosim.worker import WorkerSlot
+
+    slots = [WorkerSlot(log) for _ in range(workers)]
+    free: queue.SimpleQueue = queue.SimpleQueue()
+    for slot in slots:
+        free.put(slot)
+
+    def task(spec: RunSpec):
+        slot = free.get()
+        try:
+            return slot.run(spec, timeout)
+        finally:
+            free.put(slot)
+
+    pool = ThreadPoolExecutor(max_workers=workers)
+    futures = [pool.submit(task, s) for s in specs]
+    try:
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        for fut in futures:
+            fut.cancel()
+        for slot in slots:  # ends the runs still going; their threads then return
+            slot.close()
+        pool.shutdown(wait=True)
+        for slot in slots:  # a thread may have started a child after the first close
+            slot.close()
+
+
+def _dask_results(
+    specs: list[RunSpec], workers: int, timeout: float, scheduler: str | None
+) -> Iterator[tuple[dict, pd.DataFrame | None]]:
+    from distributed import Client, LocalCluster
+    from distributed import as_completed as dask_completed
+
+    from cosim.worker import run_in_local_slot
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+    else:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+    try:
+        futures = {
+            client.submit(run_in_local_slot, s, timeout, key=f"cosim-run-{s.key}", pure=False): s
+            for s in specs
+        }
+        for fut in dask_completed(futures):
+            try:
+                yield fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
+                yield error_row(futures[fut], f"dask: {type(exc).__name__}: {exc}"), None
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_batch(
+    specs: list[RunSpec],
+    out: Path,
+    workers: int = 2,
+    executor: str = "process",
+    scheduler: str | None = None,
+    run_timeout: float = DEFAULT_RUN_TIMEOUT,
+    retry_errors: bool = False,
+) -> pd.DataFrame:
+    """Run every spec without a row in ``out / results.parquet``; return the specs' rows.
+
+    Raises ``ValueError`` for a bad folder or executor, :class:`BatchLocked` if another batch
+    holds the folder.  ``retry_errors`` also reruns specs whose row is an ``error``.
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
+    out = check_out_dir(out, (RESULTS, LOCK))
     out.mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = []
-    path = out / "results.parquet"
-    with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
-        futures = [pool.submit(run_one, s) for s in specs]
-        bar = tqdm(as_completed(futures), total=len(futures), unit="run", dynamic_ncols=True)
-        for fut in bar:
-            rows.append(fut.result())
-            failed = sum(r["outcome"] == "error" for r in rows)
-            bar.set_postfix(done=len(rows), failed=failed, remaining=len(specs) - len(rows))
-            tmp = path.with_suffix(f".tmp-{os.getpid()}")
-            pd.DataFrame(rows).to_parquet(tmp, index=False)
-            tmp.replace(path)
-    return pd.DataFrame(rows)
+    keys = {}
+    for spec in specs:  # several specs may resolve to one configuration: run it once
+        keys.setdefault(spec.key, spec)
+    with _locked(out):
+        store = ResultStore(out)
+        done = store.done(retry_errors)
+        todo = [s for k, s in keys.items() if k not in done]
+        if len(todo) < len(keys):
+            print(f"resuming: {len(keys) - len(todo)} of {len(keys)} runs already in {out}")
+        if executor == "process":
+            results = _process_results(todo, workers, run_timeout, out / LOG)
+        else:
+            results = _dask_results(todo, workers, run_timeout, scheduler)
+        failed = 0
+        bar = tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo)
+        try:
+            for row, path in results:
+                store.add(row, path)
+                failed += row["outcome"] == "error"
+                bar.update(1)
+                bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
+        finally:
+            bar.close()
+            results.close()
+        return pd.DataFrame([store.rows[k] for k in keys])
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
-    """Per planner and scenario: runs, success / collision / timeout / error %, mean time."""
+    """Per planner and scenario: runs, success / collision / timeout / error %, mean times."""
     g = df.groupby(["planner", "scenario"], sort=False)
     table = pd.DataFrame(
         {
@@ -93,8 +347,8 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
             "collision_%": g["outcome"].apply(lambda s: 100 * (s == "collision").mean()),
             "timeout_%": g["outcome"].apply(lambda s: 100 * (s == "timeout").mean()),
             "error_%": g["outcome"].apply(lambda s: 100 * (s == "error").mean()),
-            "time_s": g["completion_time_s"].mean(),
-            "merge_s": g["time_to_merge_s"].mean(),
+            "time_s": g["completion_time_s"].mean() if "completion_time_s" in df else None,
+            "merge_s": g["time_to_merge_s"].mean() if "time_to_merge_s" in df else None,
         }
     )
     return table.round(2)

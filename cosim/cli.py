@@ -51,14 +51,33 @@ def _build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="print only the output folder")
 
-    batch = sub.add_parser("batch", help="run scenarios x planners x seeds on worker processes")
+    batch = sub.add_parser(
+        "batch", help="run scenarios x planners x grid x seeds on worker processes (resumable)"
+    )
     batch.add_argument("--scenarios", required=True, help="comma-separated presets")
-    batch.add_argument("--planners", required=True, help="comma-separated planners")
-    batch.add_argument("--runs", type=int, default=20, help="seeds per scenario and planner")
+    batch.add_argument(
+        "--planners", required=True, help="comma-separated planners (or module:factory)"
+    )
+    batch.add_argument(
+        "--runs", type=int, default=20, help="seeds per scenario, planner, grid point"
+    )
     batch.add_argument("--seed", type=int, default=0, help="first seed")
-    batch.add_argument("--workers", type=int, default=2)
-    batch.add_argument("--out", type=Path, required=True)
+    batch.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    batch.add_argument("--executor", default="process", help="process (default) or dask")
+    batch.add_argument("--scheduler", help="with --executor dask: tcp://host:port (default: a "
+                       "local cluster of --workers processes)")  # fmt: skip
+    batch.add_argument("--run-timeout", type=float, default=None, metavar="SECONDS",
+                       help="wall-clock limit per run (default 600 s), else an error")  # fmt: skip
+    batch.add_argument("--retry-errors", action="store_true", help="rerun runs that ended in error")
+    batch.add_argument("--out", type=Path, required=True, help="batch folder (resumed if present)")
     batch.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    batch.add_argument(
+        "--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+        help="vary a configuration field; several --grid multiply",
+    )  # fmt: skip
+
+    report = sub.add_parser("report", help="Table I / Table III and figures of a batch folder")
+    report.add_argument("folder", type=Path, help="a cosim batch --out folder")
 
     bench = sub.add_parser("bench", help="planner latency, spiral solvers, real-time factor")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
@@ -139,25 +158,68 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from cosim.batch import expand, run_batch, summarize
-    from cosim.planners import PLANNERS
+    from cosim.batch import (
+        DEFAULT_RUN_TIMEOUT,
+        EXECUTORS,
+        BatchLocked,
+        expand,
+        parse_grid,
+        run_batch,
+        summarize,
+    )
+    from cosim.planners import planner_factory
 
     scenarios = [x for x in args.scenarios.split(",") if x]
     planners = [x for x in args.planners.split(",") if x]
+    if not scenarios or not planners:
+        raise UserError("--scenarios and --planners need at least one name each")
     for name in scenarios:
         if name not in scenario_names():
             raise UserError(f"unknown scenario {name!r}; choose from {', '.join(scenario_names())}")
     for name in planners:
-        if name not in PLANNERS:
-            raise UserError(f"unknown planner {name!r}; choose from {', '.join(PLANNERS)}")
-    if args.runs < 1 or args.workers < 1 or not 0 <= args.seed < 2**31 - args.runs:
-        raise UserError(f"--runs, --workers must be >= 1 and --seed in range, got "
-                        f"{args.runs}, {args.workers}, {args.seed}")  # fmt: skip
-    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides)
-    specs[0].config()  # a bad --set fails here, before any run
-    df = run_batch(specs, args.out, args.workers)
+        try:
+            planner_factory(name)
+        except KeyError as exc:
+            raise UserError(exc.args[0]) from None
+    if args.runs < 1:
+        raise UserError(f"--runs must be >= 1, got {args.runs}")
+    if args.workers < 1:
+        raise UserError(f"--workers must be >= 1, got {args.workers}")
+    if not 0 <= args.seed < 2**31 - args.runs:
+        raise UserError(f"--seed must be in [0, 2^31 - runs), got {args.seed}")
+    if args.executor not in EXECUTORS:
+        raise UserError(f"unknown executor {args.executor!r}; choose from {', '.join(EXECUTORS)}")
+    if args.scheduler and args.executor != "dask":
+        raise UserError("--scheduler needs --executor dask")
+    timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
+    if not timeout > 0:
+        raise UserError(f"--run-timeout must be > 0 s, got {args.run_timeout}")
+    grid = parse_grid(args.grid)
+    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid)
+    points = len(specs) // (len(scenarios) * len(planners) * args.runs)
+    for spec in specs[: points * args.runs : args.runs]:  # every grid point of a bad --set / --grid
+        spec.config()
+    try:
+        df = run_batch(
+            specs, args.out, args.workers, args.executor, args.scheduler, timeout,
+            args.retry_errors,
+        )  # fmt: skip
+    except BatchLocked as exc:
+        raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"interrupted; rerun the same command to resume from {args.out}", file=sys.stderr)
+        return 130
     print(summarize(df).to_string())
-    print(f"results: {args.out / 'results.parquet'}")
+    print(f"results: {args.out / 'results.parquet'} (cosim report {args.out} for the tables)")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from cosim.report import write_report
+
+    path = write_report(args.folder)
+    print(path.read_text().split("\n## Table III")[0].split("![success]")[0].rstrip())
+    print(f"\nreport: {path}")
     return 0
 
 
@@ -207,6 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {
         "run": _cmd_run,
         "batch": _cmd_batch,
+        "report": _cmd_report,
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
     }

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from collections.abc import Callable
 
 import numpy as np
@@ -73,9 +74,27 @@ PLANNERS: dict[str, Callable[[RunConfig], Planner]] = {
 }
 
 
+def planner_factory(name: str) -> Callable[[RunConfig], Planner]:
+    """The factory of planner ``name``: a registered name, or ``module:attribute`` naming a
+    callable ``RunConfig -> Planner`` of your own (importable where the runs happen).
+
+    Unknown names raise ``KeyError`` listing the known ones.
+    """
+    if name in PLANNERS:
+        return PLANNERS[name]
+    module, sep, attr = name.partition(":")
+    if sep and module and attr:
+        try:
+            factory = getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise KeyError(f"cannot load planner {name!r}: {exc}") from None
+        if callable(factory):
+            return factory
+    raise KeyError(
+        f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)} or give module:factory"
+    )
+
+
 def make_planner(config: RunConfig) -> Planner:
-    """The planner ``config.planner.name``; unknown names raise ``KeyError`` listing the known."""
-    name = config.planner.name
-    if name not in PLANNERS:
-        raise KeyError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
-    return PLANNERS[name](config)
+    """The planner ``config.planner.name`` (see :func:`planner_factory`)."""
+    return planner_factory(config.planner.name)(config)

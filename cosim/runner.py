@@ -35,12 +35,13 @@ def prepare(config: RunConfig) -> Simulation:
     return Simulation(config, planner, files=files)
 
 
-def check_out_dir(out: Path, marker: str = "summary.json") -> Path:
+def check_out_dir(out: Path, marker: str | tuple[str, ...] = "summary.json") -> Path:
     """``out`` resolved, or ``ValueError`` if writing there could destroy something else.
 
-    An existing folder is replaced only when it is empty or holds a previous output (a
-    ``marker`` file), and never when it is the working folder or one of its parents.
+    An existing folder is replaced only when it is empty or holds a previous output (one of the
+    ``marker`` files), and never when it is the working folder or one of its parents.
     """
+    markers = (marker,) if isinstance(marker, str) else marker
     out = Path(out).resolve()
     cwd = Path.cwd().resolve()
     if out == cwd or out in cwd.parents:
@@ -48,8 +49,8 @@ def check_out_dir(out: Path, marker: str = "summary.json") -> Path:
     if out.exists():
         if not out.is_dir():
             raise ValueError(f"--out {str(out)!r} exists and is not a folder")
-        if any(out.iterdir()) and not (out / marker).is_file():
-            raise ValueError(f"--out {str(out)!r} exists and holds no previous {marker}")
+        if any(out.iterdir()) and not any((out / m).is_file() for m in markers):
+            raise ValueError(f"--out {str(out)!r} exists and holds no previous {markers[0]}")
     return out
 
 

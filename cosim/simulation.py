@@ -588,3 +588,24 @@ class Simulation:
         import pandas as pd
 
         return pd.DataFrame(self.ego_rows)
+
+    def ego_path(self, every_s: float = 0.5):
+        """The ego's true path in the road frame, one row per ``every_s`` [s] (pandas).
+
+        Columns ``t`` [s]; ``s`` [m] along the source lane, 0 at the dead end (negative before
+        it); ``d`` [m] the lateral offset from the source lane's centre, positive towards the
+        target lane.  Comparable across seeds and road shapes (the report's sample paths).
+        """
+        import pandas as pd
+
+        if not self.ego_rows or not hasattr(self, "context"):
+            return pd.DataFrame({"t": [], "s": [], "d": []})
+        t = np.array([r["t"] for r in self.ego_rows])
+        keep = np.r_[True, np.diff(np.floor((t - t[0]) / every_s + 1e-9)) > 0]
+        keep[-1] = True
+        xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
+        src = self.context.lanes[self.source]
+        s, d = src.project(xy)
+        s_dead = src.project(self.context.dead_end[None])[0][0]
+        side = np.sign(src.project(self.context.goal[None])[1][0]) or 1.0
+        return pd.DataFrame({"t": t[keep], "s": s - s_dead, "d": side * d})

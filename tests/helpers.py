@@ -83,3 +83,35 @@ def encounter_outcome(sim, follower: str, seconds: float) -> tuple[bool, float]:
         passed |= st.s[k, tgt] - st.length[k] / 2 > st.s[e, tgt] + st.length[e] / 2
         v_min = min(v_min, float(st.v[k]))
     return passed, v_min
+
+
+class _FailingPlanner(Planner):
+    """Keeps the lane at 3 m/s, then fails ``after`` seconds into the run: ``mode`` ``raise``
+    raises, ``crash`` kills its own process with SIGSEGV (as a crash inside libsumo would)."""
+
+    name = "failing"
+
+    def __init__(self, mode: str, after: float = 0.5) -> None:
+        super().__init__()
+        self.inner = OffsetPlanner(0.0, 3.0)
+        self.mode, self.after = mode, after
+
+    def _plan(self, inp: PlannerInput) -> PlannerOutput:
+        if inp.t >= self.after:
+            if self.mode == "crash":
+                import os
+                import signal
+
+                os.kill(os.getpid(), signal.SIGSEGV)
+            raise RuntimeError("injected planner failure")
+        return self.inner._plan(inp)
+
+
+def raising_planner(config: RunConfig) -> Planner:
+    """``cosim batch --planners tests.helpers:raising_planner``: raises 0.5 s into the run."""
+    return _FailingPlanner("raise")
+
+
+def crashing_planner(config: RunConfig) -> Planner:
+    """``cosim batch --planners tests.helpers:crashing_planner``: its process dies 0.5 s in."""
+    return _FailingPlanner("crash")

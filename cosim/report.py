@@ -1,0 +1,389 @@
+"""``cosim report DIR``: the paper's Table I and Table III from a batch folder, with figures.
+
+Reads ``results.parquet`` (and ``paths.parquet`` for sample paths) and writes ``report.md``,
+``success.png``, ``time.png`` and ``paths.png`` into the same folder.  The markdown tables are
+padded so that they read in a terminal as well as on a repository page.
+
+Statistics, per group of runs (planner x scenario x every parameter the batch varied):
+
+- success / collision / timeout / error %: share of runs; success with its 95 % Wilson interval
+  ``(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, z = 1.96;
+- completion and merge time [s]: mean over the successful runs, +- 1.96 s / sqrt(n) (normal
+  approximation of the 95 % interval of the mean);
+- comfort columns: the mean over runs of each run's value (normalised commands, SPEC §10).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from cosim.batch import PATHS, read_results  # noqa: E402
+from cosim.plot import OUTCOME_COLOURS  # noqa: E402
+
+Z95 = 1.959964
+PAPER_PLANNERS = {"nnmpc": "Ours", "game-tree": "Game tree", "probabilistic": "Probabilistic"}
+COMFORT = {  # our column -> the paper's heading (its "angular" columns are the steering's)
+    "brake_avg": "Brake avg",
+    "throttle_avg": "Thr. avg",
+    "accel_max": "Acc. max",
+    "brake_jerk_avg": "Brake jerk avg",
+    "throttle_jerk_avg": "Thr. jerk avg",
+    "steer_rate_avg": "Steer rate avg",
+    "steer_rate_max": "Steer rate max",
+    "steer_jerk_avg": "Steer jerk avg",
+    "steer_jerk_max": "Steer jerk max",
+}
+# The paper's Table I (CARLA): runs, time [s], success / collision / timeout %, then COMFORT.
+# fmt: off
+PAPER_TABLE_I: dict[tuple[str, str], tuple[float, ...]] = {
+    ("nnmpc", "coop-sparse"):
+        (100, 42.29, 100, 0, 0, -0.215, 0.175, 0.675, -0.175, 0.18, 0.41, 2.61, 0.375, 3.845),
+    ("nnmpc", "coop-dense"):
+        (100, 40.875, 100, 0, 0, -0.205, 0.195, 0.825, -0.185, 0.17, 0.385, 2.46, 0.355, 3.345),
+    ("nnmpc", "agg-sparse"):
+        (100, 41.065, 100, 0, 0, -0.18, 0.175, 0.765, -0.165, 0.15, 0.41, 2.705, 0.37, 3.145),
+    ("nnmpc", "agg-dense"):
+        (100, 40.01, 100, 0, 0, -0.2, 0.17, 0.73, -0.17, 0.17, 0.46, 2.845, 0.43, 4.28),
+    ("game-tree", "coop-sparse"):
+        (50, 57.88, 100, 0, 0, -0.1, 0.11, 0.58, -0.09, 0.08, 0.52, 4.31, 0.42, 5.42),
+    ("game-tree", "coop-dense"):
+        (50, 51.44, 96, 4, 0, -0.11, 0.08, 0.53, -0.06, 0.08, 0.53, 3.92, 0.42, 5.75),
+    ("game-tree", "agg-sparse"):
+        (50, 48.87, 96, 4, 0, -0.13, 0.12, 0.6, -0.1, 0.09, 0.57, 4.32, 0.46, 5.46),
+    ("game-tree", "agg-dense"):
+        (50, 51.58, 98, 2, 0, -0.14, 0.07, 0.53, -0.06, 0.08, 0.51, 3.98, 0.4, 5.68),
+    ("probabilistic", "coop-sparse"):
+        (50, 42.34, 100, 0, 0, -0.18, 0.19, 0.81, -0.18, 0.16, 0.73, 4.18, 0.61, 4.27),
+    ("probabilistic", "coop-dense"):
+        (50, 46.16, 100, 0, 0, -0.18, 0.18, 0.79, -0.18, 0.15, 0.62, 3.66, 0.5, 4.02),
+    ("probabilistic", "agg-sparse"):
+        (50, 41.21, 96, 4, 0, -0.18, 0.2, 0.91, -0.18, 0.16, 0.86, 4.65, 0.74, 5.44),
+    ("probabilistic", "agg-dense"):
+        (50, 45.21, 98, 0, 2, -0.17, 0.18, 0.83, -0.18, 0.15, 0.62, 3.61, 0.62, 5.07),
+}
+# fmt: on
+# The paper's Table III: NNMPC success % in agg-dense per noise scale.
+PAPER_TABLE_III = {
+    "localization_scale": {1.0: 95, 2.0: 85, 5.0: 60},
+    "perception_scale": {1.0: 100, 2.0: 95, 5.0: 95},
+}
+NOISE = {"localization_scale": "localisation", "perception_scale": "perception"}
+
+
+def wilson(k: int, n: int) -> tuple[float, float]:
+    """95 % Wilson interval [%] of a proportion of ``k`` successes in ``n`` runs."""
+    if n == 0:
+        return math.nan, math.nan
+    p = k / n
+    denom = 1 + Z95**2 / n
+    centre = (p + Z95**2 / (2 * n)) / denom
+    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / denom
+    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
+
+
+def mean_ci(x: pd.Series) -> tuple[float, float]:
+    """Mean and 95 % half-width of the non-missing values of ``x``."""
+    x = pd.to_numeric(x, errors="coerce").dropna()
+    if len(x) == 0:
+        return math.nan, math.nan
+    half = Z95 * x.std(ddof=1) / math.sqrt(len(x)) if len(x) > 1 else math.nan
+    return float(x.mean()), float(half)
+
+
+def varied_columns(df: pd.DataFrame) -> list[str]:
+    """Parameters that take more than one value in ``df``: the noise scales and ``--set`` keys."""
+    cols = [c for c in ("localization_scale", "perception_scale") if c in df]
+    noise = {f"sensors.{c}" for c in cols}  # already there as the resolved scales
+    cols += [c for c in df.columns if "." in c and c not in noise]
+    return [c for c in cols if df[c].astype(str).nunique() > 1]
+
+
+def table_one(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per planner x scenario x varied parameter values (the paper's Table I layout)."""
+    keys = ["planner", "scenario", *varied_columns(df)]
+    rows = []
+    for values, g in df.groupby(keys, sort=False, dropna=False):
+        out = dict(zip(keys, values if isinstance(values, tuple) else (values,), strict=True))
+        n = len(g)
+        ok = g["outcome"] == "success"
+        out["runs"] = n
+        succ = g[ok]
+        out["time"], out["time_ci"] = mean_ci(succ.get("completion_time_s", pd.Series()))
+        out["merge"], out["merge_ci"] = mean_ci(succ.get("time_to_merge_s", pd.Series()))
+        for outcome in ("success", "collision", "timeout", "error"):
+            out[outcome] = 100.0 * (g["outcome"] == outcome).mean()
+        out["success_lo"], out["success_hi"] = wilson(int(ok.sum()), n)
+        for col in COMFORT:
+            out[col] = mean_ci(g[col])[0] if col in g else math.nan
+        rows.append(out)
+    return pd.DataFrame(rows)
+
+
+def _fmt(x, digits: int = 1) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.{digits}f}"
+    return str(x)
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    """A GitHub table padded to equal column widths (readable as plain text too)."""
+    widths = [max([len(h), *(len(r[i]) for r in rows)]) for i, h in enumerate(header)]
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
+
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(header), sep, *(line(r) for r in rows)])
+
+
+def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str]:
+    """Table I as two markdown tables: outcomes and times, then the comfort columns."""
+    head = ["Planner", "Scenario", *extra]
+    outcomes = [*head, "Runs", "Time [s]", "Paper time", "Merge [s]", "Succ. %",
+                "Succ. 95 % CI", "Paper succ.", "Coll. %", "Timeout %", "Error %"]  # fmt: skip
+    comfort = [*head, *COMFORT.values()]
+    rows, comfort_rows = [], []
+    for r in t1.to_dict("records"):
+        paper = PAPER_TABLE_I.get((r["planner"], r["scenario"]))
+        key = [r["planner"], r["scenario"], *(_fmt(r[c], 3) for c in extra)]
+        rows.append(
+            [*key, str(r["runs"]),
+             f"{_fmt(r['time'])} ± {_fmt(r['time_ci'])}", _fmt(paper[1] if paper else None),
+             f"{_fmt(r['merge'])} ± {_fmt(r['merge_ci'])}", _fmt(r["success"], 0),
+             f"{_fmt(r['success_lo'], 0)}-{_fmt(r['success_hi'], 0)}",
+             _fmt(float(paper[2]) if paper else None, 0), _fmt(r["collision"], 0),
+             _fmt(r["timeout"], 0), _fmt(r["error"], 0)]
+        )  # fmt: skip
+        comfort_rows.append([*key, *(_fmt(r[c], 3) for c in COMFORT)])
+    return markdown_table(outcomes, rows), markdown_table(comfort, comfort_rows)
+
+
+def _paper_table_md() -> str:
+    header = ["Planner", "Scenario", "Runs", "Time [s]", "Succ. %", "Coll. %", "Timeout %",
+              *COMFORT.values()]  # fmt: skip
+    rows = [
+        [PAPER_PLANNERS[p], s, *(_fmt(float(v), 3 if i >= 5 else (2 if i == 1 else 0))
+                                  for i, v in enumerate(vals))]
+        for (p, s), vals in PAPER_TABLE_I.items()
+    ]  # fmt: skip
+    return markdown_table(header, rows)
+
+
+def table_three(df: pd.DataFrame) -> pd.DataFrame | None:
+    """Success % per noise kind and scale, the other scale at 1 (the paper's Table III layout).
+
+    None when neither noise scale varies.  Columns: planner, scenario, noise, scale, runs,
+    success, success_lo, success_hi, paper.
+    """
+    kinds = [k for k in NOISE if k in df and df[k].nunique() > 1]
+    if not kinds:
+        return None
+    rows = []
+    for (planner, scenario), g in df.groupby(["planner", "scenario"], sort=False):
+        for kind in NOISE:
+            other = next(k for k in NOISE if k != kind)
+            sel = g[np.isclose(g[other].astype(float), 1.0)]
+            for scale, h in sel.groupby(sel[kind].astype(float)):
+                k = int((h["outcome"] == "success").sum())
+                lo, hi = wilson(k, len(h))
+                paper = (
+                    PAPER_TABLE_III[kind].get(scale)
+                    if (planner, scenario) == ("nnmpc", "agg-dense")
+                    else None
+                )
+                rows.append(
+                    {"planner": planner, "scenario": scenario, "noise": NOISE[kind],
+                     "scale": scale, "runs": len(h), "success": 100.0 * k / len(h),
+                     "success_lo": lo, "success_hi": hi, "paper": paper}
+                )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _table_three_md(t3: pd.DataFrame) -> str:
+    blocks = []
+    for (planner, scenario), g in t3.groupby(["planner", "scenario"], sort=False):
+        scales = sorted(g["scale"].unique())
+        header = ["Noise scale"]
+        for kind in NOISE.values():
+            header += [f"W/ {kind} noise: succ. % (runs)", "95 % CI", "paper"]
+        rows = []
+        for scale in scales:
+            row = [f"{scale:g}x"]
+            for kind in NOISE.values():
+                hit = g[(g["noise"] == kind) & (g["scale"] == scale)]
+                if len(hit):
+                    h = hit.iloc[0]
+                    ci = f"{h['success_lo']:.0f}-{h['success_hi']:.0f}"
+                    row += [f"{h['success']:.0f} ({h['runs']})", ci, _fmt(h["paper"], 0)]
+                else:
+                    row += ["-", "-", "-"]
+            rows.append(row)
+        blocks.append(f"**{planner} / {scenario}**\n\n" + markdown_table(header, rows))
+    return "\n\n".join(blocks)
+
+
+def _label(r: dict, extra: list[str]) -> str:
+    return r["planner"] + "".join(f" {c.split('.')[-1]}={_fmt(r[c], 3)}" for c in extra)
+
+
+def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> None:
+    """Grouped bars per scenario: success % (Wilson CI) or mean completion time (+- CI)."""
+    scenarios = list(dict.fromkeys(t1["scenario"]))
+    labels = list(dict.fromkeys(_label(r, extra) for r in t1.to_dict("records")))
+    width = 0.8 / max(1, len(labels))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(scenarios) + 0.3 * len(labels)), 3.6))
+    for j, label in enumerate(labels):
+        xs, ys, errs, refs = [], [], [[], []], []
+        for i, sc in enumerate(scenarios):
+            hit = [
+                r
+                for r in t1.to_dict("records")
+                if r["scenario"] == sc and _label(r, extra) == label
+            ]  # noqa: E501
+            if not hit:
+                continue
+            r = hit[0]
+            xs.append(i - 0.4 + width * (j + 0.5))
+            paper = PAPER_TABLE_I.get((r["planner"], sc))
+            if kind == "success":
+                ys.append(r["success"])
+                errs[0].append(r["success"] - r["success_lo"])
+                errs[1].append(r["success_hi"] - r["success"])
+                refs.append(paper[2] if paper else np.nan)
+            else:
+                ys.append(r["time"])
+                ci = 0.0 if not math.isfinite(r["time_ci"]) else r["time_ci"]
+                errs[0].append(ci)
+                errs[1].append(ci)
+                refs.append(paper[1] if paper else np.nan)
+        ax.bar(xs, ys, width, yerr=errs, capsize=3, label=label)
+        ax.plot(xs, refs, "D", color="crimson", ms=5, ls="none")
+    ax.plot([], [], "D", color="crimson", ms=5, ls="none", label="paper (CARLA)")
+    ax.set_xticks(range(len(scenarios)), scenarios)
+    if kind == "success":
+        ax.set_ylabel("success [%] (95 % CI)")
+        ax.set_ylim(0, 105)
+    else:
+        ax.set_ylabel("completion time [s] (95 % CI)")
+    ax.legend(fontsize=7, ncol=2, loc="lower right" if kind == "success" else "upper right")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: int = 3) -> None:
+    """Sample ego paths (road frame) of the first ``per_cell`` seeds per planner and scenario."""
+    planners = list(dict.fromkeys(df["planner"]))
+    scenarios = list(dict.fromkeys(df["scenario"]))
+    fig, axes = plt.subplots(
+        len(planners), len(scenarios), figsize=(3.2 * len(scenarios), 2.2 * len(planners)),
+        squeeze=False, sharex=True, sharey=True,
+    )  # fmt: skip
+    by_key = dict(tuple(paths.groupby("run_key"))) if len(paths) else {}
+    for i, pl in enumerate(planners):
+        for j, sc in enumerate(scenarios):
+            ax = axes[i][j]
+            runs = df[(df["planner"] == pl) & (df["scenario"] == sc)].sort_values("seed")
+            runs = runs[runs["run_key"].isin(by_key)].head(per_cell)
+            for r in runs.itertuples():
+                p = by_key[r.run_key]
+                ax.plot(p["s"], p["d"], color=OUTCOME_COLOURS.get(r.outcome, "grey"), lw=1.2,
+                        label=f"seed {r.seed}: {r.outcome}")  # fmt: skip
+            ax.axvline(0.0, color="k", lw=0.8, ls=":")
+            ax.axhline(0.0, color="grey", lw=0.5)
+            if i == 0:
+                ax.set_title(sc, fontsize=9)
+            if j == 0:
+                ax.set_ylabel(f"{pl}\nd [m]", fontsize=8)
+            if i == len(planners) - 1:
+                ax.set_xlabel("s - s_dead_end [m]", fontsize=8)
+            if len(runs):
+                ax.legend(fontsize=6, loc="upper left")
+    fig.suptitle(
+        "Sample ego paths: lateral offset from the source lane vs distance to the dead end",
+        fontsize=9,
+    )  # noqa: E501
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(folder: Path) -> Path:
+    """Write ``report.md`` and its figures into ``folder``; ``ValueError`` if it holds no batch."""
+    folder = Path(folder)
+    df = read_results(folder)
+    paths = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else pd.DataFrame()
+    extra = varied_columns(df)
+    t1 = table_one(df)
+    t3 = table_three(df)
+    _bar_figure(t1, extra, folder / "success.png", "success")
+    _bar_figure(t1, extra, folder / "time.png", "time")
+    _paths_figure(df, paths, folder / "paths.png")
+    table_outcomes, table_comfort = _table_one_md(t1, extra)
+    seeds = f"{int(df['seed'].min())}-{int(df['seed'].max())}"
+    counts = df["outcome"].value_counts().to_dict()
+    lines = [
+        f"# Batch report: {folder.name}",
+        "",
+        f"{len(df)} runs, seeds {seeds}; outcomes: "
+        + ", ".join(f"{k} {v}" for k, v in counts.items())
+        + ". Wall time of the runs (sum over workers): "
+        + f"{pd.to_numeric(df.get('wall_time_s'), errors='coerce').sum() / 60:.1f} min.",
+        "",
+        "## Table I: planners by scenario",
+        "",
+        "Time and merge: mean over the successful runs ± the 95 % interval half-width. Comfort "
+        "columns: means of the normalised commands (SPEC §10; the paper's 'angular' columns are "
+        "the steering's). 'Paper' columns: the paper's Table I, CARLA, for reference.",
+        "",
+        table_outcomes,
+        "",
+        "Comfort (means over runs of each run's average or maximum):",
+        "",
+        table_comfort,
+        "",
+        "![success](success.png)",
+        "",
+        "![completion time](time.png)",
+        "",
+    ]
+    if t3 is not None:
+        lines += [
+            "## Table III: sensitivity to sensor noise",
+            "",
+            "Success % per noise scale, the other noise at scale 1. Paper: NNMPC in agg-dense.",
+            "",
+            _table_three_md(t3),
+            "",
+        ]
+    errors = df[df["outcome"] == "error"]
+    if len(errors):
+        lines += ["## Errors", ""]
+        lines += [f"- `{r.run_key}`: {r.detail}" for r in errors.head(20).itertuples()]
+        lines += [""]
+    lines += [
+        "## Sample paths",
+        "",
+        "![sample paths](paths.png)",
+        "",
+        "## The paper's Table I (CARLA)",
+        "",
+        _paper_table_md(),
+        "",
+    ]
+    out = folder / "report.md"
+    tmp = folder / ".report.md.tmp"
+    tmp.write_text("\n".join(lines))
+    tmp.replace(out)
+    return out

@@ -1,0 +1,161 @@
+"""Worker processes for batches: each runs one simulation at a time and is reused across runs.
+
+libsumo allows one simulation per process, and a libsumo crash takes its process down, so every
+run happens in a child process that holds nothing but that run.  Starting a fresh interpreter
+per run costs about 3 s (imports, the Social-GAN weights, CasADi functions), as much as a run
+itself, so a :class:`WorkerSlot` keeps its child between runs and starts a new one only after a
+crash, a per-run time limit or :data:`RECYCLE_RUNS` runs.
+
+The child is ``python -m cosim.worker IN_FD OUT_FD``; specs and result rows travel as pickles on
+two private pipes (stdout stays free for SUMO's own messages).  The child dies with its parent
+(``PR_SET_PDEATHSIG`` on Linux, and end-of-file on its input pipe everywhere).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import threading
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+RECYCLE_RUNS = 50  # runs per child before a fresh one (bounds any slow leak in SUMO or torch)
+STARTUP_TIMEOUT = 300.0  # [s] for a child's imports; not counted against the per-run limit
+READY = "ready"
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to SIGKILL this process when its parent dies (a no-op elsewhere)."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def serve(in_fd: int, out_fd: int) -> None:
+    """Child loop: import, say :data:`READY`, then answer each spec with ``run_one(spec)``.
+
+    Ends at end-of-file on the input pipe.
+    """
+    _die_with_parent()
+    inbox, outbox = Connection(in_fd, writable=False), Connection(out_fd, readable=False)
+    import cosim.planners  # noqa: F401 - the heavy imports happen before the first run's clock
+    import nnmpc.sgan  # noqa: F401
+    from cosim.batch import run_one
+
+    outbox.send(READY)
+    while True:
+        try:
+            spec = inbox.recv()
+        except EOFError:
+            return
+        outbox.send(run_one(spec))
+
+
+def describe_exit(code: int | None) -> str:
+    """``"exit code 3"`` or ``"killed by SIGSEGV"`` for a ``Popen.returncode``."""
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+class WorkerSlot:
+    """One reusable child process; :meth:`run` returns ``(row, path)`` and never raises.
+
+    A run that does not answer within ``timeout`` seconds, or whose child dies, comes back as an
+    ``error`` row naming the reason; the next run gets a fresh child.  ``log`` receives the
+    children's stderr (None: inherit this process's).
+    """
+
+    def __init__(self, log: Path | None = None) -> None:
+        self.log = log
+        self._proc: subprocess.Popen | None = None
+        self._send: Connection | None = None
+        self._recv: Connection | None = None
+        self._runs = 0
+
+    def _start(self) -> None:
+        child_in, parent_out = os.pipe()
+        parent_in, child_out = os.pipe()
+        stderr = open(self.log, "ab") if self.log is not None else None  # noqa: SIM115
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "cosim.worker", str(child_in), str(child_out)],
+                pass_fds=(child_in, child_out),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=stderr,
+            )
+        finally:
+            os.close(child_in)
+            os.close(child_out)
+            if stderr is not None:
+                stderr.close()
+        self._send = Connection(parent_out, readable=False)
+        self._recv = Connection(parent_in, writable=False)
+        self._runs = 0
+        if not self._recv.poll(STARTUP_TIMEOUT) or self._recv.recv() != READY:
+            raise OSError("no answer")
+
+    def run(self, spec: Any, timeout: float) -> tuple[dict, Any]:
+        from cosim.batch import error_row
+
+        if self._proc is None or self._proc.poll() is not None or self._runs >= RECYCLE_RUNS:
+            self.close()
+            try:
+                self._start()
+            except (EOFError, OSError):
+                code = self._proc.poll() if self._proc is not None else None
+                state = describe_exit(code) if code is not None else "no answer"
+                self.close()
+                where = f"; see {self.log}" if self.log is not None else ""
+                return error_row(spec, f"worker process failed to start ({state}{where})"), None
+        self._runs += 1
+        try:
+            self._send.send(spec)
+            if not self._recv.poll(timeout):
+                self.close()
+                return error_row(
+                    spec, f"exceeded the per-run wall-clock limit of {timeout:g} s"
+                ), None
+            return self._recv.recv()
+        except (EOFError, OSError):
+            code = self._proc.wait()
+            self.close()
+            return error_row(spec, f"worker process died ({describe_exit(code)})"), None
+
+    def close(self) -> None:
+        """Kill the child (if any) and close the pipes."""
+        if self._proc is not None:
+            if self._proc.poll() is None:
+                self._proc.kill()
+            self._proc.wait()
+            self._proc = None
+        for conn in (self._send, self._recv):
+            if conn is not None:
+                conn.close()
+        self._send = self._recv = None
+
+
+_local = threading.local()
+
+
+def run_in_local_slot(spec: Any, timeout: float) -> tuple[dict, Any]:
+    """Run ``spec`` on this thread's own :class:`WorkerSlot` (used by Dask workers)."""
+    if not hasattr(_local, "slot"):
+        _local.slot = WorkerSlot()
+    return _local.slot.run(spec, timeout)
+
+
+if __name__ == "__main__":
+    serve(int(sys.argv[1]), int(sys.argv[2]))
