@@ -390,11 +390,11 @@ class NNMPCPlanner(Planner):
             allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE
             g_now = g0 - SLACK_TOLERANCE
         cost = np.zeros(n_c)
-        feasible = np.ones(n_c, dtype=bool)
-        reason = [""] * n_c
-        min_slack = np.full(n_c, np.inf)
         first = np.zeros((n_c, n_a, 2))
-        target = road.target_line
+        # The prediction is sequential (each step conditions on the last); the checks are not,
+        # so they run once on all N steps at the end: (C, N, ...) arrays, fewer numpy calls.
+        pred_xy = np.zeros((n_c, n, n_a, 2))
+        pred_psi = np.zeros((n_c, n, n_a))
         for step in range(1, n + 1):
             z = states[:, step]
             if n_a:
@@ -410,36 +410,49 @@ class NNMPCPlanner(Planner):
                 )  # fmt: skip
                 psi = np.where(moving, psi + turn, psi)
                 agent_hist = np.concatenate([agent_hist[:, :, 1:], nxt[:, :, None]], axis=2)
-                if step == 1:
-                    first = nxt.copy()
-                g, phi = three_circle_distance(
-                    z[:, :2], z[:, 2], veh.length / 2, veh.width / 2, nxt, psi, hl, hw
-                )
-                slack = g - safety_margin(phi, eps_lng, eps_lat)
-                min_slack = np.minimum(min_slack, slack.min(axis=1))
-                ok_slack = np.minimum(allowed, slack[ref] - SLACK_TOLERANCE)
-                ok_gap = np.minimum(g_now, g[ref] - SLACK_TOLERANCE)
-                bad = (slack < ok_slack) | ((g < HARD_GAP) & (g < ok_gap))
-                if p.soft_collision:
-                    cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=1)
-                else:
-                    for c in np.flatnonzero(bad.any(axis=1) & feasible):
-                        k = int(np.argmin(slack[c]))
-                        reason[c] = f"collision:{agents[k].agent_id}@{step * p.dt:.1f}s"
-                    feasible &= ~bad.any(axis=1)
+                pred_xy[:, step - 1], pred_psi[:, step - 1] = nxt, psi
             ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
-            on_road = boxes_on_road(
-                road.lanes, road.lane_width, z[:, 0], z[:, 1], z[:, 2],
-                self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
+        z = states[:, 1:]  # (C, N, 4)
+        flat = z.reshape(-1, 4)
+        on_road = boxes_on_road(
+            road.lanes, road.lane_width, flat[:, 0], flat[:, 1], flat[:, 2],
+            self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
+        ).reshape(n_c, n)  # fmt: skip
+        d = np.abs(road.target_line.project(flat[:, :2])[1]).reshape(n_c, n)
+        to_end = np.maximum(np.linalg.norm(z[..., :2] - road.dead_end, axis=-1), 1.0)
+        w_step = p.discount ** np.arange(1, n + 1)
+        cost += np.sum(
+            w_step * (p.lambda_div / to_end * d + p.lambda_v * (z[..., 3] - p.v_ref) ** 2), axis=1
+        )
+        bad_step = np.zeros((n_c, n), dtype=bool)
+        min_slack = np.full(n_c, np.inf)
+        if n_a:
+            first = pred_xy[:, 0].copy()
+            g, phi = three_circle_distance(
+                flat[:, :2], flat[:, 2], veh.length / 2, veh.width / 2,
+                pred_xy.reshape(n_c * n, n_a, 2), pred_psi.reshape(n_c * n, n_a), hl, hw,
             )  # fmt: skip
-            for c in np.flatnonzero(~on_road & feasible):
-                reason[c] = f"road-edge@{step * p.dt:.1f}s"
-            feasible &= on_road
-            d = np.abs(target.project(z[:, :2])[1])
-            to_end = np.maximum(np.linalg.norm(z[:, :2] - road.dead_end, axis=1), 1.0)
-            cost += p.discount**step * (
-                p.lambda_div / to_end * d + p.lambda_v * (z[:, 3] - p.v_ref) ** 2
-            )
+            g, phi = g.reshape(n_c, n, n_a), phi.reshape(n_c, n, n_a)
+            slack = g - safety_margin(phi, eps_lng, eps_lat)
+            min_slack = slack.min(axis=(1, 2))
+            ok_slack = np.minimum(allowed[:, None], slack[ref][None] - SLACK_TOLERANCE)
+            ok_gap = np.minimum(g_now[:, None], g[ref][None] - SLACK_TOLERANCE)
+            bad = (slack < ok_slack) | ((g < HARD_GAP) & (g < ok_gap))  # (C, N, A)
+            if p.soft_collision:
+                cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=(1, 2))
+            else:
+                bad_step = bad.any(axis=2)
+        # The first failing step names the reason; a collision before the road edge.
+        feasible = ~(bad_step.any(axis=1) | (~on_road).any(axis=1))
+        reason = [""] * n_c
+        for c in np.flatnonzero(~feasible):
+            k_bad = int(np.argmax(bad_step[c])) if bad_step[c].any() else n
+            k_off = int(np.argmax(~on_road[c])) if (~on_road[c]).any() else n
+            if k_bad <= k_off:
+                k = int(np.argmin(slack[c, k_bad]))
+                reason[c] = f"collision:{agents[k].agent_id}@{(k_bad + 1) * p.dt:.1f}s"
+            else:
+                reason[c] = f"road-edge@{(k_off + 1) * p.dt:.1f}s"
         u_prev = np.concatenate(
             [np.broadcast_to(self._u_prev, (n_c, 1, 2)), controls[:, :-1]], axis=1
         )
