@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-slow lint format clean sgan-model studies studies-baselines \
-	studies-ablations
+	studies-ablations table1 table3 scaling
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -54,6 +54,32 @@ studies: $(STAMP)
 		--runs 20 --workers 2 --out studies/nnmpc-sgan
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \
 		--runs 20 --workers 2 --out studies/nnmpc-cv --set planner.predictor=cv
+
+# The paper's Table I: 4 presets x 3 planners x 50 runs (600 runs), then the report; resumable
+# (rerun the same target after an interruption). docs/table1/ holds the committed result.
+table1: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+		--runs 50 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim report studies/table1
+
+# The paper's Table III: NNMPC in agg-dense, localisation and perception noise at 1x, 2x, 5x
+# (the 1x runs are shared: equal configurations run once).
+table3: $(STAMP)
+	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
+		--grid sensors.localization_scale=1,2,5 --out studies/table3
+	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
+		--grid sensors.perception_scale=1,2,5 --out studies/table3
+	$(BIN)/cosim report studies/table3
+
+# Batch scaling: the same 40 runs on 1 and on 2 workers (compare the two wall times).
+scaling: $(STAMP)
+	rm -rf studies/scaling-1 studies/scaling-2
+	for w in 1 2; do \
+		start=$$(date +%s); \
+		$(BIN)/cosim batch --scenarios agg-sparse,agg-dense --planners nnmpc --runs 20 \
+			--workers $$w --out studies/scaling-$$w > /dev/null || exit 1; \
+		echo "$$w worker(s): $$(( $$(date +%s) - start )) s"; \
+	done
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

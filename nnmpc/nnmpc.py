@@ -386,7 +386,9 @@ class NNMPCPlanner(Planner):
                 states[:, 0, :2], states[:, 0, 2], veh.length / 2, veh.width / 2,
                 agent_hist[:, :, -1], psi, hl, hw,
             )  # fmt: skip
-            slack0 = g0 - safety_margin(phi0, eps_lng, eps_lat)
+            standing0 = np.array([a.v < HEADING_SPEED for a in agents])
+            lng0 = self._lng_buffer(eps_lng, states[:, 0, :2], agent_hist[:, :, -1], psi, standing0)
+            slack0 = g0 - safety_margin(phi0, lng0, eps_lat)
             allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE
             g_now = g0 - SLACK_TOLERANCE
         cost = np.zeros(n_c)
@@ -395,6 +397,7 @@ class NNMPCPlanner(Planner):
         # so they run once on all N steps at the end: (C, N, ...) arrays, fewer numpy calls.
         pred_xy = np.zeros((n_c, n, n_a, 2))
         pred_psi = np.zeros((n_c, n, n_a))
+        pred_moving = np.zeros((n_c, n, n_a), dtype=bool)
         for step in range(1, n + 1):
             z = states[:, step]
             if n_a:
@@ -411,6 +414,7 @@ class NNMPCPlanner(Planner):
                 psi = np.where(moving, psi + turn, psi)
                 agent_hist = np.concatenate([agent_hist[:, :, 1:], nxt[:, :, None]], axis=2)
                 pred_xy[:, step - 1], pred_psi[:, step - 1] = nxt, psi
+                pred_moving[:, step - 1] = moving
             ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
         z = states[:, 1:]  # (C, N, 4)
         flat = z.reshape(-1, 4)
@@ -432,8 +436,12 @@ class NNMPCPlanner(Planner):
                 flat[:, :2], flat[:, 2], veh.length / 2, veh.width / 2,
                 pred_xy.reshape(n_c * n, n_a, 2), pred_psi.reshape(n_c * n, n_a), hl, hw,
             )  # fmt: skip
+            lng = self._lng_buffer(
+                eps_lng, flat[:, :2], pred_xy.reshape(n_c * n, n_a, 2),
+                pred_psi.reshape(n_c * n, n_a), (standing0 & ~pred_moving).reshape(n_c * n, n_a),
+            )  # fmt: skip
             g, phi = g.reshape(n_c, n, n_a), phi.reshape(n_c, n, n_a)
-            slack = g - safety_margin(phi, eps_lng, eps_lat)
+            slack = g - safety_margin(phi, lng.reshape(n_c, n, n_a), eps_lat)
             min_slack = slack.min(axis=(1, 2))
             ok_slack = np.minimum(allowed[:, None], slack[ref][None] - SLACK_TOLERANCE)
             ok_gap = np.minimum(g_now[:, None], g[ref][None] - SLACK_TOLERANCE)
@@ -490,6 +498,32 @@ class NNMPCPlanner(Planner):
         return Evaluation(
             cost[keep], feasible[keep], reason[keep], min_slack[keep], first[keep], start
         )
+
+    def _lng_buffer(
+        self,
+        eps_lng: float,
+        ego_xy: np.ndarray,
+        xy: np.ndarray,
+        psi: np.ndarray,
+        standing: np.ndarray,
+    ) -> np.ndarray:
+        """Longitudinal buffers (M, A): the ``eps_lng`` of the margin per ego pose and vehicle.
+
+        ``ego_xy`` (M, 2); ``xy`` (M, A, 2), ``psi`` (M, A) the vehicles' poses; ``standing``
+        (M, A) or (A,).  The buffer along a vehicle's heading stands for the gap its motion can
+        close beyond its prediction.  A vehicle that stands and is predicted to go on standing
+        closes no gap on an ego ahead of it: the ego can only drive away from it or across its
+        front.  Towards it the default buffer is the lateral one, ``eps_lat``; the measured
+        prediction error still widens it.  Without this, an ego that has stopped level with a
+        stopped driver (one yielding to it) can never turn out in front of it: the turning
+        ego's rear corner passes within ``eps_lng`` of the driver's front, and the driver waits
+        for the ego for good.
+        """
+        p = self.params
+        relaxed = eps_lng - max(0.0, p.eps_lng - p.eps_lat)
+        rel = ego_xy[:, None, :] - xy
+        ahead = rel[..., 0] * np.cos(psi) + rel[..., 1] * np.sin(psi) > 0
+        return np.where(standing & ahead, relaxed, eps_lng)
 
     # -- prediction error ---------------------------------------------------------------------
 

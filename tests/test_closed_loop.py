@@ -44,9 +44,15 @@ def test_nnmpc_nudges_and_waits_in_dense_aggressive_traffic():
 NUDGE_SEED = 5  # a seed where the ego stands nudged for 7.8 s before it merges
 
 
-def test_nnmpc_with_the_shipped_sgan_merges_where_constant_velocity_deadlocks():
-    # agg-dense seed 3: with CV the ego stands beside a driver it has stopped, for good.
-    cfg = config("agg-dense", seed=3, planner={"name": "nnmpc", "predictor": "sgan"})
+@pytest.mark.parametrize(
+    "preset, seed",
+    [
+        ("agg-dense", 3),  # with CV (before the 5 cm tolerance) the ego stood beside a driver
+        ("agg-sparse", 1),  # the ego stops level with a driver it stopped, then turns out
+    ],
+)
+def test_nnmpc_with_the_shipped_sgan_gets_out_of_standoffs(preset, seed):
+    cfg = config(preset, seed=seed, planner={"name": "nnmpc", "predictor": "sgan"})
     with Simulation(cfg, make_planner(cfg)) as sim:
         sim.run()
     assert sim.outcome == "success", sim.detail
@@ -60,12 +66,7 @@ def test_nnmpc_with_the_shipped_sgan_merges_where_constant_velocity_deadlocks():
     "predictor",
     [
         "cv",
-        pytest.param(
-            "sgan",
-            marks=pytest.mark.xfail(
-                reason="issue 4 open: agg-dense reaches 85 % with the Social-GAN", strict=False
-            ),
-        ),
+        "sgan",
     ],
 )
 def test_twenty_seeds_per_preset_no_collision_and_90_percent_success(tmp_path, predictor):
