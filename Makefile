@@ -37,7 +37,7 @@ sgan-model: $(STAMP)
 	cp models/sgan/best.pt nnmpc/models/sgan_default.pt
 
 # The closed-loop studies quoted in the README: 20 seeds x 4 presets per predictor, the
-# baselines on the same seeds, and the two candidate ablations.
+# baselines on the same seeds, and the two candidate ablations (constant velocity).
 PRESET_LIST := coop-sparse,coop-dense,agg-sparse,agg-dense
 studies-baselines: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic,sumo \
@@ -45,9 +45,10 @@ studies-baselines: $(STAMP)
 
 studies-ablations: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --workers 2 \
-		--out studies/nnmpc-no-nudge --set planner.nudge=false
+		--out studies/nnmpc-no-nudge --set planner.nudge=false --set planner.predictor=cv
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --workers 2 \
-		--out studies/nnmpc-one-candidate --set planner.lane_change_variants=false
+		--out studies/nnmpc-one-candidate --set planner.lane_change_variants=false \
+		--set planner.predictor=cv
 
 studies: $(STAMP)
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \

@@ -29,6 +29,7 @@ import itertools
 import json
 import os
 import queue
+import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -45,6 +46,7 @@ RESULTS = "results.parquet"
 PATHS = "paths.parquet"
 LOG = "batch.log"
 LOCK = ".batch.lock"
+HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
 EXECUTORS = ("process", "dask")
 DEFAULT_RUN_TIMEOUT = 600.0  # [s] wall clock per run; a normal run takes 2-20 s here
 
@@ -300,11 +302,14 @@ def run_batch(
     scheduler: str | None = None,
     run_timeout: float = DEFAULT_RUN_TIMEOUT,
     retry_errors: bool = False,
+    command: str = "",
 ) -> pd.DataFrame:
     """Run every spec without a row in ``out / results.parquet``; return the specs' rows.
 
     Raises ``ValueError`` for a bad folder or executor, :class:`BatchLocked` if another batch
-    holds the folder.  ``retry_errors`` also reruns specs whose row is an ``error``.
+    holds the folder.  ``retry_errors`` also reruns specs whose row is an ``error``.  Each
+    invocation appends a line to ``out / history.jsonl`` (``command``, the runs it did, its
+    wall time), which the report quotes.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
@@ -324,6 +329,7 @@ def run_batch(
         else:
             results = _dask_results(todo, workers, run_timeout, scheduler)
         failed = 0
+        started = time.time()
         bar = tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo)
         try:
             for row, path in results:
@@ -334,6 +340,14 @@ def run_batch(
         finally:
             bar.close()
             results.close()
+            entry = {
+                "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
+                "command": command, "specs": len(keys), "ran": bar.n, "failed": failed,
+                "wall_s": round(time.time() - started, 1), "executor": executor,
+                "workers": workers, "complete": bar.n == len(todo),
+            }  # fmt: skip
+            with open(out / HISTORY, "a") as fh:
+                fh.write(json.dumps(entry) + "\n")
         return pd.DataFrame([store.rows[k] for k in keys])
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -202,7 +203,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     try:
         df = run_batch(
             specs, args.out, args.workers, args.executor, args.scheduler, timeout,
-            args.retry_errors,
+            args.retry_errors, command=shlex.join(["cosim", *sys.argv[1:]]),
         )  # fmt: skip
     except BatchLocked as exc:
         raise UserError(str(exc)) from None

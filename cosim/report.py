@@ -15,6 +15,7 @@ Statistics, per group of runs (planner x scenario x every parameter the batch va
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -25,7 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from cosim.batch import PATHS, read_results  # noqa: E402
+from cosim.batch import HISTORY, PATHS, read_results  # noqa: E402
 from cosim.plot import OUTCOME_COLOURS  # noqa: E402
 
 Z95 = 1.959964
@@ -257,8 +258,9 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
             paper = PAPER_TABLE_I.get((r["planner"], sc))
             if kind == "success":
                 ys.append(r["success"])
-                errs[0].append(r["success"] - r["success_lo"])
-                errs[1].append(r["success_hi"] - r["success"])
+                # max(0, .): the rounding of an interval that ends at 100 %
+                errs[0].append(max(0.0, r["success"] - r["success_lo"]))
+                errs[1].append(max(0.0, r["success_hi"] - r["success"]))
                 refs.append(paper[2] if paper else np.nan)
             else:
                 ys.append(r["time"])
@@ -283,7 +285,8 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
 
 
 def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: int = 3) -> None:
-    """Sample ego paths (road frame) of the first ``per_cell`` seeds per planner and scenario."""
+    """Sample ego paths (road frame), ``per_cell`` per planner and scenario: the first failure
+    (lowest seed) if there is one, then the first successes."""
     planners = list(dict.fromkeys(df["planner"]))
     scenarios = list(dict.fromkeys(df["scenario"]))
     fig, axes = plt.subplots(
@@ -295,11 +298,15 @@ def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: i
         for j, sc in enumerate(scenarios):
             ax = axes[i][j]
             runs = df[(df["planner"] == pl) & (df["scenario"] == sc)].sort_values("seed")
-            runs = runs[runs["run_key"].isin(by_key)].head(per_cell)
-            for r in runs.itertuples():
+            runs = runs[runs["run_key"].isin(by_key)]
+            # The first failure, if any (it shows how the planner fails), then successes.
+            failed = runs[runs["outcome"] != "success"].head(1)
+            runs = pd.concat([failed, runs[runs["outcome"] == "success"]]).head(per_cell)
+            for k, r in enumerate(runs.itertuples()):
+                style = ["-", "--", ":", "-."][k % 4]
                 p = by_key[r.run_key]
                 ax.plot(p["s"], p["d"], color=OUTCOME_COLOURS.get(r.outcome, "grey"), lw=1.2,
-                        label=f"seed {r.seed}: {r.outcome}")  # fmt: skip
+                        ls=style, label=f"seed {r.seed}: {r.outcome}")  # fmt: skip
             ax.axvline(0.0, color="k", lw=0.8, ls=":")
             ax.axhline(0.0, color="grey", lw=0.5)
             if i == 0:
@@ -317,6 +324,27 @@ def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: i
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _history(folder: Path) -> list[str]:
+    """One markdown line per ``cosim batch`` invocation that did runs (``history.jsonl``)."""
+    path = folder / HISTORY
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            h = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if h.get("ran"):
+            out.append(
+                f"- {h.get('started', '?')}: `{h.get('command') or '(from Python)'}` - "
+                f"{h['ran']} runs ({h.get('failed', 0)} errors) in {h.get('wall_s', 0) / 60:.1f} "
+                f"min on {h.get('workers', '?')} {h.get('executor', '')} workers"
+                + ("" if h.get("complete", True) else " (interrupted)")
+            )
+    return out
 
 
 def write_report(folder: Path) -> Path:
@@ -372,6 +400,9 @@ def write_report(folder: Path) -> Path:
         lines += ["## Errors", ""]
         lines += [f"- `{r.run_key}`: {r.detail}" for r in errors.head(20).itertuples()]
         lines += [""]
+    history = _history(folder)
+    if history:
+        lines += ["## How it was run", "", *history, ""]
     lines += [
         "## Sample paths",
         "",

@@ -99,6 +99,7 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
     for planner in ("nnmpc", "probabilistic"):
         assert re.search(rf"^\| {planner} +\| agg-dense +\| 3 ", text, re.M), text
     assert "Paper time" in text and "Table III" not in text
+    assert f"{6 - len(partial)} runs (0 errors)" in text  # the resumed invocation's history
     for fig in ("success.png", "time.png", "paths.png"):
         assert (out / fig).stat().st_size > 10_000
 
