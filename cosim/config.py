@@ -88,6 +88,7 @@ class SimConfig:
     lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
     yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles
     zone_b_base: float = 0.4  # [m] zone B band beyond the lane boundary, before eta_p
+    zone_a_clearance: float = 0.3  # [m] beside a driver's own width: its path, for zone A
     encounter_release: float = 1.0  # [s] out of both zones this long ends an encounter
     fcd_output: bool = True  # write fcd.xml
 
@@ -95,7 +96,7 @@ class SimConfig:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
         if self.step_length > 0.5:
             raise ValueError(f"sim.step_length must be <= 0.5 s, got {self.step_length!r}")
-        for name in ("zone_b_base", "encounter_release"):
+        for name in ("zone_b_base", "zone_a_clearance", "encounter_release"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"sim.{name} must be a finite number >= 0, got {value!r}")

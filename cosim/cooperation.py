@@ -6,7 +6,9 @@ lane and a merging vehicle ``m``, with the merger's body projected on the target
 line as the intervals [s_min, s_max] x [d_min, d_max] and the driver's front at s_i:
 
 - ``m`` is *ahead* when s_max > s_i and s_min - s_i < ``yield_range``;
-- zone A (forced yield): the body intersects the lane corridor, d_max > -w/2 and d_min < w/2;
+- zone A (forced yield): the body intersects the driver's path, the band of its own width
+  plus ``zone_a_clearance`` on each side: d_max > -r and d_min < r, r = w_i/2 + clearance.  A
+  body that enters the lane less deeply leaves the driver room to pass: zone B;
 - zone B (selective yield): not in A, and the body's nearest edge lies within
   ``zone_b_base + eta_p_i`` of the lane boundary.
 
@@ -18,6 +20,11 @@ follows ``m`` as a virtual leader at the speed SUMO's own car-following model gi
 (``vehicle.getFollowSpeed``); the command is released (``setSpeed(-1)``) as soon as the driver
 yields to nobody.  SUMO ignores a vehicle only partly across the lane boundary, which is why zone
 A has to live here.
+
+Zone A used to be the whole lane corridor (d_max > -W/2).  A driver then stopped for good
+beside an ego whose front corner had crossed the boundary by a few centimetres ahead of its
+front: the ego could neither cut in (the driver beside it) nor advance (the broken car), the
+"level standoff" behind most failures of every planner in the Table I study.
 """
 
 from __future__ import annotations
@@ -114,7 +121,6 @@ class CooperationLayer:
             )[0]
             s_c, d_c = lane.project(corners)
             s_min, s_max, d_min, d_max = s_c.min(), s_c.max(), d_c.min(), d_c.max()
-            in_a = d_max > -half_w and d_min < half_w
             outside = d_min - half_w if state.d[m, self.target] > 0 else -half_w - d_max
             v_along = state.v[m] * float(
                 np.cos(state.psi[m] - lane.heading_at(np.array([s_min]))[0])
@@ -124,6 +130,10 @@ class CooperationLayer:
                 if s_max <= front or s_min - front > cfg.yield_range:
                     continue
                 traits = self.traits[state.ids[i]]
+                # Zone A is the driver's own path: its half width plus the clearance it keeps
+                # when passing; a shallower intrusion into its lane is zone B.
+                reach = state.width[i] / 2.0 + cfg.zone_a_clearance
+                in_a = d_max > -reach and d_min < reach
                 zone = "A" if in_a else ("B" if outside <= cfg.zone_b_base + traits.eta_p else "")
                 if zone:
                     active[(state.ids[i], state.ids[m])] = (zone, s_min - front, v_along)

@@ -11,9 +11,11 @@ EGO_SPEED = 0.5  # [m/s] the ego creeps, so every follower comes up to it
 N_ENCOUNTERS = 20
 # Lateral offset of the ego's centre from the source lane's centre: with lane width 3.2 and
 # width 1.8, 0.6 puts its edge 0.1 m short of the boundary (zone B for every eta_p in
-# U(-0.15, 0.15) with zone_b_base 0.4); 1.2 puts 0.5 m across it (zone A).
+# U(-0.15, 0.15) with zone_b_base 0.4); 1.2 puts 0.5 m across it (zone A: within 0.3 m of a
+# 1.8 m wide driver's side); 0.9 puts 0.2 m across it, which leaves that driver room to pass.
 ZONE_B_OFFSET = 0.6
 ZONE_A_OFFSET = 1.2
+SHALLOW_OFFSET = 0.9
 
 
 def _stage(eta_c: float, offset: float, seed: int):
@@ -73,3 +75,11 @@ def test_partial_cooperativeness_yields_sometimes(eta_c):
         _, _, encs, _ = _stage(eta_c, ZONE_B_OFFSET, seed)
         draws.append(encs[0].yields)
     assert 0.15 <= np.mean(draws) <= 0.85
+
+
+def test_a_shallow_intrusion_leaves_aggressive_drivers_room_to_pass():
+    # 0.2 m across the boundary is not in a 1.8 m wide driver's path (its side plus 0.3 m):
+    # zone B, where an aggressive driver drives past instead of stopping beside the ego.
+    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
+    assert all(z == {"B"} for z in zones)
+    assert drew == 0.0 and stayed == 0.0
