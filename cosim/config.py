@@ -17,6 +17,7 @@ from typing import Any
 from sumo_scenarios import ScenarioSpec
 
 PREDICTORS = ("cv", "sgan")
+ZONE_A_MODES = ("lane", "path")  # see cosim.cooperation
 
 
 def _positive(owner: str, obj: Any, *names: str) -> None:
@@ -88,7 +89,8 @@ class SimConfig:
     lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
     yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles
     zone_b_base: float = 0.4  # [m] zone B band beyond the lane boundary, before eta_p
-    zone_a_clearance: float = 0.3  # [m] beside a driver's own width: its path, for zone A
+    zone_a: str = "lane"  # zone A is the driver's lane corridor (SPEC), or "path": see below
+    zone_a_clearance: float = 0.3  # [m] with zone_a="path": the driver's width plus this
     encounter_release: float = 1.0  # [s] out of both zones this long ends an encounter
     fcd_output: bool = True  # write fcd.xml
 
@@ -96,6 +98,10 @@ class SimConfig:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
         if self.step_length > 0.5:
             raise ValueError(f"sim.step_length must be <= 0.5 s, got {self.step_length!r}")
+        if self.zone_a not in ZONE_A_MODES:
+            raise ValueError(
+                f"sim.zone_a must be one of {', '.join(ZONE_A_MODES)}, got {self.zone_a!r}"
+            )
         for name in ("zone_b_base", "zone_a_clearance", "encounter_release"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):

@@ -6,9 +6,10 @@ lane and a merging vehicle ``m``, with the merger's body projected on the target
 line as the intervals [s_min, s_max] x [d_min, d_max] and the driver's front at s_i:
 
 - ``m`` is *ahead* when s_max > s_i and s_min - s_i < ``yield_range``;
-- zone A (forced yield): the body intersects the driver's path, the band of its own width
-  plus ``zone_a_clearance`` on each side: d_max > -r and d_min < r, r = w_i/2 + clearance.  A
-  body that enters the lane less deeply leaves the driver room to pass: zone B;
+- zone A (forced yield): the body intersects the driver's lane corridor, d_max > -r and
+  d_min < r with r = W/2 (``sim.zone_a = "lane"``, SPEC §3, the default); or only the driver's
+  own path, r = w_i/2 + ``zone_a_clearance`` (``"path"``), so that a body entering the lane less
+  deeply leaves the driver room to pass and is zone B;
 - zone B (selective yield): not in A, and the body's nearest edge lies within
   ``zone_b_base + eta_p_i`` of the lane boundary.
 
@@ -21,10 +22,11 @@ follows ``m`` as a virtual leader at the speed SUMO's own car-following model gi
 yields to nobody.  SUMO ignores a vehicle only partly across the lane boundary, which is why zone
 A has to live here.
 
-Zone A used to be the whole lane corridor (d_max > -W/2).  A driver then stopped for good
-beside an ego whose front corner had crossed the boundary by a few centimetres ahead of its
-front: the ego could neither cut in (the driver beside it) nor advance (the broken car), the
-"level standoff" behind most failures of every planner in the Table I study.
+With the lane corridor, a driver stops for good beside an ego whose front corner has crossed
+the boundary by a few centimetres ahead of the driver's front: the ego can neither cut in (the
+driver beside it) nor advance (the broken car): the "level standoff" behind most failures of
+every planner in the Table I study.  The ``"path"`` rule removes it, and also takes away the
+forced stop that a nudge 0.2 m across the boundary used to buy (README, "Zone A variants").
 """
 
 from __future__ import annotations
@@ -130,9 +132,9 @@ class CooperationLayer:
                 if s_max <= front or s_min - front > cfg.yield_range:
                     continue
                 traits = self.traits[state.ids[i]]
-                # Zone A is the driver's own path: its half width plus the clearance it keeps
-                # when passing; a shallower intrusion into its lane is zone B.
-                reach = state.width[i] / 2.0 + cfg.zone_a_clearance
+                reach = (
+                    half_w if cfg.zone_a == "lane" else state.width[i] / 2.0 + cfg.zone_a_clearance
+                )
                 in_a = d_max > -reach and d_min < reach
                 zone = "A" if in_a else ("B" if outside <= cfg.zone_b_base + traits.eta_p else "")
                 if zone:

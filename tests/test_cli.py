@@ -118,6 +118,7 @@ def test_bring_your_own_network(tmp_path):
         (["--scenario", "agg-dense", "--seed", "-3"], "-3"),
         (["--scenario", "agg-dense", "--seed", "99999999999"], "99999999999"),
         (["--scenario", "agg-dense", "--set", "sim.zone_b_base=nan"], "zone_b_base"),
+        (["--scenario", "agg-dense", "--set", "sim.zone_a=corridor"], "corridor"),
         (["--scenario", "agg-dense", "--set", "sim.encounter_release=inf"], "encounter_release"),
         (
             [

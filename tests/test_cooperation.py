@@ -18,11 +18,11 @@ ZONE_A_OFFSET = 1.2
 SHALLOW_OFFSET = 0.9
 
 
-def _stage(eta_c: float, offset: float, seed: int):
+def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "lane"):
     cfg = config(
         "coop-sparse", seed=seed,
         traffic={"eta_c_min": eta_c, "eta_c_max": eta_c},
-        scenario={"ego_speed": EGO_SPEED},
+        scenario={"ego_speed": EGO_SPEED}, sim={"zone_a": zone_a},
     )  # fmt: skip
     with Simulation(cfg, OffsetPlanner(offset=offset, speed=EGO_SPEED)) as sim:
         shift_ego(sim, offset)
@@ -34,10 +34,10 @@ def _stage(eta_c: float, offset: float, seed: int):
         return passed, v_min, encounters, sim.outcome
 
 
-def _rates(eta_c: float, offset: float):
+def _rates(eta_c: float, offset: float, zone_a: str = "lane"):
     stayed, drew_yield, zones = [], [], []
     for seed in range(N_ENCOUNTERS):
-        passed, _, encs, outcome = _stage(eta_c, offset, seed)
+        passed, _, encs, outcome = _stage(eta_c, offset, seed, zone_a)
         assert outcome is None, f"seed {seed}: {outcome}"
         assert encs, f"seed {seed}: the follower never met the ego"
         stayed.append(not passed)
@@ -77,9 +77,12 @@ def test_partial_cooperativeness_yields_sometimes(eta_c):
     assert 0.15 <= np.mean(draws) <= 0.85
 
 
-def test_a_shallow_intrusion_leaves_aggressive_drivers_room_to_pass():
-    # 0.2 m across the boundary is not in a 1.8 m wide driver's path (its side plus 0.3 m):
-    # zone B, where an aggressive driver drives past instead of stopping beside the ego.
-    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
+def test_with_the_path_rule_a_shallow_intrusion_leaves_aggressive_drivers_room_to_pass():
+    # 0.2 m across the boundary is in the lane corridor (zone A, the default) but not in a
+    # 1.8 m wide driver's path, its side plus 0.3 m (zone B with sim.zone_a = "path"), where an
+    # aggressive driver drives past instead of stopping beside the ego.
+    stayed, _, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
+    assert all("A" in z for z in zones) and stayed >= 0.9
+    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, zone_a="path")
     assert all(z == {"B"} for z in zones)
     assert drew == 0.0 and stayed == 0.0
