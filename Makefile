@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-slow lint format clean sgan-model studies studies-baselines \
-	studies-ablations table1 table3 scaling
+	studies-ablations table1 table1-path table3 scaling
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -62,6 +62,12 @@ table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
 		--runs 50 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
+
+# Table I with zone A as the driver's own path instead of its lane (README, "Zone A variants").
+table1-path: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+		--runs 50 --seed 0 --workers 2 --set sim.zone_a=path --out studies/table1-path
+	$(BIN)/cosim report studies/table1-path
 
 # The paper's Table III: NNMPC in agg-dense, localisation and perception noise at 1x, 2x, 5x
 # (the 1x runs are shared: equal configurations run once).
