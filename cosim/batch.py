@@ -212,6 +212,8 @@ def read_results(folder: Path) -> pd.DataFrame:
         df = pd.read_parquet(path)
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to fix
         raise ValueError(f"{str(path)!r} is not a readable parquet file: {exc}") from None
+    if len(df) == 0:
+        raise ValueError(f"{str(path)!r} holds no runs")
     missing = {"run_key", "scenario", "planner", "seed", "outcome"} - set(df.columns)
     if missing:
         raise ValueError(
@@ -232,7 +234,7 @@ def _locked(out: Path) -> Iterator[None]:
 
 def _process_results(
     specs: list[RunSpec], workers: int, timeout: float, log: Path
-) -> Iterator[tuple[dict, pd.DataFrame | None]]:
+) -> Iterator[tuple[RunSpec, tuple[dict, pd.DataFrame | None]]]:
     from cosim.worker import WorkerSlot
 
     slots = [WorkerSlot(log) for _ in range(workers)]
@@ -243,7 +245,7 @@ def _process_results(
     def task(spec: RunSpec):
         slot = free.get()
         try:
-            return slot.run(spec, timeout)
+            return spec, slot.run(spec, timeout)
         finally:
             free.put(slot)
 
@@ -253,45 +255,55 @@ def _process_results(
         for fut in as_completed(futures):
             yield fut.result()
     finally:
-        for fut in futures:
-            fut.cancel()
+        pool.shutdown(wait=False, cancel_futures=True)
         for slot in slots:  # ends the runs still going; their threads then return
-            slot.close()
+            slot.stop()
         pool.shutdown(wait=True)
-        for slot in slots:  # a thread may have started a child after the first close
+        for slot in slots:
             slot.close()
+
+
+def _dask_client(workers: int, scheduler: str | None):
+    """A connected ``distributed`` client (and the local cluster it owns, or None).
+
+    ``ValueError`` naming the address when the scheduler cannot be reached."""
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, ValueError, TypeError) as exc:
+            raise ValueError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    return Client(cluster), cluster
 
 
 def _dask_results(
-    specs: list[RunSpec], workers: int, timeout: float, scheduler: str | None
-) -> Iterator[tuple[dict, pd.DataFrame | None]]:
-    from distributed import Client, LocalCluster
+    specs: list[RunSpec], timeout: float, client
+) -> Iterator[tuple[RunSpec, tuple[dict, pd.DataFrame | None]]]:
     from distributed import as_completed as dask_completed
 
-    from cosim.worker import run_in_local_slot
+    from cosim.worker import close_all_slots, run_in_local_slot
 
-    cluster = None
-    if scheduler:
-        client = Client(scheduler, timeout="20s")
-    else:
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        client = Client(cluster)
+    futures = {
+        client.submit(run_in_local_slot, s, timeout, key=f"cosim-run-{s.key}", pure=False): s
+        for s in specs
+    }
     try:
-        futures = {
-            client.submit(run_in_local_slot, s, timeout, key=f"cosim-run-{s.key}", pure=False): s
-            for s in specs
-        }
         for fut in dask_completed(futures):
             try:
-                yield fut.result()
+                yield futures[fut], fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
-                yield error_row(futures[fut], f"dask: {type(exc).__name__}: {exc}"), None
+                yield (
+                    futures[fut],
+                    (error_row(futures[fut], f"dask: {type(exc).__name__}: {exc}"), None),
+                )  # noqa: E501
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        client.cancel(list(futures))
+        with contextlib.suppress(Exception):  # the workers' simulation children end too
+            client.run(close_all_slots)
 
 
 def run_batch(
@@ -314,41 +326,60 @@ def run_batch(
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
     out = check_out_dir(out, (RESULTS, LOCK))
-    out.mkdir(parents=True, exist_ok=True)
-    keys = {}
+    keys: dict[str, RunSpec] = {}
     for spec in specs:  # several specs may resolve to one configuration: run it once
         keys.setdefault(spec.key, spec)
-    with _locked(out):
-        store = ResultStore(out)
-        done = store.done(retry_errors)
-        todo = [s for k, s in keys.items() if k not in done]
-        if len(todo) < len(keys):
-            print(f"resuming: {len(keys) - len(todo)} of {len(keys)} runs already in {out}")
-        if executor == "process":
-            results = _process_results(todo, workers, run_timeout, out / LOG)
-        else:
-            results = _dask_results(todo, workers, run_timeout, scheduler)
-        failed = 0
-        started = time.time()
-        bar = tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo)
+    key_of = {spec: key for key, spec in keys.items()}
+    client = cluster = None
+    if executor == "dask":  # connect before anything is written
+        client, cluster = _dask_client(workers, scheduler)
+    try:
         try:
-            for row, path in results:
-                store.add(row, path)
-                failed += row["outcome"] == "error"
-                bar.update(1)
-                bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
-        finally:
-            bar.close()
-            results.close()
-            entry = {
-                "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
-                "command": command, "specs": len(keys), "ran": bar.n, "failed": failed,
-                "wall_s": round(time.time() - started, 1), "executor": executor,
-                "workers": workers, "complete": bar.n == len(todo),
-            }  # fmt: skip
-            with open(out / HISTORY, "a") as fh:
-                fh.write(json.dumps(entry) + "\n")
-        return pd.DataFrame([store.rows[k] for k in keys])
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
+        with _locked(out):
+            store = ResultStore(out)
+            done = store.done(retry_errors)
+            todo = [s for k, s in keys.items() if k not in done]
+            if len(todo) < len(keys):
+                print(f"resuming: {len(keys) - len(todo)} of {len(keys)} runs already in {out}")
+            if client is None:
+                results = _process_results(todo, workers, run_timeout, out / LOG)
+            else:
+                results = _dask_results(todo, run_timeout, client)
+            _consume(results, todo, store, key_of, out, command, executor, workers)
+            return pd.DataFrame([store.rows[k] for k in keys])
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _consume(results, todo, store, key_of, out, command, executor, workers) -> None:
+    """Store each finished run (progress bar), then append the invocation to the history."""
+    failed = 0
+    started = time.time()
+    bar = tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo)
+    try:
+        for spec, (row, path) in results:
+            row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
+            store.add(row, path)
+            failed += row["outcome"] == "error"
+            bar.update(1)
+            bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
+    finally:
+        bar.close()
+        results.close()
+        entry = {
+            "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
+            "command": command, "specs": len(key_of), "ran": bar.n, "failed": failed,
+            "wall_s": round(time.time() - started, 1), "executor": executor,
+            "workers": workers, "complete": bar.n == len(todo),
+        }  # fmt: skip
+        with open(out / HISTORY, "a") as fh:
+            fh.write(json.dumps(entry) + "\n")
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:

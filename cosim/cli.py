@@ -158,6 +158,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# Keys a batch sets per run: overriding them would mislabel every row.
+RESERVED_KEYS = {
+    "planner.name": "use --planners",
+    "scenario.seed": "use --seed and --runs",
+    "scenario.name": "use --scenarios",
+}
+
+
 def _cmd_batch(args: argparse.Namespace) -> int:
     from cosim.batch import (
         DEFAULT_RUN_TIMEOUT,
@@ -196,6 +204,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     if not timeout > 0:
         raise UserError(f"--run-timeout must be > 0 s, got {args.run_timeout}")
     grid = parse_grid(args.grid)
+    for key in [item.partition("=")[0].strip() for item in args.overrides] + [k for k, _ in grid]:
+        if key in RESERVED_KEYS:
+            raise UserError(f"{key} is set by the batch itself ({RESERVED_KEYS[key]})")
     specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid)
     points = len(specs) // (len(scenarios) * len(planners) * args.runs)
     for spec in specs[: points * args.runs : args.runs]:  # every grid point of a bad --set / --grid

@@ -8,8 +8,8 @@ Statistics, per group of runs (planner x scenario x every parameter the batch va
 
 - success / collision / timeout / error %: share of runs; success with its 95 % Wilson interval
   ``(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, z = 1.96;
-- completion and merge time [s]: mean over the successful runs, +- 1.96 s / sqrt(n) (normal
-  approximation of the 95 % interval of the mean);
+- completion and merge time [s]: mean over the successful runs, +- t(0.975, n-1) s / sqrt(n)
+  (the 95 % interval of the mean);
 - comfort columns: the mean over runs of each run's value (normalised commands, SPEC §10).
 """
 
@@ -25,6 +25,7 @@ matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from scipy.stats import t as t_dist  # noqa: E402
 
 from cosim.batch import HISTORY, PATHS, read_results  # noqa: E402
 from cosim.plot import OUTCOME_COLOURS  # noqa: E402
@@ -95,7 +96,12 @@ def mean_ci(x: pd.Series) -> tuple[float, float]:
     x = pd.to_numeric(x, errors="coerce").dropna()
     if len(x) == 0:
         return math.nan, math.nan
-    half = Z95 * x.std(ddof=1) / math.sqrt(len(x)) if len(x) > 1 else math.nan
+    # Student's t: the successful runs of a cell can be few.
+    half = (
+        t_dist.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+        if len(x) > 1
+        else math.nan
+    )
     return float(x.mean()), float(half)
 
 
@@ -104,7 +110,7 @@ def varied_columns(df: pd.DataFrame) -> list[str]:
     cols = [c for c in ("localization_scale", "perception_scale") if c in df]
     noise = {f"sensors.{c}" for c in cols}  # already there as the resolved scales
     cols += [c for c in df.columns if "." in c and c not in noise]
-    return [c for c in cols if df[c].astype(str).nunique() > 1]
+    return [c for c in cols if df[c].nunique(dropna=False) > 1]  # a missing value is "default"
 
 
 def table_one(df: pd.DataFrame) -> pd.DataFrame:
@@ -180,17 +186,24 @@ def _paper_table_md() -> str:
     return markdown_table(header, rows)
 
 
-def table_three(df: pd.DataFrame) -> pd.DataFrame | None:
+def table_three(df: pd.DataFrame, extra: list[str] = ()) -> pd.DataFrame | None:
     """Success % per noise kind and scale, the other scale at 1 (the paper's Table III layout).
 
-    None when neither noise scale varies.  Columns: planner, scenario, noise, scale, runs,
-    success, success_lo, success_hi, paper.
+    One block per planner x scenario x value of the ``extra`` (other varied) columns.  None
+    when neither noise scale varies, or no run has the other scale at 1.  Columns: group,
+    planner, scenario, noise, scale, runs, success, success_lo, success_hi, paper.
     """
-    kinds = [k for k in NOISE if k in df and df[k].nunique() > 1]
-    if not kinds:
+    if not all(k in df for k in NOISE):
         return None
+    if not any(df[k].nunique() > 1 for k in NOISE):
+        return None
+    extra = [c for c in extra if c not in NOISE]
     rows = []
-    for (planner, scenario), g in df.groupby(["planner", "scenario"], sort=False):
+    for values, g in df.groupby(["planner", "scenario", *extra], sort=False, dropna=False):
+        planner, scenario = values[0], values[1]
+        group = " / ".join(
+            [planner, scenario, *(f"{c}={v}" for c, v in zip(extra, values[2:], strict=True))]
+        )  # noqa: E501
         for kind in NOISE:
             other = next(k for k in NOISE if k != kind)
             sel = g[np.isclose(g[other].astype(float), 1.0)]
@@ -203,16 +216,17 @@ def table_three(df: pd.DataFrame) -> pd.DataFrame | None:
                     else None
                 )
                 rows.append(
-                    {"planner": planner, "scenario": scenario, "noise": NOISE[kind],
-                     "scale": scale, "runs": len(h), "success": 100.0 * k / len(h),
-                     "success_lo": lo, "success_hi": hi, "paper": paper}
+                    {"group": group, "planner": planner, "scenario": scenario,
+                     "noise": NOISE[kind], "scale": scale, "runs": len(h),
+                     "success": 100.0 * k / len(h), "success_lo": lo, "success_hi": hi,
+                     "paper": paper}
                 )  # fmt: skip
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows) if rows else None
 
 
 def _table_three_md(t3: pd.DataFrame) -> str:
     blocks = []
-    for (planner, scenario), g in t3.groupby(["planner", "scenario"], sort=False):
+    for group, g in t3.groupby("group", sort=False):
         scales = sorted(g["scale"].unique())
         header = ["Noise scale"]
         for kind in NOISE.values():
@@ -229,7 +243,7 @@ def _table_three_md(t3: pd.DataFrame) -> str:
                 else:
                     row += ["-", "-", "-"]
             rows.append(row)
-        blocks.append(f"**{planner} / {scenario}**\n\n" + markdown_table(header, rows))
+        blocks.append(f"**{group}**\n\n" + markdown_table(header, rows))
     return "\n\n".join(blocks)
 
 
@@ -354,11 +368,9 @@ def write_report(folder: Path) -> Path:
     paths = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else pd.DataFrame()
     extra = varied_columns(df)
     t1 = table_one(df)
-    t3 = table_three(df)
-    _bar_figure(t1, extra, folder / "success.png", "success")
-    _bar_figure(t1, extra, folder / "time.png", "time")
-    _paths_figure(df, paths, folder / "paths.png")
+    t3 = table_three(df, extra)
     table_outcomes, table_comfort = _table_one_md(t1, extra)
+    wall = pd.to_numeric(df["wall_time_s"], errors="coerce").sum() if "wall_time_s" in df else 0
     seeds = f"{int(df['seed'].min())}-{int(df['seed'].max())}"
     counts = df["outcome"].value_counts().to_dict()
     lines = [
@@ -367,7 +379,7 @@ def write_report(folder: Path) -> Path:
         f"{len(df)} runs, seeds {seeds}; outcomes: "
         + ", ".join(f"{k} {v}" for k, v in counts.items())
         + ". Wall time of the runs (sum over workers): "
-        + f"{pd.to_numeric(df.get('wall_time_s'), errors='coerce').sum() / 60:.1f} min.",
+        + f"{wall / 60:.1f} min.",
         "",
         "## Table I: planners by scenario",
         "",
@@ -398,7 +410,9 @@ def write_report(folder: Path) -> Path:
     errors = df[df["outcome"] == "error"]
     if len(errors):
         lines += ["## Errors", ""]
-        lines += [f"- `{r.run_key}`: {r.detail}" for r in errors.head(20).itertuples()]
+        lines += [
+            f"- `{r.run_key}`: {getattr(r, 'detail', '')}" for r in errors.head(20).itertuples()
+        ]  # noqa: E501
         lines += [""]
     history = _history(folder)
     if history:
@@ -413,6 +427,9 @@ def write_report(folder: Path) -> Path:
         _paper_table_md(),
         "",
     ]
+    _bar_figure(t1, extra, folder / "success.png", "success")
+    _bar_figure(t1, extra, folder / "time.png", "time")
+    _paths_figure(df, paths, folder / "paths.png")
     out = folder / "report.md"
     tmp = folder / ".report.md.tmp"
     tmp.write_text("\n".join(lines))

@@ -43,6 +43,7 @@ def serve(in_fd: int, out_fd: int) -> None:
     Ends at end-of-file on the input pipe.
     """
     _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     inbox, outbox = Connection(in_fd, writable=False), Connection(out_fd, readable=False)
     import cosim.planners  # noqa: F401 - the heavy imports happen before the first run's clock
     import nnmpc.sgan  # noqa: F401
@@ -83,33 +84,53 @@ class WorkerSlot:
         self._send: Connection | None = None
         self._recv: Connection | None = None
         self._runs = 0
+        self._lock = threading.Lock()
+        self._stopped = False
+        with _all_lock:
+            _all_slots.append(self)
 
     def _start(self) -> None:
         child_in, parent_out = os.pipe()
         parent_in, child_out = os.pipe()
-        stderr = open(self.log, "ab") if self.log is not None else None  # noqa: SIM115
         try:
-            self._proc = subprocess.Popen(
-                [sys.executable, "-m", "cosim.worker", str(child_in), str(child_out)],
-                pass_fds=(child_in, child_out),
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=stderr,
-            )
+            stderr = open(self.log, "ab") if self.log is not None else None  # noqa: SIM115
+            try:
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "cosim.worker", str(child_in), str(child_out)],
+                    pass_fds=(child_in, child_out),
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=stderr,
+                )
+            finally:
+                if stderr is not None:
+                    stderr.close()
+        except BaseException:
+            os.close(parent_out)
+            os.close(parent_in)
+            raise
         finally:
             os.close(child_in)
             os.close(child_out)
-            if stderr is not None:
-                stderr.close()
-        self._send = Connection(parent_out, readable=False)
-        self._recv = Connection(parent_in, writable=False)
-        self._runs = 0
+        with self._lock:
+            self._proc = proc
+            self._send = Connection(parent_out, readable=False)
+            self._recv = Connection(parent_in, writable=False)
+            self._runs = 0
+            if self._stopped:  # stopped while starting: do not leave the child running
+                proc.kill()
         if not self._recv.poll(STARTUP_TIMEOUT) or self._recv.recv() != READY:
             raise OSError("no answer")
 
     def run(self, spec: Any, timeout: float) -> tuple[dict, Any]:
+        """Run ``spec`` on the child (starting one if needed): ``(row, path)``, never raising.
+
+        Call it from one thread at a time; :meth:`stop` may be called from any thread.
+        """
         from cosim.batch import error_row
 
+        if self._stopped:
+            return error_row(spec, "batch stopped before this run"), None
         if self._proc is None or self._proc.poll() is not None or self._runs >= RECYCLE_RUNS:
             self.close()
             try:
@@ -130,21 +151,44 @@ class WorkerSlot:
                 ), None
             return self._recv.recv()
         except (EOFError, OSError):
-            code = self._proc.wait()
+            code = self._proc.wait() if self._proc is not None else None
             self.close()
             return error_row(spec, f"worker process died ({describe_exit(code)})"), None
 
-    def close(self) -> None:
-        """Kill the child (if any) and close the pipes."""
-        if self._proc is not None:
-            if self._proc.poll() is None:
+    def stop(self) -> None:
+        """From any thread: kill the child, and refuse further runs.  The thread inside
+        :meth:`run` sees end-of-file, returns, and closes the pipes itself."""
+        with self._lock:
+            self._stopped = True
+            if self._proc is not None and self._proc.poll() is None:
                 self._proc.kill()
-            self._proc.wait()
-            self._proc = None
-        for conn in (self._send, self._recv):
+
+    def close(self) -> None:
+        """Kill the child (if any) and close the pipes (from the thread that runs, or after)."""
+        with self._lock:
+            proc, conns = self._proc, (self._send, self._recv)
+            self._proc, self._send, self._recv = None, None, None
+        if proc is not None:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+        for conn in conns:
             if conn is not None:
-                conn.close()
-        self._send = self._recv = None
+                with contextlib.suppress(OSError):
+                    conn.close()
+
+
+_all_lock = threading.Lock()
+_all_slots: list[WorkerSlot] = []  # every slot of this process (Dask workers close them)
+
+
+def close_all_slots() -> int:
+    """Close every slot of this process (its children end); the number of slots closed."""
+    with _all_lock:
+        slots = list(_all_slots)
+    for slot in slots:  # a closed slot starts a fresh child if it is asked to run again
+        slot.close()
+    return len(slots)
 
 
 _local = threading.local()
@@ -152,9 +196,10 @@ _local = threading.local()
 
 def run_in_local_slot(spec: Any, timeout: float) -> tuple[dict, Any]:
     """Run ``spec`` on this thread's own :class:`WorkerSlot` (used by Dask workers)."""
-    if not hasattr(_local, "slot"):
-        _local.slot = WorkerSlot()
-    return _local.slot.run(spec, timeout)
+    slot = getattr(_local, "slot", None)
+    if slot is None or slot._stopped:
+        slot = _local.slot = WorkerSlot()
+    return slot.run(spec, timeout)
 
 
 if __name__ == "__main__":

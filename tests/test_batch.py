@@ -208,6 +208,9 @@ def test_grid_specs_share_seeds_and_equal_configurations_run_once(tmp_path):
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
         (["--planners", "nosuch.module:factory"], "'nosuch.module:factory'"),
         (["--runs", "0"], "0"),
+        (["--set", "scenario.seed=5"], "scenario.seed"),
+        (["--grid", "planner.name=nnmpc,sumo"], "planner.name"),
+        (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"], "tcp://127.0.0.1:9"),
     ],
 )
 def test_bad_batch_input_is_one_line_exit_2_and_writes_nothing(tmp_path, extra, names):
@@ -246,3 +249,39 @@ def test_report_of_a_missing_or_malformed_folder_is_exit_2(tmp_path):
     assert res.returncode == 2 and "not a readable parquet" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "report.md").exists()
+
+
+def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim", "batch", "--scenarios", "agg-dense",
+         "--planners", "keep-lane", "--runs", "4", "--workers", "2",
+         "--set", "sim.time_limit=300", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    while len(_children(proc.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(3)  # the workers are inside their first runs
+    workers = _children(proc.pid)
+    assert workers
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "rerun the same command to resume" in err and "Traceback" not in err
+    assert not any(_alive(w) for w in workers)
+
+
+def test_table_three_needs_the_other_noise_at_one():
+    from cosim.report import table_three
+
+    df = pd.DataFrame(
+        {"planner": "nnmpc", "scenario": "agg-dense", "outcome": ["success", "timeout"],
+         "localization_scale": [2.0, 5.0], "perception_scale": [2.0, 5.0]}
+    )  # fmt: skip
+    assert table_three(df) is None  # no run has either scale at 1: no Table III, no crash
+    df.loc[1, "perception_scale"] = 1.0
+    t3 = table_three(df)
+    assert t3[["noise", "scale", "runs", "success"]].values.tolist() == [
+        ["localisation", 5.0, 1, 0.0]
+    ]
