@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import fcntl
+import functools
 import hashlib
 import itertools
 import json
@@ -69,9 +70,11 @@ class RunSpec:
         cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, name=self.planner))
         return apply_overrides(cfg, list(self.overrides))
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
-        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal."""
+        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal.
+
+        Cached: resolving the configuration is the costly part, and a batch asks often."""
         text = json.dumps(self.config().to_dict(), sort_keys=True, default=str)
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
@@ -293,13 +296,11 @@ def _dask_results(
     }
     try:
         for fut in dask_completed(futures):
+            spec = futures[fut]
             try:
-                yield futures[fut], fut.result()
+                yield spec, fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
-                yield (
-                    futures[fut],
-                    (error_row(futures[fut], f"dask: {type(exc).__name__}: {exc}"), None),
-                )  # noqa: E501
+                yield spec, (error_row(spec, f"dask: {type(exc).__name__}: {exc}"), None)
     finally:
         client.cancel(list(futures))
         with contextlib.suppress(Exception):  # the workers' simulation children end too
@@ -383,17 +384,13 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
-    """Per planner and scenario: runs, success / collision / timeout / error %, mean times."""
-    g = df.groupby(["planner", "scenario"], sort=False)
-    table = pd.DataFrame(
-        {
-            "runs": g.size(),
-            "success_%": g["outcome"].apply(lambda s: 100 * (s == "success").mean()),
-            "collision_%": g["outcome"].apply(lambda s: 100 * (s == "collision").mean()),
-            "timeout_%": g["outcome"].apply(lambda s: 100 * (s == "timeout").mean()),
-            "error_%": g["outcome"].apply(lambda s: 100 * (s == "error").mean()),
-            "time_s": g["completion_time_s"].mean() if "completion_time_s" in df else None,
-            "merge_s": g["time_to_merge_s"].mean() if "time_to_merge_s" in df else None,
-        }
-    )
-    return table.round(2)
+    """The printed summary of a batch: the report's Table I (:func:`cosim.report.table_one`)
+    cut to runs, success / collision / timeout / error % and the mean times [s], indexed by
+    planner, scenario and any varied parameter."""
+    from cosim.report import table_one, varied_columns  # matplotlib only when asked for
+
+    t1 = table_one(df)
+    names = {"success": "success_%", "collision": "collision_%", "timeout": "timeout_%",
+             "error": "error_%", "time": "time_s", "merge": "merge_s"}  # fmt: skip
+    index = ["planner", "scenario", *varied_columns(df)]
+    return t1.set_index(index)[["runs", *names]].rename(columns=names).round(2)

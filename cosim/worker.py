@@ -86,8 +86,6 @@ class WorkerSlot:
         self._runs = 0
         self._lock = threading.Lock()
         self._stopped = False
-        with _all_lock:
-            _all_slots.append(self)
 
     def _start(self) -> None:
         child_in, parent_out = os.pipe()
@@ -178,28 +176,30 @@ class WorkerSlot:
                     conn.close()
 
 
-_all_lock = threading.Lock()
-_all_slots: list[WorkerSlot] = []  # every slot of this process (Dask workers close them)
-
-
-def close_all_slots() -> int:
-    """Close every slot of this process (its children end); the number of slots closed."""
-    with _all_lock:
-        slots = list(_all_slots)
-    for slot in slots:  # a closed slot starts a fresh child if it is asked to run again
-        slot.close()
-    return len(slots)
-
-
 _local = threading.local()
+_local_lock = threading.Lock()
+_local_slots: list[WorkerSlot] = []  # every thread's slot of this (Dask worker) process
 
 
 def run_in_local_slot(spec: Any, timeout: float) -> tuple[dict, Any]:
     """Run ``spec`` on this thread's own :class:`WorkerSlot` (used by Dask workers)."""
     slot = getattr(_local, "slot", None)
-    if slot is None or slot._stopped:
+    if slot is None:
         slot = _local.slot = WorkerSlot()
+        with _local_lock:
+            _local_slots.append(slot)
     return slot.run(spec, timeout)
+
+
+def close_all_slots() -> int:
+    """Close the slots of :func:`run_in_local_slot` (their children end); how many.
+
+    A closed slot starts a fresh child if it is asked to run again."""
+    with _local_lock:
+        slots = list(_local_slots)
+    for slot in slots:
+        slot.close()
+    return len(slots)
 
 
 if __name__ == "__main__":
