@@ -9,6 +9,10 @@ candidates (paper §III-C, Fig. 5: predict, propagate the ego, check, accumulate
 
 Histories are spaced by the predictor's ``dt``.  An interactive predictor (the Social-GAN) uses
 ``ego`` to condition its prediction on the candidate; the constant-velocity one ignores it.
+``ego=None``: a scene without an ego, nothing to condition on (``training eval``).
+
+:func:`rollout` is that step-by-step use over a whole horizon, the way the planner iterates:
+each step's predictions become the agents' newest history, the ego's planned centre its own.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ class Predictor(ABC):
         self.t_obs = t_obs  # samples of history the predictor looks at
 
     @abstractmethod
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
         """Next centres (n_cand, n_agents, 2); see the module docstring for the shapes."""
 
 
@@ -47,10 +51,45 @@ class ConstantVelocityPredictor(Predictor):
     name = "cv"
     VELOCITY_WINDOW = 2
 
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
         m = min(self.VELOCITY_WINDOW, agents.shape[2] - 1)
         vel = (agents[:, :, -1] - agents[:, :, -1 - m]) / m
         return agents[:, :, -1] + vel
+
+
+def rollout(
+    predictor: Predictor,
+    agents: np.ndarray,
+    ego: np.ndarray | None,
+    ego_future: np.ndarray | None = None,
+    steps: int | None = None,
+) -> np.ndarray:
+    """Predicted centres (n_cand, n_agents, steps, 2) [m] over a horizon, as the planner makes them.
+
+    Step k + 1 is ``predictor.predict_next`` of the histories ending at step k (the last
+    ``predictor.t_obs`` centres): the agents' own predictions x_hat_1..k are fed back as their
+    newest positions, and the ego's history ends with its planned centres ``ego_future``
+    (n_cand, >= steps, 2) up to step k.  ``agents`` (n_cand, n_agents, >= t_obs, 2) and ``ego``
+    (n_cand, >= t_obs, 2) are the observed centres, oldest first; ``ego=None``: no ego, nothing
+    to condition on.  ``steps`` defaults to the plan's length.
+    """
+    if steps is None:
+        if ego_future is None:
+            raise ValueError("rollout needs steps, or the ego's planned centres")
+        steps = ego_future.shape[1]
+    if ego is not None and (ego_future is None or ego_future.shape[1] < steps):
+        raise ValueError(f"rollout: the ego's plan must cover the {steps} steps")
+    t = predictor.t_obs
+    hist = np.array(agents[:, :, -t:], dtype=float)
+    ego_hist = None if ego is None else np.array(ego[:, -t:], dtype=float)
+    out = []
+    for k in range(steps):
+        nxt = predictor.predict_next(hist, ego_hist)
+        out.append(nxt)
+        hist = np.concatenate([hist[:, :, 1:], nxt[:, :, None]], axis=2)
+        if ego_hist is not None:
+            ego_hist = np.concatenate([ego_hist[:, 1:], ego_future[:, k : k + 1]], axis=1)
+    return np.stack(out, axis=2)
 
 
 def resample_history(history: np.ndarray, stride: int, t_obs: int) -> np.ndarray:

@@ -24,6 +24,11 @@ before they enter the networks, so one model serves any road direction; every pr
 rotated back.  Without a heading, the frame of the scene's traffic flow is used (the summed
 observed displacement of all agents along +x; no rotation when that is shorter than ``STILL``).
 The road frame is preferred: the flow of a standing queue is sensor noise.
+
+At planning time (``SGANPredictor``) the generator is called with two steps every other horizon
+step, on the last ``t_obs`` centres of each agent: observed ones, then its own predictions fed
+back, and the ego's planned centres.  ``Generator.rollout`` is that use as one differentiable
+call, for training on whole horizons (``rollout_steps``).
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 
 DEFAULT_MODEL = Path(__file__).with_name("models") / "sgan_default.pt"
 STILL = 1e-3  # [m] a scene whose summed displacement is shorter than this keeps its frame
+PLANNING_CALL_STEPS = 2  # steps per generator call at planning time (``SGANPredictor``)
 
 
 @dataclass(frozen=True)
@@ -63,12 +69,19 @@ class SGANConfig:
     d_learning_rate: float = 5e-4
     best_of_k: int = 20  # samples of the variety loss
     l2_weight: float = 1.0  # weight of the variety loss against the adversarial loss
+    # > 0: both losses are taken over a rollout of this many steps (``Generator.rollout``, as
+    # the planner calls the generator) instead of one call of t_pred steps; 0: one call.
+    rollout_steps: int = 0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
-                raise ValueError(f"SGANConfig.{f.name} must be a finite number > 0, got {value!r}")
+            least_ok = 0 if f.name == "rollout_steps" else 1e-300
+            if not (isinstance(value, int | float) and np.isfinite(value) and value >= least_ok):
+                bound = ">= 0" if least_ok == 0 else "> 0"
+                raise ValueError(
+                    f"SGANConfig.{f.name} must be a finite number {bound}, got {value!r}"
+                )
             if f.type == "int" and not isinstance(value, int):
                 raise ValueError(f"SGANConfig.{f.name} must be an integer, got {value!r}")
         if self.t_obs < 2:
@@ -218,6 +231,41 @@ class Generator(nn.Module):
         out = rotate(pred.reshape(k * b, a * steps, 2), c, s).reshape(k, b, a, steps, 2)
         return out + origin[None, :, None, None]
 
+    def rollout(
+        self,
+        obs: torch.Tensor,
+        mask: torch.Tensor,
+        steps: int,
+        known: torch.Tensor | None = None,
+        known_future: torch.Tensor | None = None,
+        noise: torch.Tensor | None = None,
+        heading: torch.Tensor | None = None,
+        call_steps: int = PLANNING_CALL_STEPS,
+    ) -> torch.Tensor:
+        """Centres (B, A, steps, 2) predicted as ``SGANPredictor`` predicts them for the planner.
+
+        Calls of ``call_steps`` steps at steps 0, call_steps, ...: each on the last ``t_obs``
+        centres of every agent, ``obs`` (B, A, >= t_obs, 2) followed by what is known of the
+        steps so far.  Agents flagged ``known`` (B, A) (the ego) follow ``known_future``
+        (B, A, >= steps, 2), their plan; the others' predictions are fed back.  Differentiable.
+        ``noise`` (B, A, noise_dim), zero when not given, is each agent's z in every call.
+        """
+        t = self.cfg.t_obs
+        hist = obs[:, :, -t:]
+        out: list[torch.Tensor] = []
+        done = 0
+        while done < steps:
+            n = min(call_steps, steps - done)
+            pred = self(hist[:, :, -t:], mask, noise, steps=n, heading=heading)
+            if known is not None:
+                pred = torch.where(
+                    known[..., None, None], known_future[:, :, done : done + n], pred
+                )
+            out.append(pred)
+            hist = torch.cat([hist, pred], dim=2)
+            done += n
+        return torch.cat(out, dim=2)
+
 
 class Discriminator(nn.Module):
     """LSTM over a whole trajectory's displacements + MLP classifier: one logit per agent."""
@@ -252,7 +300,7 @@ def read_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> dic
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} does not exist")
     try:
-        ckpt = torch.load(path, map_location=device, weights_only=False)
+        ckpt = torch.load(path, map_location=device, weights_only=True)
     except Exception as exc:  # torch raises several types for a corrupt file
         raise CheckpointError(f"checkpoint {str(path)!r} is unreadable: {exc}") from None
     if not isinstance(ckpt, dict) or "config" not in ckpt or "generator" not in ckpt:
@@ -302,7 +350,7 @@ class SGANPredictor(Predictor):
     turned into the road's frame, ``road_heading`` (set by the planner every step).  The decoder
     noise is z = 0, the centre of its distribution, so that a plan is deterministic.
     Non-finite histories make that call fall back to constant velocity; ``fallbacks`` counts
-    such calls.
+    such calls.  ``ego=None`` (``training eval``): the scene is the agents alone.
     """
 
     name = "sgan"
@@ -330,11 +378,11 @@ class SGANPredictor(Predictor):
         if max_agents < 1:
             raise ValueError(f"SGANPredictor max_agents must be >= 1, got {max_agents!r}")
         self.max_agents = max_agents
-        self.two_step = two_step and self.config.t_pred >= 2
+        self.two_step = two_step and self.config.t_pred >= PLANNING_CALL_STEPS
         self.calls = 0  # generator calls, for benchmarks and tests
         self._cached: tuple[np.ndarray, np.ndarray] | None = None  # (first, second) step
 
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
         out = self._fallback.predict_next(agents, ego)
         near = agents[:, : self.max_agents]
         cached, self._cached = self._cached, None
@@ -342,7 +390,9 @@ class SGANPredictor(Predictor):
             if np.array_equal(cached[0], near[:, :, -1]):
                 out[:, : near.shape[1]] = cached[1]
                 return out
-        scene = np.concatenate([ego[:, None], near], axis=1)  # (C, 1 + K, T, 2)
+        # (C, 1 + K, T, 2), the ego first; without an ego (evaluation), the K agents alone.
+        scene = near if ego is None else np.concatenate([ego[:, None], near], axis=1)
+        first = 0 if ego is None else 1
         if not np.isfinite(scene).all():
             self.fallbacks += 1
             return out
@@ -351,9 +401,9 @@ class SGANPredictor(Predictor):
         heading = None
         if self.road_heading is not None:
             heading = torch.full((obs.shape[0],), self.road_heading, device=self.device)
-        steps = 2 if self.two_step else 1
+        steps = PLANNING_CALL_STEPS if self.two_step else 1
         with torch.inference_mode():
-            pred = self.generator(obs, mask, steps=steps, heading=heading)[:, 1:].cpu().numpy()
+            pred = self.generator(obs, mask, steps=steps, heading=heading)[:, first:].cpu().numpy()
         self.calls += 1
         out[:, : near.shape[1]] = pred[:, :, 0]
         if self.two_step:

@@ -19,7 +19,8 @@ from nnmpc.sgan import (
     load_generator,
     save_checkpoint,
 )
-from training.dataset import DatasetConfig, DatasetError, build_dataset, load_split
+from sumo_scenarios import EGO_ID
+from training.dataset import EGO_NAME, DatasetConfig, DatasetError, build_dataset, load_split
 from training.evaluate import evaluate
 from training.train import ARCHITECTURES, train
 
@@ -49,6 +50,17 @@ def test_dataset_splits_by_scene_and_uses_the_reference_text_format(tiny_data):
         assert int(frame) == 0 and int(agent) >= 0 and np.isfinite(float(x) + float(y))
     seq = load_split(out / "train", 10)
     assert seq.xy.shape[1:] == (seq.mask.shape[1], 10, 2)
+    # Windows hold the observation and the planner's whole horizon: 8 + 8 frames of 0.3 s.
+    full = load_split(out / "train")
+    assert full.xy.shape[2] == 16 and meta["config"]["t_pred"] == 8
+    np.testing.assert_array_equal(full.xy[:, :, :10], seq.xy)
+    with pytest.raises(DatasetError, match="at least 17"):
+        load_split(out / "train", 17)
+    # At most one ego per sequence; the ego-anchored sequences (most) have it.
+    assert EGO_NAME == EGO_ID
+    n_ego = (full.ego & full.mask).sum(axis=1)
+    assert n_ego.max() == 1 and n_ego.mean() > 0.5
+    seq = full
     assert meta["data_points"] == sum(len(load_split(out / s)) for s in meta["scene_seeds"])
     # Every sequence is a window of consecutive 0.3 s frames: no vehicle jumps.
     step = np.linalg.norm(np.diff(seq.xy, axis=2), axis=-1)[seq.mask]
@@ -60,6 +72,8 @@ def test_tiny_training_lowers_the_loss_and_writes_loadable_checkpoints(tiny_data
     res = train(data, tmp_path, TINY, epochs=4, seed=3, progress=False)
     hist = res["epochs"]
     assert hist[-1]["g_l2"] < hist[0]["g_l2"]
+    # T_pred = 2, but best.pt is the planner-style rollout's best over the 2.4 s horizon.
+    assert res["best_val_ade"] == min(h["val_rollout_ade"] for h in hist)
     gen, cfg, ckpt = load_generator(tmp_path / "best.pt")
     assert cfg == TINY and ckpt["config"] == TINY.to_dict()
     assert SGANConfig.from_dict(TINY.to_dict()) == TINY
@@ -137,14 +151,48 @@ def test_a_checkpoint_for_another_config_is_refused(tmp_path):
         SGANPredictor(tmp_path / "y.pt", dt=0.1)
 
 
+ROLLOUT_KEYS = ("rollout_ade", "rollout_fde", "rollout_cv_ade", "rollout_cv_fde")
+
+
 def test_eval_reports_sgan_and_constant_velocity_on_the_same_sequences(tiny_data):
     data, _ = tiny_data
     rep = evaluate("default", data / "test")
-    for key in ("ade", "fde", "ade_best_of_20", "fde_best_of_20", "cv_ade", "cv_fde"):
+    for key in (
+        "ade",
+        "fde",
+        "ade_best_of_20",
+        "fde_best_of_20",
+        "cv_ade",
+        "cv_fde",
+        *ROLLOUT_KEYS,
+    ):
         assert np.isfinite(rep[key]) and rep[key] >= 0
     assert rep["ade_best_of_20"] <= rep["ade"] + 1e-9
-    assert rep["counts"]["sequences"] == len(load_split(data / "test"))
+    test = load_split(data / "test")
+    assert rep["counts"]["sequences"] == len(test)
     assert rep["interactive"]["agents"] + rep["plain"]["agents"] == rep["counts"]["agents"]
+    # The rollout: 2.4 s, over every agent but the ego, in every group too.
+    assert rep["rollout_horizon_s"] == 2.4 and rep["model"]["t_pred"] == 2
+    assert rep["counts"]["rollout_agents"] == rep["counts"]["agents"] - (test.ego & test.mask).sum()
+    for group in ("interactive", "yielding", "merging", "plain"):
+        g = rep[group]
+        assert {"ade", "fde", "ade_z0", "fde_z0", "cv_ade", "cv_fde", "agents"} <= set(g)
+        assert set(ROLLOUT_KEYS) <= set(g) and g["rollout_horizon_s"] == 2.4
+    roll = rep["interactive"]["rollout_agents"] + rep["plain"]["rollout_agents"]
+    assert roll == rep["counts"]["rollout_agents"]
+    # Errors grow over the horizon: 2.4 s of constant velocity is worse than 0.6 s.
+    assert rep["rollout_cv_ade"] > rep["cv_ade"]
+
+
+def test_training_on_rollouts_judges_the_planners_horizon(tiny_data, tmp_path):
+    data, _ = tiny_data
+    cfg = dataclasses.replace(TINY, rollout_steps=8)
+    res = train(data, tmp_path, cfg, epochs=2, seed=1, progress=False)
+    hist = res["epochs"]
+    assert all(np.isfinite(h["g_l2"]) and "val_rollout_ade" in h for h in hist)
+    assert res["best_val_ade"] == min(h["val_rollout_ade"] for h in hist)
+    gen, got, ckpt = load_generator(tmp_path / "best.pt")
+    assert got == cfg and ckpt["val_rollout_ade"] == res["best_val_ade"]
 
 
 def _cli(*args):
@@ -162,6 +210,7 @@ def _cli(*args):
         (["dataset", "--out", "OUT", "--scenes", "2"], "--scenes"),
         (["dataset", "--out", "OUT", "--seed", "-1"], "--seed"),
         (["train", "--data", "D", "--out", "OUT", "--device", "cuda:0"], "cuda"),
+        (["train", "--data", "D", "--out", "OUT", "--rollout-steps", "-1"], "rollout_steps"),
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):

@@ -39,6 +39,15 @@ def _build_parser() -> argparse.ArgumentParser:
         "--arch", choices=sorted(ARCHITECTURES), default="paper",
         help="layer sizes: the paper's Table (default) or the compact model that is shipped",
     )  # fmt: skip
+    tr.add_argument(
+        "--rollout-steps", type=int, default=0,
+        help="train on planner-style rollouts of this many steps (own predictions fed back; "
+        "default 0: one call of t_pred steps)",
+    )  # fmt: skip
+    tr.add_argument(
+        "--best-of-k", type=int, default=None,
+        help="samples of the variety loss (default: the config's, 20)",
+    )  # fmt: skip
     tr.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda")
 
     ev = sub.add_parser("eval", help="ADE / FDE on a split, against constant velocity (JSON)")
@@ -72,7 +81,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from training.train import ARCHITECTURES, train
 
     device = resolve_device(args.device)
-    cfg = dataclasses.replace(SGANConfig(), **ARCHITECTURES[args.arch])
+    cfg = dataclasses.replace(
+        SGANConfig(), **ARCHITECTURES[args.arch], rollout_steps=args.rollout_steps
+    )
+    if args.best_of_k is not None:
+        cfg = dataclasses.replace(cfg, best_of_k=args.best_of_k)
     result = train(args.data, args.out, cfg, args.epochs, seed=args.seed, device=device)
     print(f"best validation ADE {result['best_val_ade']:.3f} m; checkpoints in {args.out}")
     return 0

@@ -5,12 +5,18 @@ SUMO vehicle, the closed lane's vehicles merge through the cooperativeness layer
 vehicle's true centre is sampled every ``dt`` and Gaussian position noise (``noise_std`` per
 axis) is added, as the paper did.
 
-A *sequence* is a window of ``t_obs + t_pred`` consecutive frames (windows start every
+A *sequence* is a window of ``t_obs + t_pred`` consecutive frames, 8 + 8 = 16 by default: the
+observation and the planner's whole horizon (8 steps of 0.3 s = 2.4 s), so that ``training eval``
+can roll a predictor out over the horizon; a model predicting fewer steps uses the first frames
+of each window (``load_split(..., seq_len)``).  Windows start every
 ``window_stride`` frames) around an *anchor* (the ego; the dead end as well while the ego is
 farther than ``radius`` from it): the at most ``max_agents`` vehicles present in every frame of
 the window and within ``radius`` of the anchor at the last observed frame.  A sequence is
 *interactive* when one of its vehicles yields (under a command of the cooperativeness layer) or
-changes lane during the window; each vehicle carries its own ``yields`` / ``merges`` flags too.
+changes lane during the window; each vehicle carries its own ``yields`` / ``merges`` flags too,
+and the ego (the planner's vehicle: its future is the plan a planner conditions on) its ``ego``
+flag.  Scenes run in the default ``SimConfig`` world (zone A of the cooperativeness layer is the
+driver's own path, ``sim.zone_a = "path"``).
 ``training eval`` reports those groups separately.
 
 Layout of a dataset folder::
@@ -19,7 +25,7 @@ Layout of a dataset folder::
     train/ val/ test/          split by scene seed: no scene is in two splits
         scene_<seed>.txt       every frame, reference text format: frame agent_id x y (tab)
         sequences.parquet      seq, scene, frame (0..T-1), agent, name, x, y, interactive,
-                               yields, merges (the agent itself, during the window),
+                               yields, merges (the agent itself, during the window), ego,
                                heading (the road's direction at the dead end [rad])
 """
 
@@ -39,6 +45,7 @@ from tqdm import tqdm
 SPLITS = ("train", "val", "test")
 META = "meta.json"
 SEQUENCES = "sequences.parquet"
+EGO_NAME = "ego"  # sumo_scenarios.EGO_ID, without importing SUMO to read a dataset
 
 
 class DatasetError(ValueError):
@@ -51,7 +58,7 @@ class DatasetConfig:
     seed: int = 1
     dt: float = 0.3  # [s] SPEC §6: the prediction step
     t_obs: int = 8
-    t_pred: int = 2
+    t_pred: int = 8  # frames after the observed ones: the planner's horizon, 2.4 s
     window_stride: int = 1  # [frames] between the starts of consecutive windows
     radius: float = 40.0  # [m] the planner's perception radius
     max_agents: int = 13  # the ego and the planner's 12 nearest vehicles
@@ -194,6 +201,7 @@ def scene_sequences(df: pd.DataFrame, cfg: DatasetConfig) -> list[pd.DataFrame]:
                         "interactive": interactive,
                         "yields": np.tile(yields, cfg.seq_len),
                         "merges": np.tile(merges, cfg.seq_len),
+                        "ego": np.tile(near == (-1 if ego is None else ego), cfg.seq_len),
                         "heading": df.attrs["heading"],
                     }
                 )
@@ -282,9 +290,11 @@ def build_dataset(cfg: DatasetConfig, out: Path, workers: int = 2, progress: boo
 
 @dataclass
 class Sequences:
-    """Padded sequences of one split: positions ``xy`` (N, A, T, 2) [m], ``mask`` (N, A),
-    ``interactive`` (N,), ``scenes`` (N,) scene seeds, ``yields`` / ``merges`` (N, A),
-    ``heading`` (N,) the road's direction [rad]."""
+    """Padded sequences of one split: positions ``xy`` (N, A, T, 2) [m], ``mask`` (N, A) (the
+    real agents of a sequence are its first slots), ``interactive`` (N,), ``scenes`` (N,) scene
+    seeds, ``yields`` / ``merges`` / ``ego`` (N, A), ``heading`` (N,) the road's direction [rad].
+    At most one agent of a sequence is the ego; sequences anchored at the dead end may have none.
+    """
 
     xy: np.ndarray
     mask: np.ndarray
@@ -293,6 +303,7 @@ class Sequences:
     yields: np.ndarray
     merges: np.ndarray
     heading: np.ndarray
+    ego: np.ndarray
 
     def __len__(self) -> int:
         return len(self.xy)
@@ -304,7 +315,9 @@ REQUIRED = {"seq", "scene", "frame", "agent", "x", "y", "interactive"}
 def load_split(folder: Path | str, seq_len: int | None = None) -> Sequences:
     """The sequences of one split folder (``data/sgan/test``) or of ``data/sgan/<split>``.
 
-    ``DatasetError`` with the reason when the folder is missing, empty or malformed.
+    With ``seq_len``, the first ``seq_len`` frames of each sequence (a model's t_obs + t_pred;
+    the windows of a dataset may be longer).  ``DatasetError`` with the reason when the folder
+    is missing, empty or malformed, or its sequences are shorter than ``seq_len``.
     """
     folder = Path(folder)
     path = folder / SEQUENCES
@@ -325,8 +338,10 @@ def load_split(folder: Path | str, seq_len: int | None = None) -> Sequences:
         raise DatasetError(f"{str(path)!r} holds non-finite positions")
     df = df.sort_values(["seq", "frame", "agent"], kind="stable")
     t = int(df["frame"].max()) + 1
-    if seq_len is not None and t != seq_len:
-        raise DatasetError(f"{str(path)!r} has sequences of {t} frames, the model needs {seq_len}")
+    if seq_len is not None and t < seq_len:
+        raise DatasetError(
+            f"{str(path)!r} has sequences of {t} frames, the model needs at least {seq_len}"
+        )
     seq_ids, seq_idx = np.unique(df["seq"].to_numpy(), return_inverse=True)
     per_seq = df.groupby("seq")["agent"].nunique().to_numpy()
     n, a = len(seq_ids), int(per_seq.max())
@@ -339,14 +354,18 @@ def load_split(folder: Path | str, seq_len: int | None = None) -> Sequences:
     fr = df["frame"].to_numpy()
     xy[seq_idx, slot, fr] = df[["x", "y"]].to_numpy(dtype=float)
     mask[seq_idx, slot] = True
+    if "ego" not in df.columns and "name" in df.columns:  # written before the column existed
+        df["ego"] = df["name"] == EGO_NAME
     flags = {}
-    for name in ("yields", "merges"):
+    for name in ("yields", "merges", "ego"):
         flags[name] = np.zeros((n, a), dtype=bool)
         if name in df.columns:  # per-agent flags are optional
             flags[name][seq_idx, slot] = df[name].to_numpy(bool)
     first = df.drop_duplicates("seq")
     # Datasets written before the column existed hold the training family only: heading 0.
     heading = first["heading"].to_numpy(float) if "heading" in df.columns else np.zeros(n)
+    if seq_len is not None:
+        xy = xy[:, :, :seq_len]
     return Sequences(
         xy, mask, first["interactive"].to_numpy(bool), first["scene"].to_numpy(),
         heading=heading, **flags,

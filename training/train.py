@@ -8,11 +8,19 @@ Scenes enter both networks in their road's frame (``Sequences.heading``).
 - generator: L_G = BCE(D([o, G(o, z_1)]), 1) + ``l2_weight`` * min_k (1 / (n T_pred))
   sum_{agents, steps} |G(o, z_k) - f|^2 over k = 1..``best_of_k`` (the variety loss).
 
+With ``rollout_steps`` R > 0 (training on rollouts), G(o, z) is instead ``Generator.rollout``:
+R steps predicted as the planner predicts them (two-step calls on the last t_obs centres, the
+generator's own predictions fed back, the ego following its true future, the plan it would be),
+and both losses are over the R steps of the agents other than the ego, n of them; gradients
+flow through the fed-back predictions.
+
 Both with Adam at the config's learning rates.  After every epoch the full training state is
 written to ``last.pt`` (atomically) and the generator with the best validation ADE (z = 0, the
-planner's use) to ``best.pt``.  Rerunning on the same folder resumes after the last finished
-epoch.  On CPU a seed fixes everything: the shuffle and the noise of epoch e are drawn from
-(seed, e), so a resumed run equals an uninterrupted one.
+planner's use) to ``best.pt``: the ADE of the planner-style rollout over the planner's horizon
+(``val_rollout_ade``, as ``training eval``'s ``rollout_ade``) when the validation sequences are
+long enough, else the one-step ADE (``val_ade``).  Rerunning on the same folder resumes after
+the last finished epoch.  On CPU a seed fixes everything: the shuffle and the noise of epoch e
+are drawn from (seed, e), so a resumed run equals an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -62,13 +70,14 @@ def masked_ade_fde(pred: torch.Tensor, fut: torch.Tensor, mask: torch.Tensor) ->
 
 
 def _tensors(seq: Sequences, idx: np.ndarray, t_obs: int, device: torch.device):
-    """(obs, future, mask, road heading) of sequences ``idx``, padded only to the most agents
-    among them."""
+    """(obs, future, mask, road heading, ego flags) of sequences ``idx``, padded only to the
+    most agents among them."""
     a = int(seq.mask[idx].sum(axis=1).max())
     xy = torch.as_tensor(seq.xy[idx, :a], dtype=torch.float32, device=device)
     mask = torch.as_tensor(seq.mask[idx, :a], device=device)
     heading = torch.as_tensor(seq.heading[idx], dtype=torch.float32, device=device)
-    return xy[:, :, :t_obs], xy[:, :, t_obs:], mask, heading
+    ego = torch.as_tensor(seq.ego[idx, :a] & seq.mask[idx, :a], device=device)
+    return xy[:, :, :t_obs], xy[:, :, t_obs:], mask, heading, ego
 
 
 def _disc_input(obs, traj_future, mask, heading):
@@ -79,14 +88,49 @@ def _disc_input(obs, traj_future, mask, heading):
     return rotate(traj.reshape(b, a * t, 2), c, -s).reshape(b, a, t, 2)[mask]
 
 
-def validation_ade(gen: Generator, seq: Sequences, device: torch.device, batch: int = 512) -> float:
-    """Mean ADE [m] over all real agents of ``seq`` with z = 0."""
+def _predict(
+    gen: Generator,
+    obs: torch.Tensor,
+    fut: torch.Tensor,
+    mask: torch.Tensor,
+    heading: torch.Tensor,
+    ego: torch.Tensor,
+    noise: torch.Tensor | None,
+    steps: int,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(predictions (B, A, steps, 2), the agents they are judged on (B, A)) of one call
+    (``steps`` <= t_pred: every real agent) or of a planner-style rollout (``rollout_steps``:
+    the real agents but the ego, whose true future is its plan)."""
+    if gen.cfg.rollout_steps == 0 and steps <= gen.cfg.t_pred:
+        return gen(obs, mask, noise, steps=steps, heading=heading), mask
+    pred = gen.rollout(obs, mask, steps, known=ego, known_future=fut, noise=noise, heading=heading)
+    return pred, mask & ~ego
+
+
+def validation_ade(
+    gen: Generator,
+    seq: Sequences,
+    device: torch.device,
+    batch: int = 512,
+    rollout_steps: int = 0,
+) -> float:
+    """Mean ADE [m] with z = 0: of one call over all real agents of ``seq``, or (``rollout_steps``
+    > 0) of a planner-style rollout of that many steps over the real agents but the ego."""
     errs = []
     with torch.inference_mode():
         for start in range(0, len(seq), batch):
             idx = np.arange(start, min(start + batch, len(seq)))
-            obs, fut, mask, heading = _tensors(seq, idx, gen.cfg.t_obs, device)
-            ade, _ = masked_ade_fde(gen(obs, mask, heading=heading), fut, mask)
+            obs, fut, mask, heading, ego = _tensors(seq, idx, gen.cfg.t_obs, device)
+            if rollout_steps:
+                fut = fut[:, :, :rollout_steps]
+                pred = gen.rollout(
+                    obs, mask, rollout_steps, known=ego, known_future=fut, heading=heading
+                )
+                judged = mask & ~ego
+            else:
+                fut, judged = fut[:, :, : gen.cfg.t_pred], mask
+                pred = gen(obs, mask, heading=heading)
+            ade, _ = masked_ade_fde(pred, fut, judged)
             errs.append(ade)
     return float(torch.cat(errs).mean())
 
@@ -103,10 +147,16 @@ def train(
     """Train (or resume) into ``out``; returns the history (per epoch: losses, val ADE, time)."""
     if not (isinstance(epochs, int) and epochs >= 1):
         raise ValueError(f"--epochs must be an integer >= 1, got {epochs!r}")
+    from nnmpc.nnmpc import NNMPCParams
+
     device = torch.device(device)
     data, out = Path(data), Path(out)
-    train_set = load_split(data / "train", cfg.t_obs + cfg.t_pred)
-    val_set = load_split(data / "val", cfg.t_obs + cfg.t_pred)
+    steps = max(cfg.t_pred, cfg.rollout_steps)  # of the losses
+    train_set = load_split(data / "train", cfg.t_obs + steps)
+    horizon = int(round(NNMPCParams().horizon / cfg.dt))  # the planner's, for the selection
+    val_frames = load_split(data / "val").xy.shape[2]
+    val_rollout = horizon if val_frames >= cfg.t_obs + horizon else 0
+    val_set = load_split(data / "val", cfg.t_obs + max(steps, val_rollout))
     torch.use_deterministic_algorithms(True)
     torch.manual_seed(seed)
     gen, disc = Generator(cfg).to(device), Discriminator(cfg).to(device)
@@ -145,13 +195,15 @@ def train(
         )
         for b in bar:
             idx = perm[b * cfg.batch_size : (b + 1) * cfg.batch_size]
-            obs, fut, mask, heading = _tensors(train_set, idx, cfg.t_obs, device)
+            obs, fut, mask, heading, ego = _tensors(train_set, idx, cfg.t_obs, device)
+            fut = fut[:, :, :steps]
             noise_shape = (*mask.shape, cfg.noise_dim)
             # Discriminator step.
             with torch.no_grad():
-                fake = gen(obs, mask, torch.randn(noise_shape, device=device), heading=heading)
-            logit_real = disc(_disc_input(obs, fut, mask, heading))
-            logit_fake = disc(_disc_input(obs, fake, mask, heading))
+                z = torch.randn(noise_shape, device=device)
+                fake, judged = _predict(gen, obs, fut, mask, heading, ego, z, steps)
+            logit_real = disc(_disc_input(obs, fut, judged, heading))
+            logit_fake = disc(_disc_input(obs, fake, judged, heading))
             d_loss = F.binary_cross_entropy_with_logits(
                 logit_real, torch.ones_like(logit_real)
             ) + F.binary_cross_entropy_with_logits(logit_fake, torch.zeros_like(logit_fake))
@@ -160,11 +212,19 @@ def train(
             opt_d.step()
             # Generator step: adversarial loss of the first sample, variety loss over k.
             noise = torch.randn((cfg.best_of_k, *noise_shape), device=device)
-            preds = gen.sample(obs, mask, noise, heading=heading)
+            if cfg.rollout_steps:  # the K samples side by side in one batch
+                k = cfg.best_of_k
+                preds, judged = _predict(
+                    gen, obs.repeat(k, 1, 1, 1), fut.repeat(k, 1, 1, 1), mask.repeat(k, 1),
+                    heading.repeat(k), ego.repeat(k, 1), noise.flatten(0, 1), steps,
+                )  # fmt: skip
+                preds, judged = preds.unflatten(0, (k, -1)), judged[: len(idx)]
+            else:
+                preds, judged = gen.sample(obs, mask, noise, heading=heading), mask
             sq = ((preds - fut[None]) ** 2).sum(dim=-1).mean(dim=-1)  # (K, B, A)
-            per_seq = (sq * mask).sum(dim=-1) / mask.sum(dim=-1)  # (K, B)
+            per_seq = (sq * judged).sum(dim=-1) / judged.sum(dim=-1).clamp_min(1)  # (K, B)
             g_l2 = per_seq.min(dim=0).values.mean()
-            logit = disc(_disc_input(obs, preds[0], mask, heading))
+            logit = disc(_disc_input(obs, preds[0], judged, heading))
             g_adv = F.binary_cross_entropy_with_logits(logit, torch.ones_like(logit))
             g_loss = g_adv + cfg.l2_weight * g_l2
             opt_g.zero_grad()
@@ -181,16 +241,26 @@ def train(
         gen.eval()
         val_ade = validation_ade(gen, val_set, device)
         row = {k: v / n_batches for k, v in sums.items()}
-        row.update(epoch=epoch + 1, val_ade=val_ade, seconds=time.perf_counter() - t0)
+        row.update(epoch=epoch + 1, val_ade=val_ade)
+        score = val_ade
+        if val_rollout:
+            score = row["val_rollout_ade"] = validation_ade(
+                gen, val_set, device, rollout_steps=val_rollout
+            )
+        row["seconds"] = time.perf_counter() - t0
         history.append(row)
         if progress:
+            roll = f"  rollout {row['val_rollout_ade']:.3f} m" if val_rollout else ""
             tqdm.write(
                 f"epoch {epoch + 1}/{epochs}: g_adv {row['g_adv']:.3f}  l2 {row['g_l2']:.3f}  "
-                f"d {row['d']:.3f}  val ADE {val_ade:.3f} m  ({row['seconds']:.0f} s)"
+                f"d {row['d']:.3f}  val ADE {val_ade:.3f} m{roll}  ({row['seconds']:.0f} s)"
             )
-        if val_ade < best:
-            best = val_ade
-            save_checkpoint(out / BEST, cfg, gen, epoch=epoch + 1, val_ade=val_ade, seed=seed)
+        if score < best:
+            best = score
+            save_checkpoint(
+                out / BEST, cfg, gen, epoch=epoch + 1, val_ade=val_ade, seed=seed,
+                val_rollout_ade=row.get("val_rollout_ade"),
+            )  # fmt: skip
         save_checkpoint(
             out / LAST,
             cfg,
