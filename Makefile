@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-slow lint format clean sgan-model studies studies-baselines \
-	studies-ablations table1 table1-path table3 scaling
+	studies-ablations table1 table1-lane table3 ride scaling
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,11 +28,12 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow -n 2 || [ $$? -eq 5 ]
 
-# The shipped Social-GAN from scratch (about 15 minutes on 2 cores): dataset, training,
+# The shipped Social-GAN from scratch (about 25 minutes on 2 cores): dataset, training,
 # evaluation on the test split; then copies best.pt over the packaged weights.
 sgan-model: $(STAMP)
 	$(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
-	$(BIN)/training train --data data/sgan --out models/sgan --arch compact --epochs 30 --seed 0
+	OMP_NUM_THREADS=1 $(BIN)/training train --data data/sgan --out models/sgan --arch compact \
+		--epochs 30 --seed 0
 	$(BIN)/training eval --model models/sgan/best.pt --data data/sgan/test | tee models/sgan/eval.json
 	cp models/sgan/best.pt nnmpc/models/sgan_default.pt
 
@@ -63,20 +64,33 @@ table1: $(STAMP)
 		--runs 50 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 
-# Table I with zone A as the driver's own path instead of its lane (README, "Zone A variants").
-table1-path: $(STAMP)
+# Table I with zone A as the driver's whole lane corridor instead of its own path (the first
+# round's default; README, "Zone A").
+table1-lane: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
-		--runs 50 --seed 0 --workers 2 --set sim.zone_a=path --out studies/table1-path
-	$(BIN)/cosim report studies/table1-path
+		--runs 50 --seed 0 --workers 2 --set sim.zone_a=lane --out studies/table1-lane
+	$(BIN)/cosim report studies/table1-lane
 
-# The paper's Table III: NNMPC in agg-dense, localisation and perception noise at 1x, 2x, 5x
-# (the 1x runs are shared: equal configurations run once).
+# The paper's Table III by its protocol: 1x is 0.3 m position std for both localisation and
+# perception (both axes; headings as the paper gives), scales 1x, 2x, 5x, one kind at a time,
+# NNMPC in agg-dense, with the ego's EKF and without it (the raw fix, as in the paper).
+TABLE3_STD := --set sensors.localization_std_lat=0.3 --set sensors.perception_std_lon=0.3 \
+	--set sensors.perception_std_lat=0.3
 table3: $(STAMP)
 	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
-		--grid sensors.localization_scale=1,2,5 --out studies/table3
+		$(TABLE3_STD) --grid sensors.ego_filter=ekf,none --grid sensors.localization_scale=1,2,5 \
+		--out studies/table3
 	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
-		--grid sensors.perception_scale=1,2,5 --out studies/table3
+		$(TABLE3_STD) --grid sensors.ego_filter=ekf,none --grid sensors.perception_scale=1,2,5 \
+		--out studies/table3
 	$(BIN)/cosim report studies/table3
+
+# The ride and the predictors in closed loop: 20 seeds x 4 presets, Social-GAN and constant
+# velocity; the report's ride table has the steering-rate reversals, |d delta/dt| p99 and jerk.
+ride: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
+		--workers 2 --grid planner.predictor=sgan,cv --out studies/ride
+	$(BIN)/cosim report studies/ride
 
 # Batch scaling: the same 40 runs on 1 and on 2 workers (compare the two wall times).
 scaling: $(STAMP)

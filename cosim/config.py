@@ -18,6 +18,7 @@ from sumo_scenarios import ScenarioSpec
 
 PREDICTORS = ("cv", "sgan")
 ZONE_A_MODES = ("lane", "path")  # see cosim.cooperation
+EGO_FILTERS = ("ekf", "none")  # see cosim.sensors
 
 
 def _positive(owner: str, obj: Any, *names: str) -> None:
@@ -29,7 +30,13 @@ def _positive(owner: str, obj: Any, *names: str) -> None:
 
 @dataclass(frozen=True)
 class SensorConfig:
-    """Zero-mean Gaussian sensor noise (SPEC §5); both scales multiply every std."""
+    """Zero-mean Gaussian sensor noise; both scales multiply every std.
+
+    ``ego_filter``: ``ekf`` (the ego's pose fixes and wheel speed fused with the applied command
+    by an extended Kalman filter) or ``none`` (planner and trackers see each step's raw fix and
+    wheel speed, as the paper's planner did: its localisation noise "directly perturbs the
+    safety measure").
+    """
 
     localization_scale: float = 1.0
     perception_scale: float = 1.0
@@ -42,8 +49,14 @@ class SensorConfig:
     perception_std_heading: float = 0.08  # [rad]
     range: float = 60.0  # [m] other vehicles farther than this are not perceived
     history: int = 60  # samples of each track's history handed to the planner (3 s at 20 Hz)
+    ego_filter: str = "ekf"  # "ekf" or "none" (see above)
 
     def __post_init__(self) -> None:
+        if self.ego_filter not in EGO_FILTERS:
+            raise ValueError(
+                f"sensors.ego_filter must be one of {', '.join(EGO_FILTERS)}, "
+                f"got {self.ego_filter!r}"
+            )
         for name in ("localization_scale", "perception_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -89,7 +102,7 @@ class SimConfig:
     lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
     yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles
     zone_b_base: float = 0.4  # [m] zone B band beyond the lane boundary, before eta_p
-    zone_a: str = "lane"  # zone A is the driver's lane corridor (SPEC), or "path": see below
+    zone_a: str = "path"  # zone A is the driver's own path, or "lane" its whole lane corridor
     zone_a_clearance: float = 0.3  # [m] with zone_a="path": the driver's width plus this
     encounter_release: float = 1.0  # [s] out of both zones this long ends an encounter
     fcd_output: bool = True  # write fcd.xml

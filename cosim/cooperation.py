@@ -6,10 +6,11 @@ lane and a merging vehicle ``m``, with the merger's body projected on the target
 line as the intervals [s_min, s_max] x [d_min, d_max] and the driver's front at s_i:
 
 - ``m`` is *ahead* when s_max > s_i and s_min - s_i < ``yield_range``;
-- zone A (forced yield): the body intersects the driver's lane corridor, d_max > -r and
-  d_min < r with r = W/2 (``sim.zone_a = "lane"``, SPEC §3, the default); or only the driver's
-  own path, r = w_i/2 + ``zone_a_clearance`` (``"path"``), so that a body entering the lane less
-  deeply leaves the driver room to pass and is zone B;
+- zone A (forced yield): the body intersects the driver's own path, d_max > -r and d_min < r
+  with r = w_i/2 + ``zone_a_clearance`` (``sim.zone_a = "path"``, the default: the paper's
+  vehicle that "intersects with the path of the vehicle"), so that a body entering the lane
+  less deeply leaves the driver room to pass and is zone B; or, with ``"lane"``, the whole lane
+  corridor, r = W/2;
 - zone B (selective yield): not in A, and the body's nearest edge lies within
   ``zone_b_base + eta_p_i`` of the lane boundary.
 
@@ -25,8 +26,8 @@ A has to live here.
 With the lane corridor, a driver stops for good beside an ego whose front corner has crossed
 the boundary by a few centimetres ahead of the driver's front: the ego can neither cut in (the
 driver beside it) nor advance (the broken car): the "level standoff" behind most failures of
-every planner in the Table I study.  The ``"path"`` rule removes it, and also takes away the
-forced stop that a nudge 0.2 m across the boundary used to buy (README, "Zone A variants").
+every planner in the first Table I study.  The ``"path"`` rule, now the default, removes it,
+and also takes away the forced stop that a nudge 0.2 m across the boundary bought.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ Statistics, per group of runs (planner x scenario x every parameter the batch va
   ``(p + z^2/2n +- z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, z = 1.96;
 - completion and merge time [s]: mean over the successful runs, +- t(0.975, n-1) s / sqrt(n)
   (the 95 % interval of the mean);
-- comfort columns: the mean over runs of each run's value (normalised commands, SPEC §10).
+- comfort and ride columns: the mean over runs of each run's value (cosim.metrics).
 """
 
 from __future__ import annotations
@@ -38,10 +38,17 @@ COMFORT = {  # our column -> the paper's heading (its "angular" columns are the 
     "accel_max": "Acc. max",
     "brake_jerk_avg": "Brake jerk avg",
     "throttle_jerk_avg": "Thr. jerk avg",
-    "steer_rate_avg": "Steer rate avg",
-    "steer_rate_max": "Steer rate max",
-    "steer_jerk_avg": "Steer jerk avg",
-    "steer_jerk_max": "Steer jerk max",
+    "ang_acc_avg": "Ang. acc. avg",
+    "ang_acc_max": "Ang. acc. max",
+    "ang_jerk_avg": "Ang. jerk avg",
+    "ang_jerk_max": "Ang. jerk max",
+}
+RIDE = {  # ride figures (SI, cosim.metrics.ride_metrics) -> heading
+    "steer_reversals_per_s": "Steer reversals [1/s]",
+    "steer_rate_p99_rad_s": "Steer rate p99 [rad/s]",
+    "steer_rate_max_rad_s": "Steer rate max [rad/s]",
+    "jerk_mean_m_s3": "Jerk mean [m/s^3]",
+    "jerk_p95_m_s3": "Jerk p95 [m/s^3]",
 }
 # The paper's Table I (CARLA): runs, time [s], success / collision / timeout %, then COMFORT.
 # fmt: off
@@ -128,8 +135,10 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
         for outcome in ("success", "collision", "timeout", "error"):
             out[outcome] = 100.0 * (g["outcome"] == outcome).mean()
         out["success_lo"], out["success_hi"] = wilson(int(ok.sum()), n)
-        for col in COMFORT:
+        for col in (*COMFORT, *RIDE):
             out[col] = mean_ci(g[col])[0] if col in g else math.nan
+        p99 = pd.to_numeric(g.get("steer_rate_p99_rad_s", pd.Series()), errors="coerce")
+        out["steer_rate_p99_worst"] = float(p99.max()) if p99.notna().any() else math.nan
         rows.append(out)
     return pd.DataFrame(rows)
 
@@ -153,13 +162,14 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([line(header), sep, *(line(r) for r in rows)])
 
 
-def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str]:
-    """Table I as two markdown tables: outcomes and times, then the comfort columns."""
+def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str, str]:
+    """Table I as three markdown tables: outcomes and times, the comfort columns, the ride."""
     head = ["Planner", "Scenario", *extra]
     outcomes = [*head, "Runs", "Time [s]", "Paper time", "Merge [s]", "Succ. %",
                 "Succ. 95 % CI", "Paper succ.", "Coll. %", "Timeout %", "Error %"]  # fmt: skip
     comfort = [*head, *COMFORT.values()]
-    rows, comfort_rows = [], []
+    ride = [*head, *RIDE.values(), "Worst run's p99 [rad/s]"]
+    rows, comfort_rows, ride_rows = [], [], []
     for r in t1.to_dict("records"):
         paper = PAPER_TABLE_I.get((r["planner"], r["scenario"]))
         key = [r["planner"], r["scenario"], *(_fmt(r[c], 3) for c in extra)]
@@ -172,7 +182,12 @@ def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str]:
              _fmt(r["timeout"], 0), _fmt(r["error"], 0)]
         )  # fmt: skip
         comfort_rows.append([*key, *(_fmt(r[c], 3) for c in COMFORT)])
-    return markdown_table(outcomes, rows), markdown_table(comfort, comfort_rows)
+        ride_rows.append([*key, *(_fmt(r[c], 2) for c in (*RIDE, "steer_rate_p99_worst"))])
+    return (
+        markdown_table(outcomes, rows),
+        markdown_table(comfort, comfort_rows),
+        markdown_table(ride, ride_rows),
+    )
 
 
 def _paper_table_md() -> str:
@@ -369,7 +384,7 @@ def write_report(folder: Path) -> Path:
     extra = varied_columns(df)
     t1 = table_one(df)
     t3 = table_three(df, extra)
-    table_outcomes, table_comfort = _table_one_md(t1, extra)
+    table_outcomes, table_comfort, table_ride = _table_one_md(t1, extra)
     wall = pd.to_numeric(df["wall_time_s"], errors="coerce").sum() if "wall_time_s" in df else 0
     seeds = f"{int(df['seed'].min())}-{int(df['seed'].max())}"
     counts = df["outcome"].value_counts().to_dict()
@@ -384,14 +399,21 @@ def write_report(folder: Path) -> Path:
         "## Table I: planners by scenario",
         "",
         "Time and merge: mean over the successful runs ± the 95 % interval half-width. Comfort "
-        "columns: means of the normalised commands (SPEC §10; the paper's 'angular' columns are "
-        "the steering's). 'Paper' columns: the paper's Table I, CARLA, for reference.",
+        "columns as the paper defines them: normalised commands (throttle and steering in "
+        "[0, 1], brake in [-1, 0]; 'Ang. acc.' is the steering command, a 'jerk' the time "
+        "derivative of its command, so 'Ang. jerk' is the steering rate; see cosim.metrics). "
+        "'Paper' columns: the paper's Table I, CARLA, for reference.",
         "",
         table_outcomes,
         "",
         "Comfort (means over runs of each run's average or maximum):",
         "",
         table_comfort,
+        "",
+        "Ride (SI, from the applied commands per 0.05 s tick; means over runs, and the largest "
+        "per-run 99th percentile of the steering rate):",
+        "",
+        table_ride,
         "",
         "![success](success.png)",
         "",

@@ -8,6 +8,9 @@ Ego filter (extended Kalman filter on the bicycle model): state z = [x, y, psi, 
 z+ = f(z, u) with the applied command u = [a, delta] and Jacobian F = df/dz; measurement
 [x, y, psi, v] (localisation + wheel odometry).
 
+With ``sensors.ego_filter = "none"`` the ego estimate is each step's raw measurement
+(:class:`RawEgo`), as the paper's planner saw it.
+
 Track filter (one per perceived vehicle, linear Kalman filter): state [x, y, vx, vy, psi, omega]
 with constant-velocity and constant-turn-rate dynamics driven by white acceleration noise;
 measurement [x, y, psi].  Headings are unwrapped against the prediction before each update.
@@ -23,7 +26,7 @@ from cosim.config import SensorConfig
 from nnmpc.geometry import wrap_angle
 from nnmpc.vehicle import BicycleParams, bicycle_step
 
-EGO_PROCESS_STD = np.array([0.02, 0.02, 0.005, 0.05])  # per 0.05 s step: model mismatch
+EGO_PROCESS_STD = np.array([0.002, 0.002, 0.0005, 0.005])  # per 0.05 s step: model mismatch
 TRACK_ACCEL_STD = 1.5  # [m/s^2] white acceleration of tracked vehicles
 TRACK_YAW_ACCEL_STD = 0.5  # [rad/s^2]
 
@@ -111,6 +114,34 @@ class EgoFilter:
         jac[1, 3] = dt * np.sin(psi + beta)
         jac[2, 3] = dt * np.sin(beta) / p.l_r
         return jac
+
+
+class RawEgo:
+    """The ego "estimate" without a filter: the latest measurement [x, y, psi, v] as it came."""
+
+    def __init__(self, z0: np.ndarray) -> None:
+        self._z = np.asarray(z0, dtype=float).copy()
+
+    def predict(self, u: np.ndarray, dt: float) -> None:
+        """Nothing to predict: the next measurement replaces the estimate."""
+
+    def update(self, meas: np.ndarray) -> None:
+        self._z = np.asarray(meas, dtype=float).copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        return self._z.copy()
+
+
+def make_ego_estimator(
+    kind: str, z0: np.ndarray, vehicle: BicycleParams, sensors: NoisySensors
+) -> EgoFilter | RawEgo:
+    """The ego estimator of ``sensors.ego_filter`` (``ekf`` or ``none``), from a first fix."""
+    if kind == "ekf":
+        return EgoFilter(z0, vehicle, sensors)
+    if kind == "none":
+        return RawEgo(z0)
+    raise ValueError(f"unknown ego filter {kind!r}")
 
 
 class TrackFilter:

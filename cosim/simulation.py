@@ -6,7 +6,8 @@ One tick advances the world by the SUMO step ``dt`` in a fixed order of phases:
 
 - observe: noisy measurements of the ego and of perceived vehicles, Kalman-filtered (SPEC §5);
 - plan: every ``planner.replan_period`` the planner gets filtered estimates only;
-- track: PID speed + lateral tracker turn the latest waypoints into (a, delta) every step;
+- track: PID speed + lateral tracker turn the latest waypoints into (a, delta) every step, and
+  the actuators apply it at their slew rates (``nnmpc.vehicle.Actuators``);
 - integrate: the ego's true state z = [x, y, psi, v] advances by the kinematic bicycle model;
 - write back: the true pose goes to SUMO with ``moveToXY(keepRoute=2)`` and the speed with
   ``setSpeed`` (speed and lane-change modes 0: SUMO never drives our ego, its followers see it);
@@ -33,13 +34,19 @@ import sumo
 from cosim import frames
 from cosim.config import RunConfig
 from cosim.cooperation import CooperationLayer
-from cosim.metrics import comfort_metrics, time_to_merge
-from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
+from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
+from cosim.sensors import NoisySensors, TrackFilter, make_ego_estimator
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.tracking import WaypointTracker
-from nnmpc.vehicle import BicycleParams, bicycle_step, clip_input, steering_for_yaw_rate
+from nnmpc.vehicle import (
+    Actuators,
+    BicycleParams,
+    bicycle_step,
+    clip_input,
+    steering_for_yaw_rate,
+)
 from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build
 
 _VARS = (
@@ -203,9 +210,15 @@ class Simulation:
             libsumo.vehicle.setMaxSpeed(EGO_ID, self.config.planner.v_ref)
         i = self.state.index(EGO_ID)
         self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
-        self.ego_filter = EgoFilter(self.sensors.ego(self.z_true), self.vehicle, self.sensors)
+        self.ego_filter = make_ego_estimator(
+            self.config.sensors.ego_filter,
+            self.sensors.ego(self.z_true),
+            self.vehicle,
+            self.sensors,
+        )
         self.ego_history: deque = deque(maxlen=self.config.sensors.history)
         self.u = np.zeros(2)
+        self.actuators = Actuators(self.vehicle)
         self.plan_out: PlannerOutput | None = None
         self.plan_t = -math.inf
         self._next_plan_t = self.state.t
@@ -316,7 +329,9 @@ class Simulation:
             agents.append(
                 AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, np.array(tr.history))
             )
-        return PlannerInput(self.state.t, ego, tuple(agents), self.context, self.dt)
+        return PlannerInput(
+            self.state.t, ego, tuple(agents), self.context, self.dt, ego_command=self.u.copy()
+        )
 
     def plan(self) -> None:
         self._enter(Phase.PLAN)
@@ -341,8 +356,12 @@ class Simulation:
             return
         x, y, psi, v = self.ego_filter.state
         ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
-        a, delta = self.tracker.command(self.state.t, ego, self.plan_out, self.plan_t, self.dt)
-        self.u = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
+        a, delta = self.tracker.command(
+            self.state.t, ego, self.plan_out, self.plan_t, self.dt, applied=self.u
+        )
+        cmd = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
+        emergency = self.plan_out.intention == "brake"  # the planner found nothing safe
+        self.u = self.actuators.apply(cmd, self.dt, emergency=emergency)
 
     def integrate(self) -> None:
         self._enter(Phase.INTEGRATE)
@@ -537,6 +556,7 @@ class Simulation:
             "yield_encounters_yielded": sum(e.yields or e.forced for e in encounters),
         }
         out.update(comfort_metrics(accel, steer, self.dt, self.vehicle))
+        out.update(ride_metrics(t, steer, accel))
         out.update(
             {
                 "planner_step_ms_median": float(np.nanmedian(step_ms)),

@@ -73,6 +73,9 @@ class PlannerInput:
     agents: tuple[AgentEstimate, ...]  # tracked vehicles around the ego, the broken car included
     road: RoadContext
     history_dt: float  # [s] spacing of every ``history``
+    # (a [m/s^2], delta [rad]) the ego's actuators apply now; None: unknown (the planner then
+    # assumes its own last plan is being applied)
+    ego_command: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

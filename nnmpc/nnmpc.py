@@ -17,11 +17,17 @@ Every planning step:
                            + lambda_da (a_k - a_{k-1})^2 ],
 
    with D the distance of the ego's centre from the target lane's centre line, lambda_div(l) =
-   lambda_div / (distance to the dead end) and (a_{-1}, delta_{-1}) the command applied last.  The
-   terminal position must lie in the terminal set.  A candidate that violates a constraint is
-   discarded (or, with ``soft_collision``, pays lambda_g (eps - g)^2 per violation instead).
+   lambda_div / (distance to the dead end) and (a_{-1}, delta_{-1}) the command applied now.
+   Every rollout respects the actuators' slew rates from that command (``nnmpc.vehicle``):
+   |a_k - a_{k-1}| <= jerk_max dt and |delta_k - delta_{k-1}| <= steer_rate_max dt (the brake
+   fallback builds up at jerk_emergency).  The terminal position must lie in the terminal set.
+   A candidate that violates a constraint is discarded (or, with ``soft_collision``, pays
+   lambda_g (eps - g)^2 per violation instead).
 3. The feasible candidate of least cost is propagated into waypoints (x, y, v); with none
-   feasible, maximum brake and zero steering.
+   feasible, maximum brake and zero steering.  The candidate chosen last time is kept while it
+   is feasible and costs at most ``switch_margin`` (relative) more than the best: without it,
+   candidates within a few per cent of each other swap at 10 Hz on estimation noise, and every
+   swap is a jolt of the wheel and the pedals.
 
 The real-time prediction error (one-step-ahead, per vehicle, over the last ``ade_window``
 planning steps, split along and across each vehicle's heading) widens the safety margin.
@@ -41,7 +47,7 @@ from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput,
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver
-from nnmpc.vehicle import BicycleParams, bicycle_step
+from nnmpc.vehicle import BicycleParams, actuate, bicycle_step
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
 # standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
@@ -87,6 +93,7 @@ class NNMPCParams:
     # [m] terminal line this far before the dead end: with slope delta_max, a terminal point
     # 2.5 m (centre) behind the broken car's rear needs 2 m of lateral displacement, clear of it.
     terminal_setback: float = 6.5
+    switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     lambda_g: float = 1e6  # weight of the soft safety penalty
     perception_radius: float = 40.0  # [m] vehicles considered
@@ -119,8 +126,10 @@ class NNMPCParams:
             )
         if not 0 < self.discount <= 1:
             raise ValueError(f"NNMPCParams.discount must be in (0, 1], got {self.discount!r}")
-        if self.eps_lng < 0 or self.eps_lat < 0 or self.ade_cap < 0 or self.terminal_setback < 0:
+        if min(self.eps_lng, self.eps_lat, self.ade_cap, self.terminal_setback) < 0:
             raise ValueError("NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback must be >= 0")
+        if self.switch_margin < 0:
+            raise ValueError(f"NNMPCParams.switch_margin must be >= 0, got {self.switch_margin!r}")
         if not self.lane_change_lookaheads or min(self.lane_change_lookaheads) <= 0:
             raise ValueError(
                 "NNMPCParams.lane_change_lookaheads must be positive, "
@@ -219,6 +228,7 @@ class NNMPCPlanner(Planner):
         self.spiral = CasadiSpiralSolver(self.vehicle.delta_max)
         self._warm: dict[str, np.ndarray] = {}
         self._u_prev = np.zeros(2)
+        self._chosen: str | None = None  # the candidate chosen at the last planning step
         self._errors: dict[str, deque] = {}
         self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
         self._lines: dict[tuple[int, float], Polyline] = {}
@@ -253,6 +263,8 @@ class NNMPCPlanner(Planner):
     def candidates(self, inp: PlannerInput) -> list[Candidate]:
         """Every candidate of this planning step (intentions in ``INTENTIONS``)."""
         p, road, ego = self.params, inp.road, inp.ego
+        if inp.ego_command is not None:  # rollouts and rate costs start from what is applied
+            self._u_prev = np.asarray(inp.ego_command, dtype=float).copy()
         self._spiral_ms = 0.0
         self._rejected_early = {}
         plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
@@ -300,6 +312,7 @@ class NNMPCPlanner(Planner):
         z[:, 0] = (ego.x, ego.y, ego.psi, ego.v)
         u = np.empty((n_c, n, 2))
         arc = np.zeros(n_c)
+        u_last = np.broadcast_to(self._u_prev, (n_c, 2))
         for k in range(n):
             v = z[:, k, 3]
             towards_ref = np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel)
@@ -313,12 +326,13 @@ class NNMPCPlanner(Planner):
                 default=-p.decel,
             )  # fmt: skip
             a = np.clip(a, veh.a_min, veh.a_max)
+            a = np.clip(a, u_last[:, 0] - veh.jerk_max * p.dt, u_last[:, 0] + veh.jerk_max * p.dt)
             v_next = np.maximum(v + a * p.dt, 0.0)
             mid = arc + 0.25 * (v + v_next) * p.dt
             poly = coef[:, 0] + mid * (coef[:, 1] + mid * (coef[:, 2] + mid * coef[:, 3]))
             kappa = np.where(mid < sf, poly, k_end)
-            u[:, k, 0] = a
-            u[:, k, 1] = np.where(straight, 0.0, curvature_to_steer(kappa, veh))
+            u_des = np.column_stack([a, np.where(straight, 0.0, curvature_to_steer(kappa, veh))])
+            u[:, k] = u_last = actuate(u_last, u_des, p.dt, veh)
             z[:, k + 1] = bicycle_step(z[:, k], u[:, k], p.dt, veh)
             arc += 0.5 * (v + v_next) * p.dt
         return u, z
@@ -571,7 +585,14 @@ class NNMPCPlanner(Planner):
         entries to ``diag``.
         """
         ev = self.evaluate(inp, cands, agents)
-        return least_cost(ev.cost, ev.feasible), ev
+        best = least_cost(ev.cost, ev.feasible)
+        names = [c.name for c in cands]
+        if best is not None and self._chosen in names:
+            k = names.index(self._chosen)
+            if ev.feasible[k] and ev.cost[k] <= ev.cost[best] * (1 + self.params.switch_margin):
+                best = k
+        self._chosen = names[best] if best is not None else None
+        return best, ev
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params
@@ -630,12 +651,14 @@ class NNMPCPlanner(Planner):
     def _brake_candidate(self, inp: PlannerInput) -> Candidate:
         """Maximum brake, zero steering, from the ego's estimate (paper Fig. 5)."""
         p, veh = self.params, self.vehicle
-        u = np.tile([veh.a_min, 0.0], (p.steps, 1))
+        u = np.empty((p.steps, 2))
         z = np.empty((p.steps + 1, 4))
         z[0] = (inp.ego.x, inp.ego.y, inp.ego.psi, inp.ego.v)
         if not np.isfinite(z[0]).all():  # no pose to brake from: stop where the last plan was
             z[0] = np.nan_to_num(z[0], nan=0.0)
+        u_last = self._u_prev
         for k in range(p.steps):
+            u[k] = u_last = actuate(u_last, (veh.a_min, 0.0), p.dt, veh, emergency=True)
             z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
         return Candidate("brake", "brake", u, z)
 

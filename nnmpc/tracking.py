@@ -12,11 +12,15 @@ Lateral: a one-input MPC (the paper's Eq. 1).  The steering delta, held over the
 with (x_r, y_r, psi_r) the waypoint path at t + T_p,
 
     delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2
-                   + lambda_rate (delta - delta_prev)^2,   |delta| <= delta_max.
+                   + lambda_rate (delta - delta_ff)^2,   |delta| <= delta_max,
 
-The small rate term keeps the choice unique when the car stands (then position and heading do
-not depend on delta).  The NLP is built once with CasADi and solved per step with parameters and
-a warm start.
+with delta_ff the plan's own steering at this instant (its control sequence, interpolated
+linearly between the middles of its steps), or the steering applied now when the plan has no
+controls.  The regularisation towards the plan keeps the wheel on the plan's smooth steering
+profile and leaves the feedback only the tracking error: a reference point sliding along the
+piecewise-linear waypoints alone makes the wheel twitch at every vertex and at every new
+estimate.  It also keeps the choice unique when the car stands.  The NLP is built once with
+CasADi and solved per step with parameters and a warm start.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from nnmpc.spiral import quiet_sqp_options
 from nnmpc.vehicle import BicycleParams
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
-HOLD_DECEL = -1.0  # [m/s^2] brake that holds a standing car
+HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
 
 
 @dataclass(frozen=True)
@@ -91,14 +95,23 @@ class LateralMPC:
         nlp = {"x": delta, "p": par, "f": cost, "g": delta}
         self._solver = ca.nlpsol("lateral_mpc", "sqpmethod", nlp, opts)
 
-    def solve(self, state: np.ndarray, ref: np.ndarray, delta_prev: float, preview: float) -> float:
-        """Steering [rad] for ``state`` (x, y, psi, v) towards ``ref`` (x_r, y_r, psi_r)."""
+    def solve(
+        self,
+        state: np.ndarray,
+        ref: np.ndarray,
+        delta_prev: float,
+        preview: float,
+        delta_ff: float | None = None,
+    ) -> float:
+        """Steering [rad] for ``state`` (x, y, psi, v) towards ``ref`` (x_r, y_r, psi_r);
+        regularised towards ``delta_ff`` (default: ``delta_prev``, the steering applied now)."""
+        anchor = delta_prev if delta_ff is None else delta_ff
         ref = np.asarray(ref, dtype=float).copy()
         ref[2] = state[2] + wrap_angle(ref[2] - state[2])  # heading error without a 2 pi jump
         dmax = self.vehicle.delta_max
         res = self._solver(
             x0=np.clip(delta_prev, -dmax, dmax),
-            p=np.r_[state, ref, delta_prev, preview],
+            p=np.r_[state, ref, anchor, preview],
             lbg=-dmax,
             ubg=dmax,
         )
@@ -120,9 +133,20 @@ class WaypointTracker:
         self._delta_prev = 0.0
 
     def command(
-        self, t: float, ego: AgentEstimate, plan: PlannerOutput, plan_t: float, dt: float
+        self,
+        t: float,
+        ego: AgentEstimate,
+        plan: PlannerOutput,
+        plan_t: float,
+        dt: float,
+        applied: np.ndarray | None = None,
     ) -> tuple[float, float]:
-        """``(a, delta)`` for the step ``[t, t + dt]`` from the plan made at ``plan_t``."""
+        """``(a, delta)`` for the step ``[t, t + dt]`` from the plan made at ``plan_t``.
+
+        ``applied``: the (a, delta) the actuators apply now, when they lag the commands; the
+        lateral MPC's rate term is taken against the applied steering."""
+        if applied is not None:
+            self._delta_prev = float(applied[1])
         wp = np.asarray(plan.waypoints, dtype=float)
         if len(wp) == 0:
             return self.vehicle.a_min, 0.0
@@ -130,7 +154,7 @@ class WaypointTracker:
         v_now = float(np.interp(t + dt, times, wp[:, 2], left=wp[0, 2]))
         v_next = float(np.interp(t + dt + plan.waypoint_dt, times, wp[:, 2], left=wp[0, 2]))
         a = self._speed_command(v_now, v_next, plan.waypoint_dt, ego.v, dt)
-        delta = self._steer_command(ego, wp[:, :2])
+        delta = self._steer_command(ego, wp[:, :2], self._planned_steer(t, plan, plan_t))
         self._delta_prev = delta
         return a, delta
 
@@ -151,7 +175,19 @@ class WaypointTracker:
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand
         return float(np.clip(a, self.vehicle.a_min, self.vehicle.a_max))
 
-    def _steer_command(self, ego: AgentEstimate, path: np.ndarray) -> float:
+    @staticmethod
+    def _planned_steer(t: float, plan: PlannerOutput, plan_t: float) -> float | None:
+        """The plan's steering at ``t`` [rad]: its controls (n, 2), each held over one step,
+        interpolated between the steps' middles; None when the plan has no controls."""
+        ctrl = np.asarray(plan.controls, dtype=float)
+        if len(ctrl) == 0:
+            return None
+        mids = plan_t + plan.waypoint_dt * (np.arange(len(ctrl)) + 0.5)
+        return float(np.interp(t, mids, ctrl[:, 1]))
+
+    def _steer_command(
+        self, ego: AgentEstimate, path: np.ndarray, delta_ff: float | None = None
+    ) -> float:
         """Reference: the point of the waypoint path (ego position prepended) ``d`` ahead."""
         p = self.params
         d = max(p.preview_min_distance, p.preview * ego.v)
@@ -172,4 +208,6 @@ class WaypointTracker:
         psi_ref = float(np.arctan2(direction[1], direction[0]))
         preview = d / max(ego.v, 0.5)
         state = np.array([ego.x, ego.y, ego.psi, max(ego.v, 0.5)])
-        return self.lateral.solve(state, np.r_[target, psi_ref], self._delta_prev, preview)
+        return self.lateral.solve(
+            state, np.r_[target, psi_ref], self._delta_prev, preview, delta_ff=delta_ff
+        )

@@ -8,10 +8,25 @@ u = [a, delta] (acceleration [m/s^2], front steering angle [rad]).  Continuous d
 
 discretised with explicit Euler over ``dt``.  The speed is kept non-negative (the model has no
 reverse gear); a car that would roll backwards stops instead.
+
+Actuators: the applied command follows the commanded one at bounded rates,
+
+    |d a / dt| <= jerk_max  (jerk_emergency when braking for an emergency),
+    |d delta / dt| <= steer_rate_max,   |d^2 delta / dt^2| <= steer_accel_max,
+
+the slew limits of a comfort-limited powertrain and brake, and of an electric power steering
+whose motor can only accelerate the rack so fast.  :func:`actuate` applies the first-order
+(rate) limits, as planner rollouts do, so a planned trajectory is one the car can drive;
+:class:`Actuators` is the car's own actuator, with the steering's second-order limit too: the
+wheel approaches its command time-optimally, overshooting by at most A dt^2: with the error
+e = delta_cmd - delta and A = steer_accel_max, the rate r = sign(e) min(steer_rate_max, r_b,
+|e| / dt), where r_b solves r_b^2 / 2A + r_b dt / 2 = |e| (it can still stop in time, in
+discrete steps), is reached from the present rate within |r - r_prev| <= A dt.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,9 +44,17 @@ class BicycleParams:
     a_min: float = -5.0  # [m/s^2] service brake
     a_max: float = 3.0  # [m/s^2]
     a_emergency: float = -9.0  # [m/s^2]
+    # [rad/s] road-wheel slew of the steering actuator (about 690 deg/s at a 15:1 steering wheel)
+    steer_rate_max: float = 0.8
+    jerk_max: float = 2.0  # [m/s^3] comfort limit of throttle and brake changes
+    jerk_emergency: float = 15.0  # [m/s^3] brake build-up of an emergency stop
+    steer_accel_max: float = 4.0  # [rad/s^2] how fast the steering motor changes the wheel's rate
 
     def __post_init__(self) -> None:
-        for name in ("l_f", "l_r", "length", "width", "delta_max", "a_max"):
+        for name in (
+            "l_f", "l_r", "length", "width", "delta_max", "a_max",
+            "steer_rate_max", "jerk_max", "jerk_emergency", "steer_accel_max",
+        ):  # fmt: skip
             if not getattr(self, name) > 0:
                 raise ValueError(f"BicycleParams.{name} must be > 0, got {getattr(self, name)!r}")
         if not self.a_emergency <= self.a_min < 0:
@@ -66,6 +89,47 @@ def clip_input(u: np.ndarray, params: BicycleParams, emergency: bool = False) ->
     u[..., 0] = np.clip(u[..., 0], a_lo, params.a_max)
     u[..., 1] = np.clip(u[..., 1], -params.delta_max, params.delta_max)
     return u
+
+
+def actuate(
+    u_prev: np.ndarray,
+    u_cmd: np.ndarray,
+    dt: float,
+    params: BicycleParams,
+    emergency: bool = False,
+) -> np.ndarray:
+    """The applied input (..., 2) after ``dt`` [s]: ``u_cmd`` approached from ``u_prev`` at most
+    at the actuators' slew rates (jerk_max, or jerk_emergency when ``emergency``; steer_rate_max).
+    """
+    u_prev = np.asarray(u_prev, dtype=float)
+    step = np.array(
+        [params.jerk_emergency if emergency else params.jerk_max, params.steer_rate_max]
+    )
+    return u_prev + np.clip(np.asarray(u_cmd, dtype=float) - u_prev, -step * dt, step * dt)
+
+
+class Actuators:
+    """The ego's actuators (module docstring): state ``u`` = applied (a, delta) and the wheel's
+    rate [rad/s]."""
+
+    def __init__(self, params: BicycleParams, u0: np.ndarray | None = None) -> None:
+        self.params = params
+        self.u = np.zeros(2) if u0 is None else np.asarray(u0, dtype=float).copy()
+        self.steer_rate = 0.0  # [rad/s]
+
+    def apply(self, u_cmd: np.ndarray, dt: float, emergency: bool = False) -> np.ndarray:
+        """Advance by ``dt`` [s] towards the command ``u_cmd`` (2,); returns the applied input."""
+        p = self.params
+        a = float(actuate(self.u, u_cmd, dt, p, emergency)[0])
+        err = float(u_cmd[1]) - self.u[1]
+        half = 0.5 * p.steer_accel_max * dt  # discrete braking: r^2 / 2A + r dt / 2 <= |e|
+        brake_rate = math.sqrt(half * half + 2.0 * p.steer_accel_max * abs(err)) - half
+        reach = min(p.steer_rate_max, brake_rate, abs(err) / dt)
+        rate = math.copysign(reach, err)
+        step = p.steer_accel_max * dt
+        self.steer_rate = float(np.clip(rate, self.steer_rate - step, self.steer_rate + step))
+        self.u = np.array([a, self.u[1] + self.steer_rate * dt])
+        return self.u.copy()
 
 
 def steering_for_yaw_rate(yaw_rate: float, v: float, params: BicycleParams) -> float:

@@ -35,9 +35,10 @@ def test_run_writes_every_output(tmp_path):
     for key in (
         "scenario", "planner", "seed", "outcome", "completion_time_s", "time_to_merge_s",
         "collided_with", "brake_avg", "throttle_avg", "accel_max", "brake_jerk_avg",
-        "throttle_jerk_avg", "steer_rate_avg", "steer_rate_max", "steer_jerk_avg",
-        "steer_jerk_max", "planner_step_ms_median", "planner_step_ms_p99", "sim_steps",
-        "wall_time_s", "config",
+        "throttle_jerk_avg", "ang_acc_avg", "ang_acc_max", "ang_jerk_avg", "ang_jerk_max",
+        "steer_reversals_per_s", "steer_rate_p99_rad_s", "steer_rate_max_rad_s",
+        "jerk_mean_m_s3", "jerk_p95_m_s3", "planner_step_ms_median", "planner_step_ms_p99",
+        "sim_steps", "wall_time_s", "config",
     ):  # fmt: skip
         assert key in summary
     assert summary["config"]["sim"]["time_limit"] == 20.0
@@ -74,6 +75,24 @@ def test_the_run_can_be_repeated_from_its_summary(tmp_path):
                  "--set", "sim.time_limit=5").returncode == 0  # fmt: skip
     cfg = RunConfig.from_dict(json.loads((out / "summary.json").read_text())["config"])
     assert cfg.sim.time_limit == 5.0 and cfg.scenario == PRESETS["coop-sparse"]
+
+
+def test_defaults_are_the_paper_world_and_a_raw_ego_fix_is_recorded(tmp_path):
+    res = cosim("scenarios", "--json")
+    assert res.returncode == 0, res.stderr
+    params = json.loads(res.stdout)["parameters"]
+    assert params["sim.zone_a"] == "path" and params["sensors.ego_filter"] == "ekf"
+    out = tmp_path / "raw"
+    res = cosim("run", "--scenario", "agg-dense", "--planner", "nnmpc", "--seed", "3",
+                "--set", "planner.predictor=cv", "--set", "sensors.ego_filter=none",
+                "--set", "sim.time_limit=3", "--out", str(out))  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["sensors"]["ego_filter"] == "none"
+    ego = pd.read_parquet(out / "ego.parquet")
+    # Unfiltered, the estimate is each step's raw fix: its lateral error is the 0.1 m noise.
+    err = (ego["y_est"] - ego["y_true"]).abs().mean()
+    assert err > 0.03
 
 
 def test_scenarios_lists_presets_and_parameters():

@@ -18,7 +18,7 @@ ZONE_A_OFFSET = 1.2
 SHALLOW_OFFSET = 0.9
 
 
-def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "lane"):
+def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "path"):
     cfg = config(
         "coop-sparse", seed=seed,
         traffic={"eta_c_min": eta_c, "eta_c_max": eta_c},
@@ -34,7 +34,7 @@ def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "lane"):
         return passed, v_min, encounters, sim.outcome
 
 
-def _rates(eta_c: float, offset: float, zone_a: str = "lane"):
+def _rates(eta_c: float, offset: float, zone_a: str = "path"):
     stayed, drew_yield, zones = [], [], []
     for seed in range(N_ENCOUNTERS):
         passed, _, encs, outcome = _stage(eta_c, offset, seed, zone_a)
@@ -78,11 +78,11 @@ def test_partial_cooperativeness_yields_sometimes(eta_c):
 
 
 def test_with_the_path_rule_a_shallow_intrusion_leaves_aggressive_drivers_room_to_pass():
-    # 0.2 m across the boundary is in the lane corridor (zone A, the default) but not in a
-    # 1.8 m wide driver's path, its side plus 0.3 m (zone B with sim.zone_a = "path"), where an
-    # aggressive driver drives past instead of stopping beside the ego.
-    stayed, _, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
+    # 0.2 m across the boundary is in the lane corridor (zone A with sim.zone_a = "lane") but
+    # not in a 1.8 m wide driver's path, its side plus 0.3 m (zone B with the default "path"),
+    # where an aggressive driver drives past instead of stopping beside the ego.
+    stayed, _, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, zone_a="lane")
     assert all("A" in z for z in zones) and stayed >= 0.9
-    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, zone_a="path")
+    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
     assert all(z == {"B"} for z in zones)
     assert drew == 0.0 and stayed == 0.0

@@ -155,6 +155,40 @@ def test_free_target_lane_makes_the_planner_change_lanes():
     assert out.waypoints[-1, 1] > 1.0  # moving towards the target lane (+y)
 
 
+@pytest.mark.parametrize("command", [(0.0, 0.0), (-3.0, 0.2), (2.0, -0.3)])
+def test_every_candidate_starts_from_the_applied_command_within_the_actuator_limits(command):
+    veh, dt = BicycleParams(), NNMPCParams().dt
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    inp = PlannerInput(
+        0.0, ego, (_agent("broken", 182.0, 0.0, 0.0),), _road(), 0.05, ego_command=np.array(command)
+    )
+    planner = NNMPCPlanner()
+    out = planner.plan(inp)
+    cands = planner.candidates(inp)
+    for u in [c.controls for c in cands] + [out.controls]:
+        du = np.diff(np.vstack([command, u]), axis=0)
+        assert np.all(np.abs(du[:, 0]) <= veh.jerk_max * dt + 1e-9)
+        assert np.all(np.abs(du[:, 1]) <= veh.steer_rate_max * dt + 1e-9)
+
+
+def test_the_last_choice_is_kept_while_it_is_nearly_as_good():
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    agents = [_agent("broken", 182.0, 0.0, 0.0), _agent("left", 148.0, 3.2, 3.0)]
+    planner = NNMPCPlanner()
+    inp = _input(ego, agents)
+    best, ev = planner.select(inp, planner.candidates(inp), agents, {})
+    order = np.argsort(np.where(ev.feasible, ev.cost, np.inf))
+    second = int(order[1])
+    assert ev.feasible[second]
+    names = [c.name for c in planner.candidates(inp)]
+    margin = ev.cost[second] / ev.cost[best] - 1
+    for switch_margin, expected in ((margin * 1.01, second), (margin * 0.99, best)):
+        keeper = NNMPCPlanner(NNMPCParams(switch_margin=switch_margin))
+        keeper._chosen = names[second]  # as if the runner-up had been chosen last time
+        got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
+        assert got == expected
+
+
 def test_chosen_candidate_respects_the_safety_bound_it_was_checked_against():
     rng = np.random.default_rng(3)
     planner = NNMPCPlanner()
@@ -205,7 +239,12 @@ def test_all_candidates_blocked_gives_maximum_brake_and_zero_steering():
     ]  # fmt: skip
     out = NNMPCPlanner().plan(_input(ego, agents))
     assert out.intention == "brake" and out.diagnostics["chosen"] == "brake"
-    assert np.all(out.controls[:, 0] == BicycleParams().a_min) and np.all(out.controls[:, 1] == 0)
+    veh, dt = BicycleParams(), NNMPCParams().dt
+    a = out.controls[:, 0]
+    # The brake builds up at the emergency jerk from the command applied now (none: 0), then
+    # holds the maximum; the wheel stays straight.
+    assert a[0] == pytest.approx(max(veh.a_min, -veh.jerk_emergency * dt))
+    assert np.all(np.diff(a) <= 0) and a[-1] == veh.a_min and np.all(out.controls[:, 1] == 0)
 
 
 def test_non_finite_estimates_fall_back_to_the_safe_action():

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from cosim.config import SensorConfig
-from cosim.metrics import comfort_metrics, time_to_merge
+from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
 from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
-from nnmpc.vehicle import BicycleParams, bicycle_step, steering_for_yaw_rate
+from nnmpc.vehicle import Actuators, BicycleParams, bicycle_step, steering_for_yaw_rate
 
 P = BicycleParams()
 
@@ -75,10 +75,42 @@ def test_comfort_metrics_on_known_sequences():
     assert m["throttle_avg"] == pytest.approx((0.5 + 1.0) / 2)
     assert m["brake_avg"] == pytest.approx((-0.5 - 1.0) / 2)
     assert m["accel_max"] == pytest.approx(1.0)
-    assert m["accel_max_si"] == pytest.approx(5.0)
-    assert m["steer_rate_max_si"] == pytest.approx(0.5)
-    assert m["steer_rate_max"] == pytest.approx(1.0)  # 0.05 / 0.5 per 0.1 s
+    assert m["accel_max_si"] == pytest.approx(3.0)  # the largest throttle, not the brake
+    assert m["ang_acc_max"] == pytest.approx(0.2)  # the steering command, 0.1 / 0.5
+    assert m["ang_acc_max_si"] == pytest.approx(0.1)
+    assert m["ang_jerk_max_si"] == pytest.approx(0.5)  # the steering rate [rad/s]
+    assert m["ang_jerk_max"] == pytest.approx(1.0)  # 0.05 / 0.5 per 0.1 s
+    assert m["ang_jerk_avg"] == pytest.approx(2 * 1.0 / 5)  # two ticks at 1 /s, three at 0
     assert m["brake_jerk_avg"] < 0 < m["throttle_jerk_avg"]
+
+
+def test_ride_metrics_count_reversals_and_ignore_a_steady_wheel():
+    t = np.arange(201) * 0.05  # 10 s
+    zigzag = 0.01 * (np.arange(201) % 2)  # the wheel flips every tick: 0.2 rad/s each way
+    m = ride_metrics(t, zigzag, np.zeros(201))
+    assert m["steer_reversals_per_s"] == pytest.approx(199 / 10.0)
+    assert m["steer_rate_p99_rad_s"] == pytest.approx(0.2)
+    smooth = 0.1 * np.sin(2 * np.pi * t / 10.0)  # one slow swing: two reversals at most
+    m = ride_metrics(t, smooth, 0.5 * t)  # a constant jerk of 0.5 m/s^3
+    assert m["steer_reversals_per_s"] <= 0.2
+    assert m["jerk_mean_m_s3"] == pytest.approx(0.5) and m["jerk_p95_m_s3"] == pytest.approx(0.5)
+    # Motion slower than 0.01 rad/s is no direction: a tiny dither is not counted.
+    assert ride_metrics(t, 1e-5 * (np.arange(201) % 2), t)["steer_reversals_per_s"] == 0.0
+
+
+def test_actuators_slew_without_overshoot_and_brake_harder_in_an_emergency():
+    act = Actuators(P)
+    cmds = [act.apply(np.array([3.0, 0.3]), 0.05) for _ in range(40)]
+    a, d = np.array(cmds).T
+    assert np.max(np.abs(np.diff(np.r_[0.0, d]))) <= P.steer_rate_max * 0.05 + 1e-12
+    rates = np.diff(np.r_[0.0, d]) / 0.05
+    assert np.max(np.abs(np.diff(np.r_[0.0, rates]))) <= P.steer_accel_max * 0.05 + 1e-9
+    assert np.max(d) <= 0.3 + P.steer_accel_max * 0.05**2  # at most A dt^2 past it
+    assert d[-1] == pytest.approx(0.3)  # and it arrives
+    assert np.max(np.diff(np.r_[0.0, a])) <= P.jerk_max * 0.05 + 1e-12
+    act = Actuators(P)
+    brake = act.apply(np.array([P.a_min, 0.0]), 0.05, emergency=True)[0]
+    assert brake == pytest.approx(-P.jerk_emergency * 0.05)
 
 
 def test_time_to_merge_takes_the_last_entry():
