@@ -1,4 +1,4 @@
-"""``cosim bench``: planner latency, spiral solvers, closed-loop real-time factor (INTERFACES.md).
+"""``cosim bench``: planner latency, spiral solvers, closed-loop real-time factor.
 
 All measurements run in this one process, pinned to one core, one after the other, so that the
 ratios inside one run compare like with like on a shared, noisy machine:
@@ -126,7 +126,7 @@ def spiral_bench(quick: bool, repeats: int = 3) -> dict:
 
 
 def run_bench(quick: bool = False) -> dict:
-    """Every measurement of the module docstring, as the JSON object of INTERFACES.md."""
+    """Every measurement of the module docstring, as the JSON object the README documents."""
     cpu = pin_to_one_core()
     time_limit = 15.0 if quick else 60.0
     latency, loop = planner_latency(time_limit)

@@ -1,4 +1,4 @@
-"""``cosim``: run scenarios and list them (INTERFACES.md).
+"""``cosim``: run scenarios and list them.
 
 Errors in user input print one line ``cosim: error: ...`` to stderr and exit with status 2,
 before anything is written.

@@ -97,7 +97,7 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    step_length: float = 0.05  # [s] SUMO step; trackers run at this rate (SPEC §4)
+    step_length: float = 0.05  # [s] SUMO step; trackers run at this rate
     time_limit: float = 80.0  # [s] of simulated time
     lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
     yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles

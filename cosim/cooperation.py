@@ -1,4 +1,4 @@
-"""Cooperativeness of background drivers: the paper's yield zones over SUMO (SPEC §3).
+"""Cooperativeness of background drivers: the paper's yield zones over SUMO.
 
 Merging vehicles are the ego and every vehicle whose centre is in the source (closed) lane; they
 merge into the target lane, whose drivers this layer governs.  For a driver ``i`` in the target

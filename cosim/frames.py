@@ -1,4 +1,4 @@
-"""The one place where SUMO's conventions meet the project's (SPEC §1).
+"""The one place where SUMO's conventions meet the project's.
 
 SUMO: a vehicle's position is the middle of its front bumper; its angle is navigational, degrees
 clockwise from north (+y).  Project: the vehicle centre; heading in radians counter-clockwise

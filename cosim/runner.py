@@ -1,4 +1,4 @@
-"""Run one scenario into an output folder (INTERFACES.md ``cosim run``).
+"""Run one scenario into an output folder (``cosim run``).
 
 Outputs are written into a hidden sibling folder and renamed into place at the end, so an
 interrupted or failed run never leaves a half-written ``--out`` behind.  A run that fails inside

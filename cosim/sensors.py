@@ -1,4 +1,4 @@
-"""Noisy sensors and the Kalman filters that clean them (SPEC §5).
+"""Noisy sensors and the Kalman filters that clean them.
 
 Noise: zero-mean Gaussian, in the measured vehicle's own frame (longitudinal along its heading,
 lateral across), times the configured scale.  A position noise with stds (s_lon, s_lat) at

@@ -4,7 +4,7 @@ One tick advances the world by the SUMO step ``dt`` in a fixed order of phases:
 
     observe -> plan -> track -> integrate -> write back -> step SUMO -> check
 
-- observe: noisy measurements of the ego and of perceived vehicles, Kalman-filtered (SPEC §5);
+- observe: noisy measurements of the ego and of perceived vehicles, Kalman-filtered;
 - plan: every ``planner.replan_period`` the planner gets filtered estimates only;
 - track: PID speed + lateral tracker turn the latest waypoints into (a, delta) every step, and
   the actuators apply it at their slew rates (``nnmpc.vehicle.Actuators``);
@@ -531,7 +531,7 @@ class Simulation:
         return time.perf_counter() - t0
 
     def summary(self, wall_time_s: float) -> dict:
-        """The run's ``summary.json`` content (INTERFACES.md)."""
+        """The run's ``summary.json`` content."""
         ego = self.ego_rows
         t = np.array([r["t"] for r in ego])
         in_target = np.array([r["lane_index"] == self.target for r in ego], dtype=bool)

@@ -1,4 +1,4 @@
-"""The paper's two cooperation-aware baselines (paper §IV-D; SPEC §9), as planners.
+"""The paper's two cooperation-aware baselines (paper §IV-D), as planners.
 
 Both interact with one target-lane vehicle at a time, re-chosen every planning step, and share
 the NNMPC's candidates (spiral lane changes, nudges, keep-lane, accelerate, decelerate), its

@@ -1,6 +1,6 @@
 """The planner interface: frozen inputs in, frozen outputs out, timed by the base class.
 
-A planner sees only filtered estimates (SPEC §5) and a static road context; it returns waypoints
+A planner sees only filtered estimates and a static road context; it returns waypoints
 ``(x, y, v)`` that the trackers follow until the next plan.  The base class measures every call so
 that every planner reports its latency the same way.
 """
@@ -102,7 +102,7 @@ class Planner(ABC):
 
     name: ClassVar[str] = "planner"
     drives_ego: ClassVar[bool] = True
-    replan_period: float = 0.1  # [s] the planner runs at 10 Hz (SPEC §4)
+    replan_period: float = 0.1  # [s] the planner runs at 10 Hz
 
     def __init__(self) -> None:
         self._step_ms: list[float] = []

@@ -1,4 +1,4 @@
-"""The intention-based NNMPC planner (paper §III, Algorithm 1; SPEC §6).
+"""The intention-based NNMPC planner (paper §III, Algorithm 1).
 
 Every planning step:
 
@@ -62,7 +62,7 @@ SPEED_RULES = ("hold", "faster", "slower")
 
 @dataclass(frozen=True)
 class NNMPCParams:
-    """Planner parameters; defaults from the authors' public code where SPEC §6 names them."""
+    """Planner parameters; defaults from the authors' public code where it gives them."""
 
     dt: float = 0.3  # [s] prediction / planning step
     horizon: float = 2.4  # [s] (8 steps)

@@ -1,4 +1,4 @@
-"""Safety measures of the NNMPC (paper §III-C and §III-D, SPEC §6.4-6.5).
+"""Safety measures of the NNMPC (paper §III-C and §III-D).
 
 Three-circle distance.  A vehicle with centre c, heading psi, half length h and half width w is
 modelled by three circles of radius w centred at c + q (h - w) (cos psi, sin psi), q in {-1, 0, 1}

@@ -1,4 +1,4 @@
-"""Social-GAN trajectory predictor (Gupta et al. 2018; paper §III-C; SPEC §8).
+"""Social-GAN trajectory predictor (Gupta et al. 2018; paper §III-C).
 
 A *scene* is a padded group of agents observed at ``t_obs`` positions spaced ``dt``:
 
@@ -50,7 +50,7 @@ PLANNING_CALL_STEPS = 2  # steps per generator call at planning time (``SGANPred
 
 @dataclass(frozen=True)
 class SGANConfig:
-    """Architecture and training hyperparameters; defaults are the paper's Table (SPEC §8)."""
+    """Architecture and training hyperparameters; defaults are the paper's Table."""
 
     t_obs: int = 8  # observed positions
     t_pred: int = 2  # predicted positions

@@ -1,4 +1,4 @@
-"""Cubic polynomial spirals (Kelly & Nagy 2003; paper §III-A, SPEC §6.1).
+"""Cubic polynomial spirals (Kelly & Nagy 2003; paper §III-A).
 
 Curvature cubic in arc length s in [0, s_f], given by its values p = (p0, p1, p2, p3) at
 s = 0, s_f/3, 2 s_f/3, s_f:

@@ -1,4 +1,4 @@
-"""Trackers that turn waypoints into commands every simulation step (paper §II-B, SPEC §7).
+"""Trackers that turn waypoints into commands every simulation step (paper §II-B).
 
 Longitudinal: PID on speed with a feed-forward of the reference's slope,
 

@@ -1,4 +1,4 @@
-"""Kinematic bicycle model of the ego (paper §II-C, SPEC §4).
+"""Kinematic bicycle model of the ego (paper §II-C).
 
 State z = [x, y, psi, v] (centre [m], heading [rad, CCW from +x], speed [m/s]); input
 u = [a, delta] (acceleration [m/s^2], front steering angle [rad]).  Continuous dynamics
@@ -34,7 +34,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class BicycleParams:
-    """Geometry and actuator bounds of the ego (SPEC §4)."""
+    """Geometry and actuator bounds of the ego."""
 
     l_f: float = 1.4  # [m] centre to front axle (wheelbase 2.8 m, a mid-size car)
     l_r: float = 1.4  # [m] centre to rear axle

@@ -8,7 +8,7 @@ lane through the route's edges, the parallel chains of the other lanes, and SUMO
 the spec (``LANECHANGE_CACHE`` or ``~/.cache/lanechange/scenarios``), written to a temporary
 folder and renamed into place so that concurrent builds never see half-written files.
 
-Driver parameters (SPEC §3, per background vehicle, one vType each): desired speed, IDM tau,
+Driver parameters (per background vehicle, one vType each): desired speed, IDM tau,
 accel, decel, delta, minGap, and the project-layer cooperativeness eta_c and perception range
 eta_p, stored as vehicle ``<param>`` entries.
 """
@@ -392,7 +392,7 @@ def _project_on_chain(net, chain: dict, xy) -> float:
 
 
 def _driver_params(spec: ScenarioSpec, rng: np.random.Generator) -> dict[str, float]:
-    """One background driver's parameters (SPEC §3, paper Table II)."""
+    """One background driver's parameters (paper Table II)."""
     t = spec.traffic
     return {
         "maxSpeed": rng.uniform(t.desired_speed_min, t.desired_speed_max),

@@ -1,4 +1,4 @@
-"""Named scenarios: the paper's four test presets and the training family (SPEC §2)."""
+"""Named scenarios: the paper's four test presets and the training family."""
 
 from __future__ import annotations
 

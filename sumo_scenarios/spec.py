@@ -1,4 +1,4 @@
-"""Scenario specification: a lane-closure road, its traffic and its drivers (SPEC §2-3).
+"""Scenario specification: a lane-closure road, its traffic and its drivers.
 
 All quantities are SI (m, s, m/s); the road heading is given in degrees because that is how
 users think of it, and converted once where the geometry is built.
@@ -21,8 +21,8 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 
-VEHICLE_LENGTH = 4.0  # [m] every vehicle, SPEC §3 (half length h = 2)
-VEHICLE_WIDTH = 1.8  # [m] every vehicle, SPEC §3 (half width w = 0.9)
+VEHICLE_LENGTH = 4.0  # [m] every vehicle (half length h = 2)
+VEHICLE_WIDTH = 1.8  # [m] every vehicle (half width w = 0.9)
 
 
 def _check_range(name: str, value: float, lo: float | None = None, hi: float | None = None) -> None:

@@ -1,4 +1,4 @@
-"""``cosim`` as a user calls it: outputs per INTERFACES.md, one-line errors with status 2."""
+"""``cosim`` as a user calls it: documented outputs, one-line errors with status 2."""
 
 import json
 import os

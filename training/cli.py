@@ -1,4 +1,4 @@
-"""``training``: build Social-GAN datasets from SUMO, train, evaluate (INTERFACES.md).
+"""``training``: build Social-GAN datasets from SUMO, train, evaluate.
 
 Errors in user input print one line ``training: error: ...`` to stderr and exit with status 2,
 and leave nothing half-written.

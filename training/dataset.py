@@ -1,4 +1,4 @@
-"""Trajectory datasets for the Social-GAN from SUMO-only runs of the training family (SPEC §8).
+"""Trajectory datasets for the Social-GAN from SUMO-only runs of the training family.
 
 A *scene* is one run of ``training_scene(seed)`` driven by SUMO alone (the ego is an ordinary
 SUMO vehicle, the closed lane's vehicles merge through the cooperativeness layer).  Every
@@ -56,13 +56,13 @@ class DatasetError(ValueError):
 class DatasetConfig:
     scenes: int = 400
     seed: int = 1
-    dt: float = 0.3  # [s] SPEC §6: the prediction step
+    dt: float = 0.3  # [s] the planner's prediction step
     t_obs: int = 8
     t_pred: int = 8  # frames after the observed ones: the planner's horizon, 2.4 s
     window_stride: int = 1  # [frames] between the starts of consecutive windows
     radius: float = 40.0  # [m] the planner's perception radius
     max_agents: int = 13  # the ego and the planner's 12 nearest vehicles
-    noise_std: float = 0.1  # [m] per axis: the perception noise of SPEC §5
+    noise_std: float = 0.1  # [m] per axis: the default perception noise
     time_limit: float = 60.0  # [s] of simulated time per scene at most
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)
 

@@ -1,4 +1,4 @@
-"""ADE / FDE of a Social-GAN checkpoint against the constant-velocity baseline (SPEC §8).
+"""ADE / FDE of a Social-GAN checkpoint against the constant-velocity baseline.
 
 ADE = mean over agents and predicted steps of |x_hat - x| [m]; FDE the same at the last step.
 One-step figures (one generator call of the model's t_pred steps), over every real agent of

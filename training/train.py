@@ -1,4 +1,4 @@
-"""Adversarial training of the Social-GAN (SPEC §8; Gupta et al. 2018).
+"""Adversarial training of the Social-GAN (Gupta et al. 2018).
 
 Per batch of ``batch_size`` sequences (observed o = x_{1..t_obs}, future f = x_{t_obs+1..T}):
 
