@@ -316,7 +316,11 @@ class Simulation:
 
     def planner_input(self) -> PlannerInput:
         """What the planner sees now: filtered estimates only."""
-        x, y, psi, v = self.ego_filter.state
+        x, y, psi, v = self._plan_start = (
+            self.tracker.anchor(self.ego_filter.state, self.u, self.dt)
+            if self.planner.drives_ego
+            else self.ego_filter.state
+        )
         ego = AgentEstimate(
             EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)),
             self.vehicle.length, self.vehicle.width, np.array(self.ego_history),
@@ -354,14 +358,16 @@ class Simulation:
         self._enter(Phase.TRACK)
         if not self.planner.drives_ego:
             return
-        x, y, psi, v = self.ego_filter.state
+        # A new plan is tracked from where it starts; between plans the tracker dead-reckons.
+        x, y, psi, v = self._plan_start if self._replanned else self.ego_filter.state
         ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
         a, delta = self.tracker.command(
             self.state.t, ego, self.plan_out, self.plan_t, self.dt, applied=self.u
         )
         cmd = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
         emergency = self.plan_out.intention == "brake"  # the planner found nothing safe
-        self.u = self.actuators.apply(cmd, self.dt, emergency=emergency)
+        standing = self.z_true[3] <= 0.0  # the wheel-speed sensor knows this exactly
+        self.u = self.actuators.apply(cmd, self.dt, emergency=emergency, standing=standing)
 
     def integrate(self) -> None:
         self._enter(Phase.INTEGRATE)

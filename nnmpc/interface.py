@@ -83,7 +83,9 @@ class PlannerOutput:
     """Waypoints ``(x, y, v)`` (n, 3) at times ``t + k * waypoint_dt``, k = 1..n.
 
     ``diagnostics``: flat name -> number or string, logged per planning step.  ``controls``: the
-    planned (a, delta) sequence (n, 2) behind the waypoints, when the planner has one.
+    planned (a, delta) sequence (n, 2) behind the waypoints, when the planner has one: control
+    k is reached at ``t + (k + 1) * waypoint_dt``, linearly from control k - 1 (control 0 from
+    the command applied at ``t``), the waypoints following by ``nnmpc.vehicle.ramp_step``.
     """
 
     waypoints: np.ndarray

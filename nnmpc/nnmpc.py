@@ -20,7 +20,9 @@ Every planning step:
    lambda_div / (distance to the dead end) and (a_{-1}, delta_{-1}) the command applied now.
    Every rollout respects the actuators' slew rates from that command (``nnmpc.vehicle``):
    |a_k - a_{k-1}| <= jerk_max dt and |delta_k - delta_{k-1}| <= steer_rate_max dt (the brake
-   fallback builds up at jerk_emergency).  The terminal position must lie in the terminal set.
+   fallback builds up at jerk_emergency), each control reached at the end of its step along a
+   linear ramp, the way the trackers drive it (``nnmpc.vehicle.ramp_step``).  The terminal
+   position must lie in the terminal set.
    A candidate that violates a constraint is discarded (or, with ``soft_collision``, pays
    lambda_g (eps - g)^2 per violation instead).
 3. The feasible candidate of least cost is propagated into waypoints (x, y, v); with none
@@ -47,7 +49,7 @@ from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput,
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver
-from nnmpc.vehicle import BicycleParams, actuate, bicycle_step
+from nnmpc.vehicle import BicycleParams, actuate, ramp_step
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
 # standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
@@ -291,8 +293,10 @@ class NNMPCPlanner(Planner):
     def _rollout(self, inp: PlannerInput, spirals: list, rules: list[str]):
         """Controls (C, N, 2) and states (C, N+1, 4) of all candidates at once.
 
-        A spiral candidate steers by the spiral's curvature at the arc length it has reached
-        (mid-step), then by the end curvature; a constant candidate keeps the wheel straight.
+        Each control is reached at the end of its step, ramping from the previous one
+        (``nnmpc.vehicle.ramp_step``).  A spiral candidate steers towards the spiral's
+        curvature at the arc length the step ends at, then its end curvature; a constant
+        candidate towards a straight wheel.
         Speed rules: ``hold`` (a = 0), ``faster`` (towards v_ref), ``slower`` (-accel),
         ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``.
         """
@@ -327,14 +331,17 @@ class NNMPCPlanner(Planner):
             )  # fmt: skip
             a = np.clip(a, veh.a_min, veh.a_max)
             a = np.clip(a, u_last[:, 0] - veh.jerk_max * p.dt, u_last[:, 0] + veh.jerk_max * p.dt)
-            v_next = np.maximum(v + a * p.dt, 0.0)
-            mid = arc + 0.25 * (v + v_next) * p.dt
-            poly = coef[:, 0] + mid * (coef[:, 1] + mid * (coef[:, 2] + mid * coef[:, 3]))
-            kappa = np.where(mid < sf, poly, k_end)
+            # The steering reaches the spiral's curvature at the arc length where the step ends
+            # (its mean over the ramp is then the spiral's over the step).
+            v_next = np.maximum(v + 0.5 * (u_last[:, 0] + a) * p.dt, 0.0)
+            end = arc + 0.5 * (v + v_next) * p.dt
+            poly = coef[:, 0] + end * (coef[:, 1] + end * (coef[:, 2] + end * coef[:, 3]))
+            kappa = np.where(end < sf, poly, k_end)
             u_des = np.column_stack([a, np.where(straight, 0.0, curvature_to_steer(kappa, veh))])
-            u[:, k] = u_last = actuate(u_last, u_des, p.dt, veh)
-            z[:, k + 1] = bicycle_step(z[:, k], u[:, k], p.dt, veh)
-            arc += 0.5 * (v + v_next) * p.dt
+            u[:, k] = actuate(u_last, u_des, p.dt, veh)
+            z[:, k + 1] = ramp_step(z[:, k], u_last, u[:, k], p.dt, veh)
+            u_last = u[:, k]
+            arc = end
         return u, z
 
     def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
@@ -658,8 +665,9 @@ class NNMPCPlanner(Planner):
             z[0] = np.nan_to_num(z[0], nan=0.0)
         u_last = self._u_prev
         for k in range(p.steps):
-            u[k] = u_last = actuate(u_last, (veh.a_min, 0.0), p.dt, veh, emergency=True)
-            z[k + 1] = bicycle_step(z[k], u[k], p.dt, veh)
+            u[k] = actuate(u_last, (veh.a_min, 0.0), p.dt, veh, emergency=True)
+            z[k + 1] = ramp_step(z[k], u_last, u[k], p.dt, veh)
+            u_last = u[k]
         return Candidate("brake", "brake", u, z)
 
     def _fallback(self, inp: PlannerInput, diag: dict) -> PlannerOutput:

@@ -1,26 +1,36 @@
-"""Trackers that turn waypoints into commands every simulation step (paper §II-B).
+"""Trackers that turn the latest plan into commands every simulation step (paper §II-B).
 
-Longitudinal: PID on speed with a feed-forward of the reference's slope,
+What the trackers see: the state a plan starts from when it arrives (``WaypointTracker.anchor``),
+then, until the next plan, that state dead-reckoned with the bicycle model and the applied
+commands.  Replanning (10 Hz) is what closes the loop on the estimate; between plans the
+trackers only correct what the plan's model misses (the actuators' lag), so localisation noise
+does not reach the wheel and the pedals at 20 Hz.
 
-    a = a_ff + k_p e + k_i int(e) dt + k_d e',   e = v_ref(t + dt) - v,
-    a_ff = (v_ref(t + dt + T) - v_ref(t + dt)) / T,
+References are functions of time.  A plan with controls (the NNMPC's) is piecewise linear in
+its inputs, control k reached at plan_t + (k + 1) T from the command applied at plan_t
+(``nnmpc.interface.PlannerOutput``); its state at any t is rebuilt exactly with
+``nnmpc.vehicle.ramp_step``.  A plan with waypoints only is followed along its path, its speed
+interpolated through the waypoints.
 
-``v_ref`` interpolated from the waypoints (spacing T), the integral clamped against wind-up.
+Longitudinal: PI on speed around the plan's acceleration,
 
-Lateral: a one-input MPC (the paper's Eq. 1).  The steering delta, held over the preview
-``T_p``, propagates the bicycle in ``M`` Euler steps from the estimated state to (x~, y~, psi~);
-with (x_r, y_r, psi_r) the waypoint path at t + T_p,
+    a = a_ff(t + dt) + k_p e + k_i int(e) dt + k_d e',   e = v_ref(t) - v,
 
-    delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2
-                   + lambda_rate (delta - delta_ff)^2,   |delta| <= delta_max,
+v the speed the trackers see, the integral clamped against wind-up; a car told to stand (the
+plan still stands one step T ahead) is held with a <= HOLD_DECEL.
 
-with delta_ff the plan's own steering at this instant (its control sequence, interpolated
-linearly between the middles of its steps), or the steering applied now when the plan has no
-controls.  The regularisation towards the plan keeps the wheel on the plan's smooth steering
-profile and leaves the feedback only the tracking error: a reference point sliding along the
-piecewise-linear waypoints alone makes the wheel twitch at every vertex and at every new
-estimate.  It also keeps the choice unique when the car stands.  The NLP is built once with
-CasADi and solved per step with parameters and a warm start.
+Lateral: a one-input MPC (the paper's Eq. 1, as a correction to the plan's steering).  Over the
+preview T_p the wheel follows the plan's steering profile delta_ff(tau) plus one constant
+correction c; M Euler steps of the bicycle take the seen state to (x~, y~, psi~), and
+
+    c = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2 + lambda_rate c^2,
+
+with (x_r, y_r, psi_r) where the plan's own state at t goes in the same model under the same
+profile (so the model's discretisation error cancels, and c = 0 on the plan).  The command is
+delta_ff(t + dt) + lead + c, the lead what the steering servo needs to follow a ramp
+(``WaypointTracker._servo_lead``).  A plan without controls uses the point of its path a
+preview distance ahead as reference, and the steering applied now as profile.  The NLP is
+built once with CasADi and solved per step with parameters and a warm start.
 """
 
 from __future__ import annotations
@@ -33,7 +43,7 @@ import numpy as np
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
 from nnmpc.spiral import quiet_sqp_options
-from nnmpc.vehicle import BicycleParams
+from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
 HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
@@ -50,6 +60,12 @@ class TrackerParams:
     substeps: int = 4  # M Euler steps over the preview
     lambda_psi: float = 2.0  # [m^2/rad^2]
     lambda_rate: float = 0.05  # [m^2/rad^2]
+    dead_reckon: bool = True  # between plans, track the dead-reckoned state (class docstring)
+    # A new plan starts from the dead-reckoned state pulled this fraction of the way towards the
+    # estimate (1: from the estimate itself), unless they differ by more than anchor_band:
+    # (along [m], across [m], heading [rad], speed [m/s]).
+    anchor_gain: float = 0.3
+    anchor_band: tuple[float, float, float, float] = (1.0, 0.5, 0.1, 0.5)
 
     def __post_init__(self) -> None:
         for name in (
@@ -63,6 +79,14 @@ class TrackerParams:
         ):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrackerParams.{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0 < self.anchor_gain <= 1:
+            raise ValueError(
+                f"TrackerParams.anchor_gain must be in (0, 1], got {self.anchor_gain!r}"
+            )
+        if len(self.anchor_band) != 4 or min(self.anchor_band) <= 0:
+            raise ValueError(
+                f"TrackerParams.anchor_band needs 4 positive bounds, got {self.anchor_band!r}"
+            )
         if not self.preview > 0 or self.substeps < 1:
             raise ValueError("TrackerParams.preview must be > 0 and substeps >= 1")
 
@@ -73,56 +97,66 @@ class LateralMPC:
     def __init__(self, vehicle: BicycleParams, params: TrackerParams) -> None:
         self.vehicle = vehicle
         self.params = params
-        delta = ca.SX.sym("delta")
-        par = ca.SX.sym("par", 9)  # x, y, psi, v, x_r, y_r, psi_r, delta_prev, T_p
+        m = params.substeps
+        corr = ca.SX.sym("corr")
+        # x, y, psi, v, x_r, y_r, psi_r, T_p, then the steering profile over the M substeps
+        par = ca.SX.sym("par", 8 + m)
         x, y, psi, v = par[0], par[1], par[2], par[3]
-        h = par[8] / params.substeps
-        beta = ca.atan(vehicle.l_r / (vehicle.l_f + vehicle.l_r) * ca.tan(delta))
-        for _ in range(params.substeps):
+        h = par[7] / m
+        ratio = vehicle.l_r / (vehicle.l_f + vehicle.l_r)
+        for k in range(m):
+            beta = ca.atan(ratio * ca.tan(par[8 + k] + corr))
             x = x + h * v * ca.cos(psi + beta)
             y = y + h * v * ca.sin(psi + beta)
             psi = psi + h * v / vehicle.l_r * ca.sin(beta)
+        # The end state as a function, to place the reference where the plan's own state goes
+        # in this same model (its discretisation error then cancels, see WaypointTracker).
+        self._predict = ca.Function("predict", [par, corr], [ca.vertcat(x, y, psi)])
         cost = (
             (par[4] - x) ** 2
             + (par[5] - y) ** 2
             + params.lambda_psi * (par[6] - psi) ** 2
-            + params.lambda_rate * (delta - par[7]) ** 2
+            + params.lambda_rate * corr**2
         )
         opts = quiet_sqp_options(30)
-        # The steering bound as a constraint g = delta, not as bounds on x: CasADi 3.8's qrqp
-        # corrupts the heap on a one-variable problem without constraints (seen here, and the
+        # The bound as a constraint g = corr, not as bounds on x: CasADi 3.8's qrqp corrupts
+        # the heap on a one-variable problem without constraints (seen here, and the
         # corruption then aborted libsumo).
-        nlp = {"x": delta, "p": par, "f": cost, "g": delta}
+        nlp = {"x": corr, "p": par, "f": cost, "g": corr}
         self._solver = ca.nlpsol("lateral_mpc", "sqpmethod", nlp, opts)
+        self._guess = 0.0
 
     def solve(
-        self,
-        state: np.ndarray,
-        ref: np.ndarray,
-        delta_prev: float,
-        preview: float,
-        delta_ff: float | None = None,
+        self, state: np.ndarray, ref: np.ndarray, preview: float, profile: np.ndarray
     ) -> float:
-        """Steering [rad] for ``state`` (x, y, psi, v) towards ``ref`` (x_r, y_r, psi_r);
-        regularised towards ``delta_ff`` (default: ``delta_prev``, the steering applied now)."""
-        anchor = delta_prev if delta_ff is None else delta_ff
+        """The correction c [rad] to the steering ``profile`` (M,) [rad] (its values over the
+        preview's substeps) that brings ``state`` (x, y, psi, v) to ``ref`` (x_r, y_r, psi_r)
+        ``preview`` [s] ahead; 0 when the solver fails."""
         ref = np.asarray(ref, dtype=float).copy()
         ref[2] = state[2] + wrap_angle(ref[2] - state[2])  # heading error without a 2 pi jump
-        dmax = self.vehicle.delta_max
+        dmax = 2.0 * self.vehicle.delta_max
         res = self._solver(
-            x0=np.clip(delta_prev, -dmax, dmax),
-            p=np.r_[state, ref, anchor, preview],
+            x0=self._guess,
+            p=np.r_[state, ref, preview, profile],
             lbg=-dmax,
             ubg=dmax,
         )
-        delta = float(res["x"])
-        if not np.isfinite(delta):
-            return float(np.clip(delta_prev, -dmax, dmax))
-        return float(np.clip(delta, -dmax, dmax))
+        corr = float(res["x"])
+        self._guess = corr if np.isfinite(corr) else 0.0
+        return self._guess
+
+    def predict(self, state: np.ndarray, preview: float, profile: np.ndarray) -> np.ndarray:
+        """(x, y, psi) of ``state`` after ``preview`` [s] under ``profile`` in this model."""
+        zeros = np.zeros(3)
+        return np.asarray(self._predict(np.r_[state, zeros, preview, profile], 0.0)).ravel()
 
 
 class WaypointTracker:
-    """PID speed + lateral MPC following the latest :class:`PlannerOutput`."""
+    """PID speed + lateral MPC following the latest :class:`PlannerOutput` (module docstring).
+
+    Call :meth:`anchor` when planning (the plan's start), then :meth:`command` once per tick.
+    ``TrackerParams.dead_reckon`` False makes the trackers see the estimate at every tick.
+    """
 
     def __init__(self, vehicle: BicycleParams, params: TrackerParams | None = None) -> None:
         self.vehicle = vehicle
@@ -131,6 +165,12 @@ class WaypointTracker:
         self._integral = 0.0
         self._prev_error: float | None = None
         self._delta_prev = 0.0
+        self._a_prev = 0.0
+        self._plan_key: tuple[int, float] | None = None
+        self._start = (0.0, 0.0, 0.0)  # (v, a, delta) when the current plan arrived
+        self._seen = np.zeros(4)  # (x, y, psi, v) the trackers see
+        self._dt = 0.05  # [s] the tick
+        self._plan_states = np.zeros((0, 4))  # the plan's states at plan_t + k T (n + 1, 4)
 
     def command(
         self,
@@ -143,23 +183,127 @@ class WaypointTracker:
     ) -> tuple[float, float]:
         """``(a, delta)`` for the step ``[t, t + dt]`` from the plan made at ``plan_t``.
 
-        ``applied``: the (a, delta) the actuators apply now, when they lag the commands; the
-        lateral MPC's rate term is taken against the applied steering."""
-        if applied is not None:
-            self._delta_prev = float(applied[1])
+        Called once per tick.  ``applied``: the (a, delta) the actuators applied over the last
+        tick (they lag the commands); the dead reckoning integrates it, the lateral MPC's rate
+        term is taken against it, and a new plan's references start from it."""
+        u_applied = np.array([self._a_prev, self._delta_prev]) if applied is None else applied
         wp = np.asarray(plan.waypoints, dtype=float)
         if len(wp) == 0:
             return self.vehicle.a_min, 0.0
-        times = plan_t + plan.waypoint_dt * np.arange(1, len(wp) + 1)
-        v_now = float(np.interp(t + dt, times, wp[:, 2], left=wp[0, 2]))
-        v_next = float(np.interp(t + dt + plan.waypoint_dt, times, wp[:, 2], left=wp[0, 2]))
-        a = self._speed_command(v_now, v_next, plan.waypoint_dt, ego.v, dt)
-        delta = self._steer_command(ego, wp[:, :2], self._planned_steer(t, plan, plan_t))
+        estimate = np.array([ego.x, ego.y, ego.psi, ego.v], dtype=float)
+        self._dt = dt
+        key = (id(plan), plan_t)
+        if key != self._plan_key:  # a new plan: it starts where the estimate is now
+            self._plan_key = key
+            self._seen = estimate
+            self._start = (float(ego.v), float(u_applied[0]), float(u_applied[1]))
+            self._plan_states = self._rebuild(estimate, plan)
+        elif self.params.dead_reckon:
+            self._seen = bicycle_step(self._seen, u_applied, dt, self.vehicle)
+        else:
+            self._seen = estimate
+        self._a_prev, self._delta_prev = float(u_applied[0]), float(u_applied[1])
+        seen = self._seen
+        v_ref, a_ff, delta_ff = self._references(t, t + dt, plan, plan_t)
+        # Told to stand: the plan still stands one of its steps from now (it starts at zero
+        # speed whenever the car stands, also when it sets off).
+        stand = self._plan_speed(t + plan.waypoint_dt, plan, plan_t) < STANDSTILL_SPEED
+        a = self._speed_command(v_ref, a_ff, float(seen[3]), dt, stand)
+        if delta_ff is None:
+            delta = self._steer_along_path(seen, wp[:, :2])
+        else:
+            delta = self._steer_in_time(t, seen, plan, plan_t, delta_ff)
         self._delta_prev = delta
         return a, delta
 
+    def anchor(self, estimate: np.ndarray, applied: np.ndarray, dt: float) -> np.ndarray:
+        """Where the next plan starts (4,): the state the trackers see, dead-reckoned to now
+        with the input ``applied`` over the last tick ``dt`` [s], moved the fraction
+        ``anchor_gain`` K towards ``estimate`` (x, y, psi, v),
+
+            z_0 = z_dr + K (z_est - z_dr),
+
+        or ``estimate`` itself when there is no plan with controls yet, or when the two differ
+        by more than ``anchor_band`` (in the dead-reckoned frame).  Replanning from the
+        estimate at 10 Hz puts its tick-to-tick jitter into every plan's start, and so into the
+        wheel; this complementary filter passes the estimate's slow corrections and damps its
+        jitter (trajectory stitching).  The next new plan is tracked from this same state.
+        """
+        estimate = np.asarray(estimate, dtype=float)
+        p = self.params
+        if self._plan_key is None or len(self._plan_states) == 0 or not p.dead_reckon:
+            return estimate
+        pred = bicycle_step(self._seen, applied, dt, self.vehicle)
+        dev = estimate - pred
+        dev[2] = wrap_angle(dev[2])
+        c, s = np.cos(pred[2]), np.sin(pred[2])
+        lon, lat = c * dev[0] + s * dev[1], -s * dev[0] + c * dev[1]
+        if np.any(np.abs([lon, lat, dev[2], dev[3]]) > np.asarray(p.anchor_band)):
+            return estimate
+        return pred + p.anchor_gain * dev
+
+    def _plan_inputs(self, plan: PlannerOutput) -> np.ndarray:
+        """The plan's input knots (n + 1, 2): the command applied when it arrived, then its
+        controls, knot k reached at plan_t + k T."""
+        v0, a0, d0 = self._start
+        return np.vstack([[a0, d0], np.asarray(plan.controls, dtype=float)])
+
+    def _rebuild(self, start: np.ndarray, plan: PlannerOutput) -> np.ndarray:
+        """The plan's states (n + 1, 4) at plan_t + k T from ``start`` under its controls
+        (ramped, :func:`nnmpc.vehicle.ramp_step`), or (0, 4) for a plan without controls."""
+        if len(plan.controls) == 0:
+            return np.zeros((0, 4))
+        knots = self._plan_inputs(plan)
+        z = [start]
+        for k in range(1, len(knots)):
+            z.append(ramp_step(z[-1], knots[k - 1], knots[k], plan.waypoint_dt, self.vehicle))
+        return np.array(z)
+
+    def _plan_state(self, t: float, plan: PlannerOutput, plan_t: float) -> np.ndarray:
+        """The plan's state (4,) at ``t`` (its last input held beyond its horizon)."""
+        knots = self._plan_inputs(plan)
+        T = plan.waypoint_dt
+        n = len(knots) - 1
+        k = int(np.clip(np.floor((t - plan_t) / T), 0, n))
+        tau = t - plan_t - k * T
+        if k == n:  # past the last knot: the last input, held
+            return bicycle_step(self._plan_states[n], knots[n], tau, self.vehicle)
+        return ramp_step(self._plan_states[k], knots[k], knots[k + 1], T, self.vehicle, tau)
+
+    def _references(
+        self, t: float, t_cmd: float, plan: PlannerOutput, plan_t: float
+    ) -> tuple[float, float, float | None]:
+        """The plan's speed [m/s] at ``t`` and its acceleration [m/s^2] and steering [rad] at
+        ``t_cmd`` (the command is reached by then).
+
+        A plan with controls: its inputs are piecewise linear in time through the knots of
+        :meth:`_plan_inputs`, its speed that of :meth:`_plan_state`.  Without controls: the speed
+        is piecewise linear through the speed when the plan arrived (at plan_t) and the
+        waypoints' (at plan_t + k T), the acceleration its slope, the steering None.
+        """
+        T = plan.waypoint_dt
+        if len(plan.controls):
+            knots = self._plan_inputs(plan)
+            tk = plan_t + T * np.arange(len(knots))
+            a_ff = float(np.interp(t_cmd, tk, knots[:, 0]))
+            delta_ff = float(np.interp(t_cmd, tk, knots[:, 1]))
+            return self._plan_speed(t, plan, plan_t), a_ff, delta_ff
+        wp = np.asarray(plan.waypoints, dtype=float)
+        tv = plan_t + T * np.arange(len(wp) + 1)
+        vv = np.r_[self._start[0], wp[:, 2]]
+        k = int(np.clip(np.searchsorted(tv, t_cmd) - 1, 0, len(wp) - 1))
+        return self._plan_speed(t, plan, plan_t), float((vv[k + 1] - vv[k]) / T), None
+
+    def _plan_speed(self, t: float, plan: PlannerOutput, plan_t: float) -> float:
+        """The plan's speed [m/s] at ``t`` (see :meth:`_references`)."""
+        if len(plan.controls):
+            return float(self._plan_state(t, plan, plan_t)[3])
+        wp = np.asarray(plan.waypoints, dtype=float)
+        tv = plan_t + plan.waypoint_dt * np.arange(len(wp) + 1)
+        return float(np.interp(t, tv, np.r_[self._start[0], wp[:, 2]]))
+
     def _speed_command(
-        self, v_ref: float, v_ref_next: float, horizon: float, v: float, dt: float
+        self, v_ref: float, a_ff: float, v: float, dt: float, stand: bool = False
     ) -> float:
         p = self.params
         err = v_ref - v
@@ -168,30 +312,48 @@ class WaypointTracker:
         )
         deriv = 0.0 if self._prev_error is None else (err - self._prev_error) / dt
         self._prev_error = err
-        a_ff = (v_ref_next - v_ref) / horizon
         a = a_ff + p.k_p * err + p.k_i * self._integral + p.k_d * deriv
-        if v_ref < STANDSTILL_SPEED and v < 0.5:
+        if stand and v < 0.5:
             self._integral = 0.0
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand
         return float(np.clip(a, self.vehicle.a_min, self.vehicle.a_max))
 
-    @staticmethod
-    def _planned_steer(t: float, plan: PlannerOutput, plan_t: float) -> float | None:
-        """The plan's steering at ``t`` [rad]: its controls (n, 2), each held over one step,
-        interpolated between the steps' middles; None when the plan has no controls."""
-        ctrl = np.asarray(plan.controls, dtype=float)
-        if len(ctrl) == 0:
-            return None
-        mids = plan_t + plan.waypoint_dt * (np.arange(len(ctrl)) + 0.5)
-        return float(np.interp(t, mids, ctrl[:, 1]))
-
-    def _steer_command(
-        self, ego: AgentEstimate, path: np.ndarray, delta_ff: float | None = None
+    def _steer_in_time(
+        self, t: float, seen: np.ndarray, plan: PlannerOutput, plan_t: float, delta_ff: float
     ) -> float:
-        """Reference: the point of the waypoint path (ego position prepended) ``d`` ahead."""
+        """The plan's steering at the command's time plus the lateral MPC's correction towards
+        the plan's own state one preview T_p ahead in time."""
         p = self.params
-        d = max(p.preview_min_distance, p.preview * ego.v)
-        pts = np.vstack([ego.xy, path])
+        preview = max(p.preview, p.preview_min_distance / max(seen[3], 0.5))
+        knots = self._plan_inputs(plan)
+        tk = plan_t + plan.waypoint_dt * np.arange(len(knots))
+        mids = t + preview * (np.arange(p.substeps) + 0.5) / p.substeps
+        profile = np.interp(mids, tk, knots[:, 1])
+        on_plan = self._plan_state(t, plan, plan_t)
+        speed = max(float(on_plan[3]), 0.5)
+        ref = self.lateral.predict(np.r_[on_plan[:3], speed], preview, profile)
+        state = np.array([seen[0], seen[1], seen[2], speed])
+        corr = self.lateral.solve(state, ref, preview, profile)
+        return self._bounded(delta_ff + self._servo_lead(t, plan, plan_t) + corr)
+
+    def _servo_lead(self, t: float, plan: PlannerOutput, plan_t: float) -> float:
+        """How far [rad] the command must lead the plan's steering ramp for the steering servo
+        to follow it: moving at rate r, the servo (``nnmpc.vehicle.Actuators``) needs an error
+        of r^2 / (2 A) + r dt / 2 (A = steer_accel_max); r is the ramp's over the next tick."""
+        knots = self._plan_inputs(plan)
+        tk = plan_t + plan.waypoint_dt * np.arange(len(knots))
+        dt = self._dt
+        rate = (np.interp(t + 2 * dt, tk, knots[:, 1]) - np.interp(t + dt, tk, knots[:, 1])) / dt
+        rate = float(np.clip(rate, -self.vehicle.steer_rate_max, self.vehicle.steer_rate_max))
+        return rate * (abs(rate) / (2.0 * self.vehicle.steer_accel_max) + 0.5 * dt)
+
+    def _steer_along_path(self, seen: np.ndarray, path: np.ndarray) -> float:
+        """Reference: the point of the waypoint path (position prepended) ``d`` ahead; the
+        profile is the steering applied now, held."""
+        p = self.params
+        v = float(seen[3])
+        d = max(p.preview_min_distance, p.preview * v)
+        pts = np.vstack([seen[:2], path])
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         cum = np.r_[0.0, np.cumsum(seg)]
         if cum[-1] < 0.2:  # the plan stands still: keep the wheel where it is
@@ -206,8 +368,12 @@ class WaypointTracker:
             direction = (pts[k + 1] - pts[k]) / max(seg[k], 1e-9)
             target = pts[k] + direction * (d - cum[k])
         psi_ref = float(np.arctan2(direction[1], direction[0]))
-        preview = d / max(ego.v, 0.5)
-        state = np.array([ego.x, ego.y, ego.psi, max(ego.v, 0.5)])
-        return self.lateral.solve(
-            state, np.r_[target, psi_ref], self._delta_prev, preview, delta_ff=delta_ff
-        )
+        preview = d / max(v, 0.5)
+        state = np.array([seen[0], seen[1], seen[2], max(v, 0.5)])
+        profile = np.full(p.substeps, self._delta_prev)
+        corr = self.lateral.solve(state, np.r_[target, psi_ref], preview, profile)
+        return self._bounded(self._delta_prev + corr)
+
+    def _bounded(self, delta: float) -> float:
+        dmax = self.vehicle.delta_max
+        return float(np.clip(delta, -dmax, dmax)) if np.isfinite(delta) else self._delta_prev

@@ -82,6 +82,27 @@ def bicycle_step(z: np.ndarray, u: np.ndarray, dt: float, params: BicycleParams)
     return np.stack(np.broadcast_arrays(x_next, y_next, psi_next, v_next), axis=-1)
 
 
+def ramp_step(
+    z: np.ndarray,
+    u_from: np.ndarray,
+    u_to: np.ndarray,
+    dt: float,
+    params: BicycleParams,
+    tau: float | None = None,
+) -> np.ndarray:
+    """State (..., 4) ``tau`` [s] into a step of length ``dt`` whose input ramps linearly from
+    ``u_from`` (at 0) to ``u_to`` (at dt): one Euler step over tau with the input's mean over
+    [0, tau], u_from + (u_to - u_from) tau / (2 dt).  ``tau`` defaults to the whole step.
+
+    This is how a plan's controls are driven (``nnmpc.interface.PlannerOutput``): each is
+    reached at the end of its step, at the actuators' rates, instead of jumping at its start.
+    """
+    tau = dt if tau is None else tau
+    u_from = np.asarray(u_from, dtype=float)
+    u = u_from + (np.asarray(u_to, dtype=float) - u_from) * (tau / (2.0 * dt))
+    return bicycle_step(z, u, tau, params)
+
+
 def clip_input(u: np.ndarray, params: BicycleParams, emergency: bool = False) -> np.ndarray:
     """Inputs (..., 2) clipped to the bounds (the emergency brake admitted when asked)."""
     u = np.array(u, dtype=float)
@@ -117,10 +138,18 @@ class Actuators:
         self.u = np.zeros(2) if u0 is None else np.asarray(u0, dtype=float).copy()
         self.steer_rate = 0.0  # [rad/s]
 
-    def apply(self, u_cmd: np.ndarray, dt: float, emergency: bool = False) -> np.ndarray:
-        """Advance by ``dt`` [s] towards the command ``u_cmd`` (2,); returns the applied input."""
+    def apply(
+        self, u_cmd: np.ndarray, dt: float, emergency: bool = False, standing: bool = False
+    ) -> np.ndarray:
+        """Advance by ``dt`` [s] towards the command ``u_cmd`` (2,); returns the applied input.
+
+        ``standing``: the car stands; then a braking command applies no deceleration (the
+        brake holds the car), so the applied acceleration is 0, and a later throttle command
+        builds up from there instead of first releasing the brake of the stop."""
         p = self.params
         a = float(actuate(self.u, u_cmd, dt, p, emergency)[0])
+        if standing and a < 0.0:
+            a = 0.0
         err = float(u_cmd[1]) - self.u[1]
         half = 0.5 * p.steer_accel_max * dt  # discrete braking: r^2 / 2A + r dt / 2 <= |e|
         brake_rate = math.sqrt(half * half + 2.0 * p.steer_accel_max * abs(err)) - half

@@ -1,0 +1,107 @@
+"""Trackers and actuators: ramped plans, dead reckoning, anchoring, the steering servo.
+
+The closed loops here run the real NNMPC (CasADi spirals, constant-velocity prediction) and
+the real CasADi lateral MPC, without SUMO: the ego changes lanes past a broken car on a
+straight two-lane road while its estimate carries white noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.metrics import ride_metrics
+from nnmpc.interface import PlannerInput
+from nnmpc.nnmpc import NNMPCPlanner
+from nnmpc.tracking import TrackerParams, WaypointTracker
+from nnmpc.vehicle import Actuators, BicycleParams, bicycle_step, clip_input, ramp_step
+from tests.test_nnmpc import _agent, _road
+
+VEH = BicycleParams()
+
+
+def test_ramp_step_integrates_a_linear_input_ramp():
+    z0 = np.array([0.0, 0.0, 0.1, 4.0])
+    u0, u1 = np.array([0.0, 0.0]), np.array([1.2, 0.24])
+    fine = z0.copy()
+    n = 3000
+    for k in range(n):  # the ramp sampled finely
+        fine = bicycle_step(fine, u0 + (u1 - u0) * (k + 0.5) / n, 0.3 / n, VEH)
+    coarse = ramp_step(z0, u0, u1, 0.3, VEH)
+    assert coarse[3] == pytest.approx(fine[3], abs=1e-9)  # speed: exact for a linear ramp
+    assert np.linalg.norm(coarse[:2] - fine[:2]) < 0.04  # one Euler step of 0.3 s
+    assert abs(coarse[2] - fine[2]) < 0.01
+    # Part of the step: the mean of the ramp over [0, tau].
+    half = ramp_step(z0, u0, u1, 0.3, VEH, tau=0.15)
+    assert half[3] == pytest.approx(4.0 + 0.15 * 0.3, abs=1e-12)
+
+
+def test_a_standing_car_brakes_without_decelerating_and_sets_off_at_once():
+    act = Actuators(VEH, u0=np.array([-3.0, 0.0]))
+    assert act.apply(np.array([-3.0, 0.0]), 0.05, standing=True)[0] == 0.0
+    # From there a throttle command builds up at the jerk limit, not from -3 m/s^2.
+    assert act.apply(np.array([1.0, 0.0]), 0.05)[0] == pytest.approx(VEH.jerk_max * 0.05)
+
+
+def _lane_change(params: TrackerParams, seed: int, seconds: float = 7.0) -> dict:
+    """Closed loop: NNMPC at 10 Hz, tracker and actuators at 20 Hz, noisy estimates."""
+    rng = np.random.default_rng(seed)
+    dt, road = 0.05, _road()
+    planner, tracker, act = NNMPCPlanner(), WaypointTracker(VEH, params), Actuators(VEH)
+    broken = _agent("broken", 185.0, 0.0, 0.0)
+    z = np.array([150.0, 0.0, 0.0, 3.0])
+    history = [z[:2].copy()]
+    plan = plan_t = None
+    log = []
+    for k in range(int(seconds / dt)):
+        t = k * dt
+        est = z + rng.normal(0.0, [0.05, 0.02, 0.006, 0.01])
+        if k % 2 == 0:
+            start = tracker.anchor(est, act.u, dt)
+            ego = _agent("ego", start[0], start[1], max(start[3], 0.0), psi=start[2])
+            ego = type(ego)(**{**ego.__dict__, "history": np.array(history[-60:])})
+            plan = planner.plan(PlannerInput(t, ego, (broken,), road, dt, ego_command=act.u))
+            plan_t, est = t, start
+        ego_now = _agent("ego", est[0], est[1], max(est[3], 0.0), psi=est[2])
+        cmd = tracker.command(t, ego_now, plan, plan_t, dt, applied=act.u)
+        u = act.apply(clip_input(np.array(cmd), VEH, emergency=True), dt, standing=z[3] <= 0.0)
+        log.append((t, u[1], u[0], z[1]))
+        z = bicycle_step(z, u, dt, VEH)
+        history.append(z[:2].copy())
+    t, steer, accel, y = map(np.array, zip(*log, strict=True))
+    return {**ride_metrics(t, steer, accel), "y_end": float(y[-1])}
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_trackers_change_lanes_smoothly_where_per_tick_feedback_chatters(seed):
+    smooth = _lane_change(TrackerParams(), seed)
+    chatter = _lane_change(TrackerParams(dead_reckon=False, anchor_gain=1.0), seed)
+    for run in (smooth, chatter):
+        assert run["y_end"] == pytest.approx(3.2, abs=0.3)  # both reach the target lane
+    assert smooth["steer_reversals_per_s"] <= 1.5
+    assert smooth["steer_reversals_per_s"] <= 0.5 * chatter["steer_reversals_per_s"]
+    assert smooth["steer_rate_p99_rad_s"] < VEH.steer_rate_max  # not held by the servo's limit
+    assert smooth["jerk_mean_m_s3"] <= 1.0
+
+
+def test_anchor_blends_towards_the_estimate_within_the_band_and_resets_outside():
+    road = _road()
+    planner, tracker, act = NNMPCPlanner(), WaypointTracker(VEH), Actuators(VEH)
+    z = np.array([150.0, 0.0, 0.0, 3.0])
+    assert np.array_equal(tracker.anchor(z, act.u, 0.05), z)  # no plan yet: the estimate
+    ego = _agent("ego", *z[:2], z[3])
+    plan = planner.plan(PlannerInput(0.0, ego, (), road, 0.05, ego_command=act.u))
+    tracker.command(0.0, ego, plan, 0.0, 0.05, applied=act.u)
+    pred = bicycle_step(z, act.u, 0.05, VEH)
+    near = pred + np.array([0.0, 0.1, 0.0, 0.0])
+    k = TrackerParams().anchor_gain
+    assert tracker.anchor(near, act.u, 0.05) == pytest.approx(pred + k * (near - pred))
+    far = pred + np.array([0.0, 0.8, 0.0, 0.0])  # beyond the 0.5 m lateral band
+    assert np.array_equal(tracker.anchor(far, act.u, 0.05), far)
+
+
+def test_tracker_parameters_are_validated():
+    with pytest.raises(ValueError, match="anchor_gain"):
+        TrackerParams(anchor_gain=0.0)
+    with pytest.raises(ValueError, match="anchor_band"):
+        TrackerParams(anchor_band=(1.0, -0.5, 0.1, 0.5))
