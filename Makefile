@@ -27,6 +27,7 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow -n 2 || [ $$? -eq 5 ]
+	HYPOTHESIS_PROFILE=thorough $(BIN)/pytest -q tests/test_bad_input.py
 
 # The shipped Social-GAN from scratch (about 25 minutes on 2 cores): dataset, training,
 # evaluation on the test split; then copies best.pt over the packaged weights.

@@ -56,6 +56,10 @@ class BatchLocked(RuntimeError):
     """Another batch is writing into the same folder."""
 
 
+class BatchWriteError(RuntimeError):
+    """The batch folder stopped accepting writes (the rows stored before are intact)."""
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run: a preset, a planner, a scenario seed and ``--set`` assignments."""
@@ -366,7 +370,14 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
     try:
         for spec, (row, path) in results:
             row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
-            store.add(row, path)
+            try:
+                store.add(row, path)
+            except OSError as exc:  # the folder became unwritable (permissions, disk full...)
+                why = exc.strerror or type(exc).__name__
+                raise BatchWriteError(
+                    f"cannot write into the batch folder {str(out)!r} ({why}); "
+                    "the rows stored so far are intact, rerun to resume"
+                ) from None
             failed += row["outcome"] == "error"
             bar.update(1)
             bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
@@ -379,7 +390,7 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
             "wall_s": round(time.time() - started, 1), "executor": executor,
             "workers": workers, "complete": bar.n == len(todo),
         }  # fmt: skip
-        with open(out / HISTORY, "a") as fh:
+        with contextlib.suppress(OSError), open(out / HISTORY, "a") as fh:
             fh.write(json.dumps(entry) + "\n")
 
 

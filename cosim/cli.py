@@ -1,7 +1,9 @@
 """``cosim``: run scenarios and list them.
 
 Errors in user input print one line ``cosim: error: ...`` to stderr and exit with status 2,
-before anything is written.
+before anything is written.  ``cosim run`` exits with 0 for the outcomes of the experiment
+(success, timeout, collision) and with 1 when the simulator failed at run time (outcome
+``error``; the folder is still written, for diagnosis).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from cosim.config import SECTIONS, RunConfig, apply_overrides, apply_values, loa
 from cosim.usage import OneLineParser, report_usage_error
 from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
 from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
+
+EXIT_RUN_FAILED = 1  # cosim run: the simulator failed at run time (outcome "error")
 
 
 class UserError(Exception):
@@ -155,6 +159,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
             )
         )
         print(f"outputs: {args.out}")
+    if summary["outcome"] == "error":  # the simulator failed: not a result of the experiment
+        print(f"cosim: run failed: {summary.get('detail', '')}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     return 0
 
 
@@ -171,6 +178,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         DEFAULT_RUN_TIMEOUT,
         EXECUTORS,
         BatchLocked,
+        BatchWriteError,
         expand,
         parse_grid,
         run_batch,
@@ -208,9 +216,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         if key in RESERVED_KEYS:
             raise UserError(f"{key} is set by the batch itself ({RESERVED_KEYS[key]})")
     specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid)
-    points = len(specs) // (len(scenarios) * len(planners) * args.runs)
-    for spec in specs[: points * args.runs : args.runs]:  # every grid point of a bad --set / --grid
-        spec.config()
+    check_batch(specs[:: args.runs])
     try:
         df = run_batch(
             specs, args.out, args.workers, args.executor, args.scheduler, timeout,
@@ -218,12 +224,36 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         )  # fmt: skip
     except BatchLocked as exc:
         raise UserError(str(exc)) from None
+    except BatchWriteError as exc:
+        print(f"cosim: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"interrupted; rerun the same command to resume from {args.out}", file=sys.stderr)
         return 130
     print(summarize(df).to_string())
     print(f"results: {args.out / 'results.parquet'} (cosim report {args.out} for the tables)")
     return 0
+
+
+def check_batch(specs) -> None:
+    """Everything the runs of a batch need, before anything is written: for one seed of every
+    scenario x planner x grid point, the configuration resolves, its planner is built (a
+    Social-GAN checkpoint loaded) and its scenario's SUMO files are generated (and cached for
+    the runs).  ``UserError`` / ``ValueError`` / ``ScenarioError`` name what is wrong."""
+    from cosim.planners import make_planner
+    from sumo_scenarios import build
+
+    built: set[str] = set()
+    for spec in specs:
+        config = spec.config()
+        try:
+            make_planner(config)
+        except KeyError as exc:
+            raise UserError(exc.args[0]) from None
+        digest = config.scenario.digest()
+        if digest not in built:
+            build(config.scenario)
+            built.add(digest)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

@@ -74,6 +74,14 @@ class SensorConfig:
             "range",
             "history",
         )
+        # Beyond these the filters' covariances overflow and the runs mean nothing.
+        limits = {"localization_scale": 20.0, "perception_scale": 20.0, "range": 1000.0,
+                  "history": 1000}  # fmt: skip
+        for name in [f.name for f in dataclasses.fields(self) if "_std_" in f.name]:
+            limits[name] = 1.0 if name.endswith("heading") else 10.0  # [rad] / [m], [m/s]
+        for name, hi in limits.items():
+            if getattr(self, name) > hi:
+                raise ValueError(f"sensors.{name} must be <= {hi:g}, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)
@@ -95,6 +103,10 @@ class PlannerConfig:
         _positive("planner", self, "v_ref")
 
 
+SUMO_MIN_STEP = 0.001  # [s] the smallest --step-length SUMO accepts
+MAX_STEPS = 1e6  # ticks per run: beyond, a run would take hours and its logs gigabytes
+
+
 @dataclass(frozen=True)
 class SimConfig:
     step_length: float = 0.05  # [s] SUMO step; trackers run at this rate
@@ -109,8 +121,15 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
-        if self.step_length > 0.5:
-            raise ValueError(f"sim.step_length must be <= 0.5 s, got {self.step_length!r}")
+        if not SUMO_MIN_STEP <= self.step_length <= 0.5:  # SUMO refuses steps below 1 ms
+            raise ValueError(
+                f"sim.step_length must be in [{SUMO_MIN_STEP}, 0.5] s, got {self.step_length!r}"
+            )
+        if self.time_limit / self.step_length > MAX_STEPS:
+            raise ValueError(
+                f"sim.time_limit / sim.step_length = {self.time_limit / self.step_length:.3g} "
+                f"steps; at most {MAX_STEPS:g} per run"
+            )
         if self.zone_a not in ZONE_A_MODES:
             raise ValueError(
                 f"sim.zone_a must be one of {', '.join(ZONE_A_MODES)}, got {self.zone_a!r}"

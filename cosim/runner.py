@@ -22,6 +22,7 @@ from cosim.config import RunConfig
 from cosim.planners import make_planner
 from cosim.plot import plot_run
 from cosim.simulation import Simulation
+from cosim.usage import check_writable
 from sumo_scenarios import build
 
 
@@ -42,6 +43,7 @@ def check_out_dir(out: Path, marker: str | tuple[str, ...] = "summary.json") -> 
     ``marker`` files), and never when it is the working folder or one of its parents.
     """
     markers = (marker,) if isinstance(marker, str) else marker
+    check_writable(out)
     out = Path(out).resolve()
     cwd = Path.cwd().resolve()
     if out == cwd or out in cwd.parents:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 EXIT_USAGE = 2
 
@@ -20,3 +22,18 @@ def report_usage_error(prog: str, exc: BaseException) -> int:
     msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     print(f"{prog}: error: {msg}", file=sys.stderr)
     return EXIT_USAGE
+
+
+def check_writable(out: Path) -> None:
+    """``ValueError`` naming the obstacle unless this user can create or fill the folder
+    ``out`` (and write beside it, where outputs are staged): the nearest existing folder up
+    from its parent must be a writable folder, and so must ``out`` if it exists."""
+    out = Path(out).absolute()
+    probe = out.parent
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ValueError(f"--out {str(out)!r}: {str(probe)!r} is a file, not a folder")
+    for folder in (probe, out) if out.is_dir() else (probe,):
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise ValueError(f"--out {str(out)!r}: no permission to write in {str(folder)!r}")

@@ -4,7 +4,9 @@ libsumo allows one simulation per process, and a libsumo crash takes its process
 run happens in a child process that holds nothing but that run.  Starting a fresh interpreter
 per run costs about 3 s (imports, the Social-GAN weights, CasADi functions), as much as a run
 itself, so a :class:`WorkerSlot` keeps its child between runs and starts a new one only after a
-crash, a per-run time limit or :data:`RECYCLE_RUNS` runs.
+crash, a per-run time limit or :data:`RECYCLE_RUNS` runs.  A child that dies before it is
+ready (killed while importing, say) never ran the spec: it is replaced once, and only a second
+failure makes the run an ``error`` row, naming each exit status.
 
 The child is ``python -m cosim.worker IN_FD OUT_FD``; specs and result rows travel as pickles on
 two private pipes (stdout stays free for SUMO's own messages).  The child dies with its parent
@@ -26,6 +28,7 @@ from typing import Any
 
 RECYCLE_RUNS = 50  # runs per child before a fresh one (bounds any slow leak in SUMO or torch)
 STARTUP_TIMEOUT = 300.0  # [s] for a child's imports; not counted against the per-run limit
+STARTUP_ATTEMPTS = 2  # a child that dies while starting is replaced once before the run fails
 READY = "ready"
 _PR_SET_PDEATHSIG = 1
 
@@ -130,15 +133,23 @@ class WorkerSlot:
         if self._stopped:
             return error_row(spec, "batch stopped before this run"), None
         if self._proc is None or self._proc.poll() is not None or self._runs >= RECYCLE_RUNS:
-            self.close()
-            try:
-                self._start()
-            except (EOFError, OSError):
-                code = self._proc.poll() if self._proc is not None else None
-                state = describe_exit(code) if code is not None else "no answer"
+            failures = []
+            for _ in range(STARTUP_ATTEMPTS):  # a child that never started never ran the spec
                 self.close()
+                try:
+                    self._start()
+                    break
+                except (EOFError, OSError):
+                    failures.append(self._startup_failure())
+                    self.close()
+                    if self._stopped:
+                        break
+            else:
                 where = f"; see {self.log}" if self.log is not None else ""
-                return error_row(spec, f"worker process failed to start ({state}{where})"), None
+                tried = f"{len(failures)} times: {', '.join(failures)}"
+                return error_row(spec, f"worker process failed to start {tried}{where}"), None
+            if self._proc is None:
+                return error_row(spec, "batch stopped before this run"), None
         self._runs += 1
         try:
             self._send.send(spec)
@@ -152,6 +163,17 @@ class WorkerSlot:
             code = self._proc.wait() if self._proc is not None else None
             self.close()
             return error_row(spec, f"worker process died ({describe_exit(code)})"), None
+
+    def _startup_failure(self) -> str:
+        """Why the child did not start: its exit status (it has just closed its pipe, so wait
+        briefly for it), else "no answer" (it hangs: killed by :meth:`close`)."""
+        proc = self._proc
+        if proc is None:
+            return "no answer"
+        try:
+            return describe_exit(proc.wait(timeout=5.0))
+        except subprocess.TimeoutExpired:
+            return "no answer"
 
     def stop(self) -> None:
         """From any thread: kill the child, and refuse further runs.  The thread inside

@@ -34,6 +34,8 @@ call, for training on whole horizons (``rollout_steps``).
 from __future__ import annotations
 
 import dataclasses
+import pickle
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -300,9 +302,20 @@ def read_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> dic
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} does not exist")
     try:
-        ckpt = torch.load(path, map_location=device, weights_only=True)
+        with warnings.catch_warnings():  # torch warns about pickle protocols before refusing
+            warnings.simplefilter("ignore")
+            ckpt = torch.load(path, map_location=device, weights_only=True)
+    except pickle.UnpicklingError as exc:
+        # weights_only: anything but tensors and plain containers is refused unexecuted
+        lines = [ln.strip() for ln in str(exc).splitlines() if "GLOBAL" in ln or "global" in ln]
+        what = f" ({lines[0].rstrip('.')})" if lines else ""
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} holds more than tensors and plain data{what}; "
+            "refused without running any of it"
+        ) from None
     except Exception as exc:  # torch raises several types for a corrupt file
-        raise CheckpointError(f"checkpoint {str(path)!r} is unreadable: {exc}") from None
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise CheckpointError(f"checkpoint {str(path)!r} is unreadable: {first}") from None
     if not isinstance(ckpt, dict) or "config" not in ckpt or "generator" not in ckpt:
         raise CheckpointError(f"checkpoint {str(path)!r} holds no Social-GAN generator")
     return ckpt

@@ -21,6 +21,8 @@ import os
 import shutil
 import subprocess
 import tempfile
+import xml.etree.ElementTree as ET
+import xml.sax
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -186,10 +188,30 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
 
 
 def _read_net(path: Path) -> sumolib.net.Net:
+    """The network at ``path``, or ``ScenarioError`` saying why it is not one."""
+    try:
+        _, root = next(ET.iterparse(str(path), events=("start",)))
+    except (ET.ParseError, StopIteration) as exc:
+        raise ScenarioError(f"cannot read network {str(path)!r}: not XML ({exc})") from None
+    if root.tag != "net":
+        raise ScenarioError(
+            f"{str(path)!r} is not a SUMO network: its root element is <{root.tag}>, "
+            "a network's (.net.xml, from netconvert) is <net>"
+        )
     try:
         return sumolib.net.readNet(str(path), withInternal=True)
+    except KeyError as exc:  # sumolib indexes required attributes
+        raise ScenarioError(
+            f"{str(path)!r} is not a complete SUMO network: an element lacks the attribute "
+            f"{exc.args[0]!r}"
+        ) from None
+    except (xml.sax.SAXParseException, SyntaxError) as exc:  # lxml and sax parse errors
+        raise ScenarioError(
+            f"cannot read network {str(path)!r}: truncated or not well-formed XML ({exc})"
+        ) from None
     except Exception as exc:  # sumolib raises whatever the XML parser raises
-        raise ScenarioError(f"cannot read network {str(path)!r}: {exc}") from None
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ScenarioError(f"cannot read network {str(path)!r}: {first}") from None
 
 
 # -- layout ------------------------------------------------------------------------------------
@@ -352,6 +374,11 @@ def _walk(net, lane, pos: float) -> tuple[object, float]:
 def _lane(net, lane_id: str, net_path: Path):
     """The sumolib lane ``lane_id``, or ``ScenarioError`` naming it."""
     edge_id, sep, index = lane_id.rpartition("_")
+    if lane_id.startswith(":"):  # SUMO names a junction's internal lanes ":junction_..."
+        raise ScenarioError(
+            f"lane {lane_id!r} is an internal lane of junction {lane_id[1:].split('_')[0]!r} "
+            "(a connection across it); name a lane of a normal edge"
+        )
     if not sep or not index.isdigit() or not net.hasEdge(edge_id):
         raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
     lanes = {ln.getID(): ln for ln in net.getEdge(edge_id).getLanes()}
@@ -494,7 +521,7 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             0.0,
             f'  <vehicle id="{EGO_ID}" type="ego_t" depart="0.00" '
             f'departLane="{ego_lane.rsplit("_", 1)[1]}" departPos="{ego_pos:.3f}" '
-            f'departSpeed="{ego_speed}" insertionChecks="none">\n'
+            f'departSpeed="{ego_speed:.4f}" insertionChecks="none">\n'
             f'    <route edges="{_route_edges(layout, ego_lane)}"/>\n'
             "  </vehicle>",
         )

@@ -160,12 +160,14 @@ class ScenarioSpec:
                 f"scenario.target_lane {target!r} must be a lane index next to the closed lane "
                 f"{self.closed_lane} on a {self.road.lanes}-lane road"
             )
-        _check_range("scenario.ego_start", self.ego_start, 10.0, self.road.length - 10.0)
+        _check_range("scenario.ego_start", self.ego_start, 10.0, 1e6)
         end = self.ego_start + max(self.ego_gap, self.goal_offset) + VEHICLE_LENGTH
         if end > self.road.length - 5.0:
             raise ValueError(
-                f"road.length {self.road.length} m is too short for ego_start {self.ego_start} m "
-                f"+ max(ego_gap, goal_offset) {max(self.ego_gap, self.goal_offset)} m"
+                f"road.length {self.road.length} m is too short: scenario.ego_start "
+                f"{self.ego_start} m + max(scenario.ego_gap, scenario.goal_offset) "
+                f"{max(self.ego_gap, self.goal_offset)} m + {VEHICLE_LENGTH + 5.0:g} m needs "
+                f"{end + 5.0:g} m"
             )
 
     @property

@@ -34,6 +34,7 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
+from cosim.usage import check_writable
 from nnmpc.sgan import (
     CheckpointError,
     Discriminator,
@@ -151,6 +152,10 @@ def train(
 
     device = torch.device(device)
     data, out = Path(data), Path(out)
+    check_writable(out)
+    # A resumed checkpoint is read first: a file that is not plain data is refused before
+    # anything else happens.
+    resumed = read_checkpoint(out / LAST, device) if (out / LAST).is_file() else None
     steps = max(cfg.t_pred, cfg.rollout_steps)  # of the losses
     train_set = load_split(data / "train", cfg.t_obs + steps)
     horizon = int(round(NNMPCParams().horizon / cfg.dt))  # the planner's, for the selection
@@ -164,8 +169,8 @@ def train(
     opt_d = torch.optim.Adam(disc.parameters(), lr=cfg.d_learning_rate)
     history: list[dict] = []
     start, best = 0, float("inf")
-    if (out / LAST).is_file():
-        ckpt = read_checkpoint(out / LAST, device)
+    if resumed is not None:
+        ckpt = resumed
         if ckpt["config"] != cfg.to_dict() or ckpt.get("seed") != seed:
             raise CheckpointError(
                 f"{str(out / LAST)!r} was trained with another config or seed; "
