@@ -9,7 +9,10 @@ ratios inside one run compare like with like on a shared, noisy machine:
   (cold starts from the same initial guess): median solve time, speed-up (scipy / CasADi) and the
   largest end-position error of each;
 - ``realtime_factor``: simulated seconds per wall-clock second of the closed loop (NNMPC) and of
-  bare SUMO stepping the same scenario (no ego control, no layer).
+  bare SUMO stepping the same scenario (no ego control, no layer);
+- ``scaling``: the NNMPC step median against the number of tracked vehicles (3 to 24 within its
+  perception radius; it considers the ``max_agents`` = 12 nearest), per predictor, and the
+  closed-loop tick against the number of vehicles SUMO simulates (50 to 800, a three-lane road).
 """
 
 from __future__ import annotations
@@ -125,6 +128,72 @@ def spiral_bench(quick: bool, repeats: int = 3) -> dict:
     }
 
 
+def _scaling_input(n_agents: int):
+    """A planning input: the ego at 3 m/s on a straight two-lane road 30 m behind a broken car,
+    ``n_agents`` (up to 25) vehicles at 3 m/s queued in the target lane and in the ego's own,
+    all within the planner's 40 m perception radius (3 s of history each)."""
+    from nnmpc.geometry import Polyline
+    from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
+
+    s = np.linspace(0.0, 400.0, 81)[:, None]
+    src, tgt = Polyline(s * [1.0, 0.0]), Polyline(s * [1.0, 0.0] + [0.0, 3.2])
+    road = RoadContext((src, tgt), 0, 1, 3.2, np.array([180.0, 0.0]), 0.0, np.array([200.0, 3.2]))
+    k = np.arange(-59, 1)[:, None] * 0.05
+
+    def agent(vid: str, x: float, y: float, v: float) -> AgentEstimate:
+        hist = np.column_stack([x + v * k[:, 0], np.full(len(k), y)])
+        return AgentEstimate(vid, x, y, 0.0, v, 4.0, 1.8, hist)
+
+    spots = [(150.0 + d, 3.2) for d in np.arange(-37.5, 38.0, 5.0)]  # a target-lane queue
+    spots += [(150.0 - d, 0.0) for d in np.arange(8.0, 40.0, 5.0)]  # behind the ego
+    spots += [(158.0, 0.0), (166.0, 0.0)]  # between the ego and the broken car
+    agents = [agent(f"v{i}", x, y, 3.0) for i, (x, y) in enumerate(spots[:n_agents])]
+    agents.append(agent("broken", 180.0, 0.0, 0.0))
+    return PlannerInput(0.0, agent("ego", 150.0, 0.0, 3.0), tuple(agents), road, 0.05)
+
+
+def planner_scaling(counts: tuple[int, ...], calls: int) -> dict:
+    """NNMPC step median [ms] against the number of tracked vehicles, per predictor."""
+    out = {}
+    for predictor in ("sgan", "cv"):
+        cfg = _config("nnmpc", predictor, 10.0, 0)
+        rows = []
+        for n in counts:
+            planner = make_planner(cfg)
+            inp = _scaling_input(n)
+            planner.plan(inp)  # warm-up: first calls build solvers and caches
+            for _ in range(calls):
+                planner.plan(inp)
+            rows.append({"vehicles": n, "median_ms": float(np.median(planner.step_ms[1:]))})
+        out[f"nnmpc/{predictor}"] = rows
+    return out
+
+
+def sim_scaling(sizes: tuple[int, ...], ticks: int) -> list[dict]:
+    """Closed-loop tick [ms] (SUMO, sensors and filters, cooperation layer, a keep-lane ego)
+    against traffic size: a three-lane road long enough for about ``n`` vehicles."""
+    import libsumo
+
+    rows = []
+    for n in sizes:
+        length = max(300.0, min(5000.0, 5.5 * n))
+        cfg = apply_overrides(
+            RunConfig(scenario=get_scenario(BENCH_SCENARIO, 0)),
+            [f"road.length={length}", "road.lanes=3", "traffic.mean_gap=6",
+             "planner.name=keep-lane", "sim.fcd_output=false", f"sim.time_limit={ticks}"],
+        )  # fmt: skip
+        sim = Simulation(cfg, make_planner(cfg))
+        with sim:
+            sim.tick()
+            t0 = time.perf_counter()
+            for _ in range(ticks):
+                sim.tick()
+            wall = time.perf_counter() - t0
+            vehicles = libsumo.vehicle.getIDCount()
+        rows.append({"vehicles": int(vehicles), "step_ms": wall / ticks * 1e3})
+    return rows
+
+
 def run_bench(quick: bool = False) -> dict:
     """Every measurement of the module docstring, as the JSON object the README documents."""
     cpu = pin_to_one_core()
@@ -136,6 +205,10 @@ def run_bench(quick: bool = False) -> dict:
         "realtime_factor": {
             "closed_loop": loop["sim_time_s"] / loop["wall_s"],
             "bare_sumo": bare_sumo(loop["steps"]),
+        },
+        "scaling": {
+            "planner_step_ms": planner_scaling((3, 6, 12, 24), 10 if quick else 30),
+            "sim_step_ms": sim_scaling((50, 200, 800), 40 if quick else 200),
         },
         "machine": {"cpu": cpu, "scenario": BENCH_SCENARIO, "time_limit_s": time_limit},
     }
@@ -154,4 +227,9 @@ def format_bench(res: dict) -> str:
         f"real-time factor      closed loop {res['realtime_factor']['closed_loop']:.1f}x   "
         f"bare SUMO {res['realtime_factor']['bare_sumo']:.1f}x",
     ]
+    for key, rows in res["scaling"]["planner_step_ms"].items():
+        pts = "   ".join(f"{r['vehicles']}: {r['median_ms']:.2f}" for r in rows)
+        lines.append(f"{key} step [ms] by tracked vehicles   {pts}")
+    pts = "   ".join(f"{r['vehicles']}: {r['step_ms']:.2f}" for r in res["scaling"]["sim_step_ms"])
+    lines.append(f"closed-loop tick [ms] by vehicles in SUMO   {pts}")
     return "\n".join(lines)

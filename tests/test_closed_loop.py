@@ -112,3 +112,11 @@ def test_bench_prints_the_contract_keys():
         np.isfinite(data["realtime_factor"]["closed_loop"])
         and data["realtime_factor"]["bare_sumo"] > 0
     )
+    scaling = data["scaling"]
+    for key in ("nnmpc/sgan", "nnmpc/cv"):
+        rows = scaling["planner_step_ms"][key]
+        assert [r["vehicles"] for r in rows] == [3, 6, 12, 24]
+        assert all(r["median_ms"] > 0 for r in rows)
+    sizes = [r["vehicles"] for r in scaling["sim_step_ms"]]
+    assert sizes == sorted(sizes) and sizes[-1] > 4 * sizes[0]  # traffic really grows
+    assert all(r["step_ms"] > 0 for r in scaling["sim_step_ms"])
