@@ -1,5 +1,7 @@
 """``cosim`` as a user calls it: documented outputs, one-line errors with status 2."""
 
+import contextlib
+import io
 import json
 import os
 import shutil
@@ -9,6 +11,7 @@ import sys
 import pandas as pd
 import pytest
 
+from cosim.cli import main
 from sumo_scenarios import PRESETS, RoadSpec, build
 
 
@@ -169,10 +172,14 @@ def test_bad_input_is_one_line_with_status_2_and_no_output(tmp_path, args, needl
     shutil.copy(build(PRESETS["agg-dense"]).net_file, good)
     args = [{"NET": str(bad), "GOOD": str(good)}.get(a, a) for a in args]
     out = tmp_path / "out" / "run"
-    res = cosim("run", *args, "--out", str(out))
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and needle in lines[0], res.stderr
+    # In this process (the entry point itself is exercised by the other tests): a subprocess
+    # per case cost 3 s of imports each.
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["run", *args, "--out", str(out)])
+    assert code == 2
+    lines = err.getvalue().strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], err.getvalue()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.net.xml", "good.net.xml"]
 
 
