@@ -238,18 +238,22 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 def check_batch(specs) -> None:
     """Everything the runs of a batch need, before anything is written: for one seed of every
     scenario x planner x grid point, the configuration resolves, its planner is built (a
-    Social-GAN checkpoint loaded) and its scenario's SUMO files are generated (and cached for
-    the runs).  ``UserError`` / ``ValueError`` / ``ScenarioError`` name what is wrong."""
+    Social-GAN checkpoint loaded; once per distinct planner section) and its scenario's SUMO
+    files are generated (once per distinct scenario, and cached for the runs).
+    ``UserError`` / ``ValueError`` / ``ScenarioError`` name what is wrong."""
     from cosim.planners import make_planner
     from sumo_scenarios import build
 
     built: set[str] = set()
+    planners: set = set()  # a planner is built from the planner section: once per distinct one
     for spec in specs:
         config = spec.config()
-        try:
-            make_planner(config)
-        except KeyError as exc:
-            raise UserError(exc.args[0]) from None
+        if config.planner not in planners:
+            try:
+                make_planner(config)
+            except KeyError as exc:
+                raise UserError(exc.args[0]) from None
+            planners.add(config.planner)
         digest = config.scenario.digest()
         if digest not in built:
             build(config.scenario)

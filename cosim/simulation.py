@@ -316,7 +316,7 @@ class Simulation:
 
     def planner_input(self) -> PlannerInput:
         """What the planner sees now: filtered estimates only."""
-        x, y, psi, v = self._plan_start = (
+        x, y, psi, v = (
             self.tracker.anchor(self.ego_filter.state, self.u, self.dt)
             if self.planner.drives_ego
             else self.ego_filter.state
@@ -341,7 +341,7 @@ class Simulation:
         self._enter(Phase.PLAN)
         self._replanned = False
         if self.state.t + 1e-9 >= self._next_plan_t:
-            inp = self.planner_input()
+            inp = self._plan_input = self.planner_input()
             out = self.planner.plan(inp)
             if not self.planner.drives_ego or np.all(np.isfinite(out.waypoints)):
                 self.plan_out = out
@@ -359,8 +359,11 @@ class Simulation:
         if not self.planner.drives_ego:
             return
         # A new plan is tracked from where it starts; between plans the tracker dead-reckons.
-        x, y, psi, v = self._plan_start if self._replanned else self.ego_filter.state
-        ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
+        if self._replanned:
+            ego = self._plan_input.ego
+        else:
+            x, y, psi, v = self.ego_filter.state
+            ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
         a, delta = self.tracker.command(
             self.state.t, ego, self.plan_out, self.plan_t, self.dt, applied=self.u
         )

@@ -28,7 +28,7 @@ correction c; M Euler steps of the bicycle take the seen state to (x~, y~, psi~)
 with (x_r, y_r, psi_r) where the plan's own state at t goes in the same model under the same
 profile (so the model's discretisation error cancels, and c = 0 on the plan).  The command is
 delta_ff(t + dt) + lead + c, the lead what the steering servo needs to follow a ramp
-(``WaypointTracker._servo_lead``).  A plan without controls uses the point of its path a
+(``nnmpc.vehicle.steer_servo_lead``).  A plan without controls uses the point of its path a
 preview distance ahead as reference, and the steering applied now as profile.  The NLP is
 built once with CasADi and solved per step with parameters and a warm start.
 """
@@ -43,7 +43,7 @@ import numpy as np
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
 from nnmpc.spiral import quiet_sqp_options
-from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step
+from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step, steer_servo_lead
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
 HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
@@ -167,10 +167,13 @@ class WaypointTracker:
         self._delta_prev = 0.0
         self._a_prev = 0.0
         self._plan_key: tuple[int, float] | None = None
-        self._start = (0.0, 0.0, 0.0)  # (v, a, delta) when the current plan arrived
+        self._v0 = 0.0  # [m/s] the speed estimate when the current plan arrived
         self._seen = np.zeros(4)  # (x, y, psi, v) the trackers see
-        self._dt = 0.05  # [s] the tick
-        self._plan_states = np.zeros((0, 4))  # the plan's states at plan_t + k T (n + 1, 4)
+        # The current plan's input knots (n + 1, 2) at the times ``_knot_t`` (n + 1,), and its
+        # states there (n + 1, 4); (0, 2) and (0, 4) for a plan without controls.
+        self._knots = np.zeros((0, 2))
+        self._knot_t = np.zeros(0)
+        self._plan_states = np.zeros((0, 4))
 
     def command(
         self,
@@ -191,13 +194,12 @@ class WaypointTracker:
         if len(wp) == 0:
             return self.vehicle.a_min, 0.0
         estimate = np.array([ego.x, ego.y, ego.psi, ego.v], dtype=float)
-        self._dt = dt
         key = (id(plan), plan_t)
         if key != self._plan_key:  # a new plan: it starts where the estimate is now
             self._plan_key = key
             self._seen = estimate
-            self._start = (float(ego.v), float(u_applied[0]), float(u_applied[1]))
-            self._plan_states = self._rebuild(estimate, plan)
+            self._v0 = float(ego.v)
+            self._start_plan(estimate, u_applied, plan, plan_t)
         elif self.params.dead_reckon:
             self._seen = bicycle_step(self._seen, u_applied, dt, self.vehicle)
         else:
@@ -212,7 +214,7 @@ class WaypointTracker:
         if delta_ff is None:
             delta = self._steer_along_path(seen, wp[:, :2])
         else:
-            delta = self._steer_in_time(t, seen, plan, plan_t, delta_ff)
+            delta = self._steer_in_time(t, dt, seen, plan, plan_t, delta_ff)
         self._delta_prev = delta
         return a, delta
 
@@ -242,26 +244,34 @@ class WaypointTracker:
             return estimate
         return pred + p.anchor_gain * dev
 
-    def _plan_inputs(self, plan: PlannerOutput) -> np.ndarray:
-        """The plan's input knots (n + 1, 2): the command applied when it arrived, then its
-        controls, knot k reached at plan_t + k T."""
-        v0, a0, d0 = self._start
-        return np.vstack([[a0, d0], np.asarray(plan.controls, dtype=float)])
-
-    def _rebuild(self, start: np.ndarray, plan: PlannerOutput) -> np.ndarray:
-        """The plan's states (n + 1, 4) at plan_t + k T from ``start`` under its controls
-        (ramped, :func:`nnmpc.vehicle.ramp_step`), or (0, 4) for a plan without controls."""
-        if len(plan.controls) == 0:
-            return np.zeros((0, 4))
-        knots = self._plan_inputs(plan)
+    def _start_plan(
+        self, start: np.ndarray, applied: np.ndarray, plan: PlannerOutput, plan_t: float
+    ) -> None:
+        """Knots, knot times and states of a newly arrived plan: its inputs are piecewise linear
+        in time through the command ``applied`` when it arrived (at plan_t), then its controls
+        (control k at plan_t + (k + 1) T); its states at the knots follow from ``start`` under
+        them (:func:`nnmpc.vehicle.ramp_step`).  Empty for a plan without controls."""
+        ctrl = np.asarray(plan.controls, dtype=float)
+        if len(ctrl) == 0:
+            self._knots, self._knot_t = np.zeros((0, 2)), np.zeros(0)
+            self._plan_states = np.zeros((0, 4))
+            return
+        self._knots = np.vstack([[float(applied[0]), float(applied[1])], ctrl])
+        self._knot_t = plan_t + plan.waypoint_dt * np.arange(len(self._knots))
         z = [start]
-        for k in range(1, len(knots)):
-            z.append(ramp_step(z[-1], knots[k - 1], knots[k], plan.waypoint_dt, self.vehicle))
-        return np.array(z)
+        for k in range(1, len(self._knots)):
+            z.append(
+                ramp_step(z[-1], self._knots[k - 1], self._knots[k], plan.waypoint_dt, self.vehicle)
+            )
+        self._plan_states = np.array(z)
+
+    def _planned(self, t: float | np.ndarray, column: int) -> float | np.ndarray:
+        """The plan's acceleration (``column`` 0) or steering (1) at ``t``, between its knots."""
+        return np.interp(t, self._knot_t, self._knots[:, column])
 
     def _plan_state(self, t: float, plan: PlannerOutput, plan_t: float) -> np.ndarray:
         """The plan's state (4,) at ``t`` (its last input held beyond its horizon)."""
-        knots = self._plan_inputs(plan)
+        knots = self._knots
         T = plan.waypoint_dt
         n = len(knots) - 1
         k = int(np.clip(np.floor((t - plan_t) / T), 0, n))
@@ -276,31 +286,30 @@ class WaypointTracker:
         """The plan's speed [m/s] at ``t`` and its acceleration [m/s^2] and steering [rad] at
         ``t_cmd`` (the command is reached by then).
 
-        A plan with controls: its inputs are piecewise linear in time through the knots of
-        :meth:`_plan_inputs`, its speed that of :meth:`_plan_state`.  Without controls: the speed
-        is piecewise linear through the speed when the plan arrived (at plan_t) and the
-        waypoints' (at plan_t + k T), the acceleration its slope, the steering None.
+        A plan with controls: its inputs between the knots of :meth:`_start_plan`, its speed
+        that of :meth:`_plan_state`.  Without controls: the speed is piecewise linear through
+        the speed when the plan arrived (at plan_t) and the waypoints' (at plan_t + k T), the
+        acceleration its slope, the steering None.
         """
-        T = plan.waypoint_dt
-        if len(plan.controls):
-            knots = self._plan_inputs(plan)
-            tk = plan_t + T * np.arange(len(knots))
-            a_ff = float(np.interp(t_cmd, tk, knots[:, 0]))
-            delta_ff = float(np.interp(t_cmd, tk, knots[:, 1]))
+        if len(self._knots):
+            a_ff, delta_ff = float(self._planned(t_cmd, 0)), float(self._planned(t_cmd, 1))
             return self._plan_speed(t, plan, plan_t), a_ff, delta_ff
+        tv, vv = self._waypoint_speeds(plan, plan_t)
+        k = int(np.clip(np.searchsorted(tv, t_cmd) - 1, 0, len(tv) - 2))
+        v_ref = self._plan_speed(t, plan, plan_t)
+        return v_ref, float((vv[k + 1] - vv[k]) / plan.waypoint_dt), None
+
+    def _waypoint_speeds(self, plan: PlannerOutput, plan_t: float) -> tuple[np.ndarray, ...]:
+        """Times (n + 1,) and speeds (n + 1,) of a plan without controls: its start, then its
+        waypoints."""
         wp = np.asarray(plan.waypoints, dtype=float)
-        tv = plan_t + T * np.arange(len(wp) + 1)
-        vv = np.r_[self._start[0], wp[:, 2]]
-        k = int(np.clip(np.searchsorted(tv, t_cmd) - 1, 0, len(wp) - 1))
-        return self._plan_speed(t, plan, plan_t), float((vv[k + 1] - vv[k]) / T), None
+        return plan_t + plan.waypoint_dt * np.arange(len(wp) + 1), np.r_[self._v0, wp[:, 2]]
 
     def _plan_speed(self, t: float, plan: PlannerOutput, plan_t: float) -> float:
         """The plan's speed [m/s] at ``t`` (see :meth:`_references`)."""
-        if len(plan.controls):
+        if len(self._knots):
             return float(self._plan_state(t, plan, plan_t)[3])
-        wp = np.asarray(plan.waypoints, dtype=float)
-        tv = plan_t + plan.waypoint_dt * np.arange(len(wp) + 1)
-        return float(np.interp(t, tv, np.r_[self._start[0], wp[:, 2]]))
+        return float(np.interp(t, *self._waypoint_speeds(plan, plan_t)))
 
     def _speed_command(
         self, v_ref: float, a_ff: float, v: float, dt: float, stand: bool = False
@@ -319,33 +328,28 @@ class WaypointTracker:
         return float(np.clip(a, self.vehicle.a_min, self.vehicle.a_max))
 
     def _steer_in_time(
-        self, t: float, seen: np.ndarray, plan: PlannerOutput, plan_t: float, delta_ff: float
+        self,
+        t: float,
+        dt: float,
+        seen: np.ndarray,
+        plan: PlannerOutput,
+        plan_t: float,
+        delta_ff: float,
     ) -> float:
         """The plan's steering at the command's time plus the lateral MPC's correction towards
         the plan's own state one preview T_p ahead in time."""
         p = self.params
         preview = max(p.preview, p.preview_min_distance / max(seen[3], 0.5))
-        knots = self._plan_inputs(plan)
-        tk = plan_t + plan.waypoint_dt * np.arange(len(knots))
         mids = t + preview * (np.arange(p.substeps) + 0.5) / p.substeps
-        profile = np.interp(mids, tk, knots[:, 1])
+        profile = self._planned(mids, 1)
         on_plan = self._plan_state(t, plan, plan_t)
         speed = max(float(on_plan[3]), 0.5)
         ref = self.lateral.predict(np.r_[on_plan[:3], speed], preview, profile)
         state = np.array([seen[0], seen[1], seen[2], speed])
         corr = self.lateral.solve(state, ref, preview, profile)
-        return self._bounded(delta_ff + self._servo_lead(t, plan, plan_t) + corr)
-
-    def _servo_lead(self, t: float, plan: PlannerOutput, plan_t: float) -> float:
-        """How far [rad] the command must lead the plan's steering ramp for the steering servo
-        to follow it: moving at rate r, the servo (``nnmpc.vehicle.Actuators``) needs an error
-        of r^2 / (2 A) + r dt / 2 (A = steer_accel_max); r is the ramp's over the next tick."""
-        knots = self._plan_inputs(plan)
-        tk = plan_t + plan.waypoint_dt * np.arange(len(knots))
-        dt = self._dt
-        rate = (np.interp(t + 2 * dt, tk, knots[:, 1]) - np.interp(t + dt, tk, knots[:, 1])) / dt
-        rate = float(np.clip(rate, -self.vehicle.steer_rate_max, self.vehicle.steer_rate_max))
-        return rate * (abs(rate) / (2.0 * self.vehicle.steer_accel_max) + 0.5 * dt)
+        # Lead the plan's steering ramp (its rate over the next tick) by what the servo needs.
+        rate = (self._planned(t + 2 * dt, 1) - self._planned(t + dt, 1)) / dt
+        return self._bounded(delta_ff + steer_servo_lead(float(rate), dt, self.vehicle) + corr)
 
     def _steer_along_path(self, seen: np.ndarray, path: np.ndarray) -> float:
         """Reference: the point of the waypoint path (position prepended) ``d`` ahead; the

@@ -129,6 +129,15 @@ def actuate(
     return u_prev + np.clip(np.asarray(u_cmd, dtype=float) - u_prev, -step * dt, step * dt)
 
 
+def steer_servo_lead(rate: float, dt: float, params: BicycleParams) -> float:
+    """How far [rad] a command must lead a steering ramp of ``rate`` [rad/s] for the servo of
+    :class:`Actuators` to follow it: moving at rate r it needs the error r^2 / (2 A) + r dt / 2
+    (A = steer_accel_max), the braking relation it solves for r; r is clipped to the servo's
+    steer_rate_max."""
+    r = float(np.clip(rate, -params.steer_rate_max, params.steer_rate_max))
+    return r * (abs(r) / (2.0 * params.steer_accel_max) + 0.5 * dt)
+
+
 class Actuators:
     """The ego's actuators (module docstring): state ``u`` = applied (a, delta) and the wheel's
     rate [rad/s]."""

@@ -7,6 +7,8 @@ straight two-lane road while its estimate carries white noise.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -59,7 +61,7 @@ def _lane_change(params: TrackerParams, seed: int, seconds: float = 7.0) -> dict
         if k % 2 == 0:
             start = tracker.anchor(est, act.u, dt)
             ego = _agent("ego", start[0], start[1], max(start[3], 0.0), psi=start[2])
-            ego = type(ego)(**{**ego.__dict__, "history": np.array(history[-60:])})
+            ego = dataclasses.replace(ego, history=np.array(history[-60:]))
             plan = planner.plan(PlannerInput(t, ego, (broken,), road, dt, ego_command=act.u))
             plan_t, est = t, start
         ego_now = _agent("ego", est[0], est[1], max(est[3], 0.0), psi=est[2])
