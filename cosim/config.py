@@ -91,7 +91,7 @@ class PlannerConfig:
     model: str = "default"  # Social-GAN checkpoint: "default" (shipped) or a path to a .pt
     device: str = "cpu"  # torch device of the Social-GAN
     v_ref: float = 5.0  # [m/s] reference speed
-    lane_change_variants: bool = True  # NNMPC: 3 look-aheads x 3 speed rules (else 1 x 1)
+    lane_change_variants: bool = True  # NNMPC: 3 look-aheads x 4 speed rules (else 1 x 1)
     nudge: bool = True  # NNMPC: nudge candidates towards the boundary
     soft_collision: bool = False  # NNMPC: safety as a penalty instead of a constraint
 

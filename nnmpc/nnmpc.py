@@ -29,7 +29,12 @@ Every planning step:
    feasible, maximum brake and zero steering.  The candidate chosen last time is kept while it
    is feasible and costs at most ``switch_margin`` (relative) more than the best: without it,
    candidates within a few per cent of each other swap at 10 Hz on estimation noise, and every
-   swap is a jolt of the wheel and the pedals.
+   swap is a jolt of the wheel and the pedals.  Failing that, the ego stays on the last
+   choice's path (``path_family``: the same spiral at another speed rule) while a candidate
+   there is feasible and costs at most ``path_margin`` more than the best: a swap between paths
+   turns the wheel back, one between speed rules only the pedals.  Speed rules include ``keep``
+   (the applied acceleration held: no jerk at all), so that following a gap or a leader does
+   not alternate between accelerations at the jerk limit.
 
 The real-time prediction error (one-step-ahead, per vehicle, over the last ``ade_window``
 planning steps, split along and across each vehicle's heading) widens the safety margin.
@@ -59,7 +64,7 @@ STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal li
 HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their heading
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
-SPEED_RULES = ("hold", "faster", "slower")
+SPEED_RULES = ("hold", "faster", "slower", "keep")
 
 
 @dataclass(frozen=True)
@@ -84,8 +89,9 @@ class NNMPCParams:
     # still turn out: (5, 8, 12) succeeded in 95 % of the 80 preset runs, (8, 12, 18) in 87.5 %.
     lane_change_lookaheads: tuple[float, ...] = (5.0, 8.0, 12.0)
     # Speed rules of the lane-change paths: change now at the current speed, move forward
-    # (accelerate towards v_ref) and change, slow down and change (the paper's future work).
-    lane_change_speeds: tuple[str, ...] = ("hold", "faster", "slower")
+    # (accelerate towards v_ref) and change, slow down and change (the paper's future work),
+    # change at the acceleration applied now (no jerk: mean |jerk| 1.07 -> 0.91 m/s^3 on 80 runs).
+    lane_change_speeds: tuple[str, ...] = ("hold", "faster", "slower", "keep")
     # Lateral offsets [m] from the source lane's centre towards the target lane: edge near the
     # boundary (zone B of the drivers there) and just across it (zone A).
     nudge_offsets: tuple[float, ...] = (0.5, 0.9)
@@ -96,6 +102,8 @@ class NNMPCParams:
     # 2.5 m (centre) behind the broken car's rear needs 2 m of lateral displacement, clear of it.
     terminal_setback: float = 6.5
     switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
+    # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
+    path_margin: float = 0.1
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     lambda_g: float = 1e6  # weight of the soft safety penalty
     perception_radius: float = 40.0  # [m] vehicles considered
@@ -130,8 +138,9 @@ class NNMPCParams:
             raise ValueError(f"NNMPCParams.discount must be in (0, 1], got {self.discount!r}")
         if min(self.eps_lng, self.eps_lat, self.ade_cap, self.terminal_setback) < 0:
             raise ValueError("NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback must be >= 0")
-        if self.switch_margin < 0:
-            raise ValueError(f"NNMPCParams.switch_margin must be >= 0, got {self.switch_margin!r}")
+        for name in ("switch_margin", "path_margin"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"NNMPCParams.{name} must be >= 0, got {getattr(self, name)!r}")
         if not self.lane_change_lookaheads or min(self.lane_change_lookaheads) <= 0:
             raise ValueError(
                 "NNMPCParams.lane_change_lookaheads must be positive, "
@@ -202,6 +211,17 @@ def least_cost(cost: np.ndarray, feasible: np.ndarray) -> int | None:
     if not feasible.any():
         return None
     return int(np.argmin(np.where(feasible, cost, np.inf)))
+
+
+def path_family(name: str) -> str:
+    """The path a candidate ``name`` steers along: a lane change's spiral whatever its speed
+    rule (``target-8m-hold`` -> ``target-8m``), ``straight`` for the constant candidates, else
+    the name (a nudge, the source lane)."""
+    if name.startswith("target-"):
+        return name.rsplit("-", 1)[0]
+    if name in ("accelerate", "decelerate"):
+        return "straight"
+    return name
 
 
 def _finite(a: AgentEstimate) -> bool:
@@ -298,6 +318,7 @@ class NNMPCPlanner(Planner):
         curvature at the arc length the step ends at, then its end curvature; a constant
         candidate towards a straight wheel.
         Speed rules: ``hold`` (a = 0), ``faster`` (towards v_ref), ``slower`` (-accel),
+        ``keep`` (the applied acceleration, a braking one ending at standstill),
         ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``.
         """
         p, veh, ego, src = self.params, self.vehicle, inp.ego, inp.road.source_line
@@ -317,16 +338,18 @@ class NNMPCPlanner(Planner):
         u = np.empty((n_c, n, 2))
         arc = np.zeros(n_c)
         u_last = np.broadcast_to(self._u_prev, (n_c, 2))
+        a_now = float(self._u_prev[0])
         for k in range(n):
             v = z[:, k, 3]
             towards_ref = np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel)
             room = s_stop - src.project(z[:, k, :2])[0]
             v_cap = np.sqrt(2 * p.decel * np.maximum(room, 0.0))
             stop = np.clip((np.minimum(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel)
+            keep = np.where(a_now < 0, -np.minimum(-a_now, v / p.dt), a_now)
             a = np.select(
                 [rules_arr == "hold", rules_arr == "slower", rules_arr == "faster",
-                 rules_arr == "stop", rules_arr == "accelerate"],
-                [0.0, -np.minimum(p.accel, v / p.dt), towards_ref, stop, p.accel],
+                 rules_arr == "stop", rules_arr == "accelerate", rules_arr == "keep"],
+                [0.0, -np.minimum(p.accel, v / p.dt), towards_ref, stop, p.accel, keep],
                 default=-p.decel,
             )  # fmt: skip
             a = np.clip(a, veh.a_min, veh.a_max)
@@ -594,10 +617,21 @@ class NNMPCPlanner(Planner):
         ev = self.evaluate(inp, cands, agents)
         best = least_cost(ev.cost, ev.feasible)
         names = [c.name for c in cands]
-        if best is not None and self._chosen in names:
-            k = names.index(self._chosen)
-            if ev.feasible[k] and ev.cost[k] <= ev.cost[best] * (1 + self.params.switch_margin):
+        if best is not None and self._chosen is not None:
+            p = self.params
+            k = names.index(self._chosen) if self._chosen in names else None
+            if (
+                k is not None
+                and ev.feasible[k]
+                and ev.cost[k] <= ev.cost[best] * (1 + p.switch_margin)
+            ):
                 best = k
+            else:  # commit to the path: the same spiral at another speed rule
+                family = path_family(self._chosen)
+                same = ev.feasible & np.array([path_family(n) == family for n in names])
+                k = least_cost(ev.cost, same)
+                if k is not None and ev.cost[k] <= ev.cost[best] * (1 + p.path_margin):
+                    best = k
         self._chosen = names[best] if best is not None else None
         return best, ev
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
-from nnmpc.nnmpc import SLACK_TOLERANCE, NNMPCParams, NNMPCPlanner
+from nnmpc.nnmpc import SLACK_TOLERANCE, NNMPCParams, NNMPCPlanner, least_cost, path_family
 from nnmpc.safety import terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver, ScipySpiralSolver
 from nnmpc.tracking import TrackerParams
@@ -183,10 +183,54 @@ def test_the_last_choice_is_kept_while_it_is_nearly_as_good():
     names = [c.name for c in planner.candidates(inp)]
     margin = ev.cost[second] / ev.cost[best] - 1
     for switch_margin, expected in ((margin * 1.01, second), (margin * 0.99, best)):
-        keeper = NNMPCPlanner(NNMPCParams(switch_margin=switch_margin))
+        keeper = NNMPCPlanner(NNMPCParams(switch_margin=switch_margin, path_margin=0.0))
         keeper._chosen = names[second]  # as if the runner-up had been chosen last time
         got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
         assert got == expected
+
+
+def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    agents = [_agent("broken", 182.0, 0.0, 0.0), _agent("left", 148.0, 3.2, 3.0)]
+    planner = NNMPCPlanner()
+    inp = _input(ego, agents)
+    names = [c.name for c in planner.candidates(inp)]
+    best, ev = planner.select(inp, planner.candidates(inp), agents, {})
+    families = {path_family(n) for n in names} - {path_family(names[best])}
+    on_path = {
+        f: least_cost(ev.cost, ev.feasible & np.array([path_family(n) == f for n in names]))
+        for f in families
+    }
+    family, k = min(
+        ((f, k) for f, k in on_path.items() if k is not None), key=lambda fk: ev.cost[fk[1]]
+    )
+    margin = ev.cost[k] / ev.cost[best] - 1
+    assert margin > 0
+    for path_margin, expected in ((margin * 1.01, k), (margin * 0.99, best)):
+        keeper = NNMPCPlanner(NNMPCParams(switch_margin=0.0, path_margin=path_margin))
+        keeper._chosen = f"{family}-gone" if family.startswith("target-") else family
+        got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
+        assert got == expected
+
+
+def test_path_families_group_a_spiral_over_its_speed_rules():
+    assert path_family("target-8m-hold") == path_family("target-8m-keep") == "target-8m"
+    assert path_family("target-5m-hold") != path_family("target-8m-hold")
+    assert path_family("accelerate") == path_family("decelerate") == "straight"
+    assert path_family("nudge-0.5m") == "nudge-0.5m"
+
+
+def test_the_keep_rule_holds_the_applied_acceleration():
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    for a0 in (0.6, -0.8):
+        inp = PlannerInput(
+            0.0, ego, (_agent("broken", 182.0, 0.0, 0.0),), _road(), 0.05,
+            ego_command=np.array([a0, 0.0]),
+        )  # fmt: skip
+        kept = [c for c in NNMPCPlanner().candidates(inp) if c.name.endswith("-keep")]
+        assert kept  # one per look-ahead whose spiral exists
+        for c in kept:
+            np.testing.assert_allclose(c.controls[:, 0], a0)  # 3 m/s at -0.8 m/s^2: no stop yet
 
 
 def test_chosen_candidate_respects_the_safety_bound_it_was_checked_against():
