@@ -58,10 +58,13 @@ studies: $(STAMP)
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \
 		--runs 20 --workers 2 --out studies/nnmpc-cv --set planner.predictor=cv
 
-# The paper's Table I: 4 presets x 3 planners x 50 runs (600 runs), then the report; resumable
+# The paper's Table I at its run counts: per preset 100 NNMPC runs (seeds 0-99) and 50 of each
+# baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the report; resumable
 # (rerun the same target after an interruption). docs/table1/ holds the committed result.
 table1: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
+		--runs 100 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic \
 		--runs 50 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 

@@ -169,6 +169,36 @@ def planner_scaling(counts: tuple[int, ...], calls: int) -> dict:
     return out
 
 
+def paper_arch_step(calls: int, n_agents: int = 12) -> dict:
+    """NNMPC step [ms] with a Social-GAN of the paper's sizes (``training train --arch paper``;
+    freshly initialised weights, seed 0: the cost does not depend on them), on the scaling
+    input with ``n_agents`` tracked vehicles; and its generator calls per step."""
+    import tempfile
+    from pathlib import Path
+
+    import torch
+
+    from nnmpc.sgan import Generator, SGANConfig, save_checkpoint
+
+    torch.manual_seed(0)
+    sizes = SGANConfig()  # the defaults are the paper's Table
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "paper.pt"
+        save_checkpoint(path, sizes, Generator(sizes))
+        cfg = apply_overrides(_config("nnmpc", "sgan", 10.0, 0), [f"planner.model={path}"])
+        planner = make_planner(cfg)
+    inp = _scaling_input(n_agents)
+    planner.plan(inp)
+    calls0 = planner.predictor.calls
+    for _ in range(calls):
+        planner.plan(inp)
+    return {
+        "median_ms": float(np.median(planner.step_ms[1:])),
+        "generator_calls_per_step": (planner.predictor.calls - calls0) / calls,
+        "vehicles": n_agents,
+    }
+
+
 def sim_scaling(sizes: tuple[int, ...], ticks: int) -> list[dict]:
     """Closed-loop tick [ms] (SUMO, sensors and filters, cooperation layer, a keep-lane ego)
     against traffic size: a three-lane road long enough for about ``n`` vehicles."""
@@ -206,6 +236,7 @@ def run_bench(quick: bool = False) -> dict:
             "closed_loop": loop["sim_time_s"] / loop["wall_s"],
             "bare_sumo": bare_sumo(loop["steps"]),
         },
+        "paper_arch_step_ms": paper_arch_step(5 if quick else 20),
         "scaling": {
             "planner_step_ms": planner_scaling((3, 6, 12, 24), 10 if quick else 30),
             "sim_step_ms": sim_scaling((50, 200, 800), 40 if quick else 200),
@@ -227,6 +258,11 @@ def format_bench(res: dict) -> str:
         f"real-time factor      closed loop {res['realtime_factor']['closed_loop']:.1f}x   "
         f"bare SUMO {res['realtime_factor']['bare_sumo']:.1f}x",
     ]
+    pa = res["paper_arch_step_ms"]
+    lines.append(
+        f"paper-size Social-GAN step [ms]   {pa['median_ms']:.2f}   "
+        f"({pa['generator_calls_per_step']:g} generator calls, {pa['vehicles']} vehicles)"
+    )
     for key, rows in res["scaling"]["planner_step_ms"].items():
         pts = "   ".join(f"{r['vehicles']}: {r['median_ms']:.2f}" for r in rows)
         lines.append(f"{key} step [ms] by tracked vehicles   {pts}")

@@ -11,9 +11,10 @@ z+ = f(z, u) with the applied command u = [a, delta] and Jacobian F = df/dz; mea
 With ``sensors.ego_filter = "none"`` the ego estimate is each step's raw measurement
 (:class:`RawEgo`), as the paper's planner saw it.
 
-Track filter (one per perceived vehicle, linear Kalman filter): state [x, y, vx, vy, psi, omega]
-with constant-velocity and constant-turn-rate dynamics driven by white acceleration noise;
-measurement [x, y, psi].  Headings are unwrapped against the prediction before each update.
+Track filters (one linear Kalman filter per perceived vehicle, all stepped together as one
+:class:`TrackBank`): state [x, y, vx, vy, psi, omega] with constant-velocity and
+constant-turn-rate dynamics driven by white acceleration noise; measurement [x, y, psi].
+Headings are unwrapped against the prediction before each update.
 """
 
 from __future__ import annotations
@@ -31,11 +32,22 @@ TRACK_ACCEL_STD = 1.5  # [m/s^2] white acceleration of tracked vehicles
 TRACK_YAW_ACCEL_STD = 0.5  # [rad/s^2]
 
 
+def position_cov_many(
+    psi: np.ndarray, std_lon: float, std_lat: float, std_heading: float
+) -> np.ndarray:
+    """Covariances (K, 3, 3) of measurements [x, y, psi] at headings ``psi`` (K,): the position
+    part R(psi) diag(std_lon^2, std_lat^2) R(psi)^T, the heading's variance std_heading^2."""
+    c, s = np.cos(psi), np.sin(psi)
+    rot = np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=-2)  # (K, 2, 2)
+    r = np.zeros((len(psi), 3, 3))
+    r[:, :2, :2] = rot @ np.diag([std_lon**2, std_lat**2]) @ rot.transpose(0, 2, 1)
+    r[:, 2, 2] = std_heading**2
+    return r
+
+
 def position_cov(psi: float, std_lon: float, std_lat: float) -> np.ndarray:
     """World-frame 2x2 covariance of a position noise given in the vehicle frame."""
-    c, s = np.cos(psi), np.sin(psi)
-    rot = np.array([[c, -s], [s, c]])
-    return rot @ np.diag([std_lon**2, std_lat**2]) @ rot.T
+    return position_cov_many(np.atleast_1d(psi), std_lon, std_lat, 0.0)[0, :2, :2]
 
 
 class NoisySensors:
@@ -65,9 +77,12 @@ class NoisySensors:
         v = z_true[3] + self.rng.normal(0.0, self.config.odometry_std_speed)
         return np.r_[pose, max(v, 0.0)]
 
-    def other(self, x: float, y: float, psi: float) -> np.ndarray:
-        """Measured [x, y, psi] of another vehicle."""
-        return self._pose(x, y, psi, self.per_std)
+    def others(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> np.ndarray:
+        """Measured [x, y, psi] (K, 3) of K other vehicles at true poses ``x``, ``y``, ``psi``
+        (K,); the same draws, in the same order, as K calls of one vehicle each."""
+        lon, lat, dpsi = (self.rng.normal(0.0, 1.0, (len(x), 3)) * self.per_std).T
+        c, s = np.cos(psi), np.sin(psi)
+        return np.column_stack([x + c * lon - s * lat, y + s * lon + c * lat, psi + dpsi])
 
 
 class EgoFilter:
@@ -144,43 +159,75 @@ def make_ego_estimator(
     raise ValueError(f"unknown ego filter {kind!r}")
 
 
-class TrackFilter:
-    """Linear Kalman filter of one perceived vehicle (see module docstring)."""
+class TrackBank:
+    """Linear Kalman filters of every perceived vehicle, stepped together (module docstring).
 
-    def __init__(self, meas: np.ndarray, sensors: NoisySensors, dt: float) -> None:
-        self.kf = KalmanFilter(dim_x=6, dim_z=3)
-        x, y, psi = meas
-        # Velocity unknown at first sight: start at rest with a wide prior (std 3 m/s).
-        self.kf.x = np.array([x, y, 0.0, 0.0, psi, 0.0])
+    Row r of ``x`` (M, 6) and ``P`` (M, 6, 6) is the filter of ``ids[r]``; all share the
+    dynamics F, the process noise Q and the measurement H = rows (x, y, psi) of the state.  The
+    equations are the textbook ones (filterpy's ``KalmanFilter``, with the Joseph form of the
+    covariance update), on stacks of matrices: one numpy call per term for all vehicles instead
+    of one filter object per vehicle (about 80 us each, 20 times a second, for 20-40 vehicles).
+    """
+
+    def __init__(self, sensors: NoisySensors, dt: float) -> None:
         f = np.eye(6)
         f[0, 2] = f[1, 3] = f[4, 5] = dt
-        self.kf.F = f
+        self.F = f
         q = np.zeros((6, 6))
         q_lin = Q_discrete_white_noise(2, dt=dt, var=TRACK_ACCEL_STD**2)
         for i, j in ((0, 2), (1, 3)):
             q[np.ix_([i, j], [i, j])] = q_lin
         q[np.ix_([4, 5], [4, 5])] = Q_discrete_white_noise(2, dt=dt, var=TRACK_YAW_ACCEL_STD**2)
-        self.kf.Q = q
-        self.kf.H = np.zeros((3, 6))
-        self.kf.H[0, 0] = self.kf.H[1, 1] = self.kf.H[2, 4] = 1.0
-        std = np.maximum(sensors.per_std, 1e-3)
-        self._std = std
-        self.kf.P = np.diag([std[0] ** 2, std[0] ** 2, 9.0, 9.0, std[2] ** 2, 0.1])
+        self.Q = q
+        self._std = np.maximum(sensors.per_std, 1e-3)
+        std = self._std
+        self._p0 = np.diag([std[0] ** 2, std[0] ** 2, 9.0, 9.0, std[2] ** 2, 0.1])
+        self.ids: list[str] = []
+        self.row: dict[str, int] = {}
+        self.x = np.zeros((0, 6))
+        self.P = np.zeros((0, 6, 6))
 
-    def step(self, meas: np.ndarray) -> None:
-        """Predict one step and update with ``meas`` = [x, y, psi]."""
-        self.kf.predict()
-        meas = np.asarray(meas, dtype=float).copy()
-        meas[2] = self.kf.x[4] + wrap_angle(meas[2] - self.kf.x[4])
-        r = np.zeros((3, 3))
-        r[:2, :2] = position_cov(self.kf.x[4], self._std[0], self._std[1])
-        r[2, 2] = self._std[2] ** 2
-        self.kf.update(meas, R=r)
+    def __len__(self) -> int:
+        return len(self.ids)
 
-    @property
-    def pose_speed(self) -> tuple[float, float, float, float]:
-        """Filtered (x, y, psi, v); the heading is that of the velocity once it moves."""
-        x, y, vx, vy, psi, _ = self.kf.x
-        v = float(np.hypot(vx, vy))
-        heading = float(np.arctan2(vy, vx)) if v > 1.0 else float(wrap_angle(psi))
-        return float(x), float(y), heading, v
+    def add(self, vid: str, meas: np.ndarray) -> None:
+        """A new filter for ``vid`` at its first measurement [x, y, psi]; velocity unknown:
+        at rest with a wide prior (std 3 m/s)."""
+        x, y, psi = meas
+        self.row[vid] = len(self.ids)
+        self.ids.append(vid)
+        self.x = np.vstack([self.x, [x, y, 0.0, 0.0, psi, 0.0]])
+        self.P = np.concatenate([self.P, self._p0[None]])
+
+    def remove(self, gone: set[str]) -> None:
+        keep = [r for r, vid in enumerate(self.ids) if vid not in gone]
+        self.ids = [self.ids[r] for r in keep]
+        self.row = {vid: r for r, vid in enumerate(self.ids)}
+        self.x, self.P = self.x[keep], self.P[keep]
+
+    def step(self, rows: np.ndarray, meas: np.ndarray) -> None:
+        """Predict one step and update filters ``rows`` (K,) with ``meas`` (K, 3) [x, y, psi]."""
+        if len(rows) == 0:
+            return
+        f, x, p = self.F, self.x[rows], self.P[rows]
+        x = x @ f.T
+        p = f @ p @ f.T + self.Q
+        z = np.array(meas, dtype=float)
+        z[:, 2] = x[:, 4] + wrap_angle(z[:, 2] - x[:, 4])
+        r = position_cov_many(x[:, 4], self._std[0], self._std[1], self._std[2])
+        obs = [0, 1, 4]
+        pht = p[:, :, obs]  # P H^T (K, 6, 3)
+        k_gain = pht @ np.linalg.inv(pht[:, obs, :] + r)
+        x = x + (k_gain @ (z - x[:, obs])[..., None])[..., 0]
+        i_kh = np.broadcast_to(np.eye(6), p.shape).copy()
+        i_kh[:, :, obs] -= k_gain
+        p = i_kh @ p @ i_kh.transpose(0, 2, 1) + k_gain @ r @ k_gain.transpose(0, 2, 1)
+        self.x[rows], self.P[rows] = x, p
+
+    def pose_speed(self, rows: np.ndarray) -> np.ndarray:
+        """Filtered (x, y, psi, v) (K, 4) of ``rows``; the heading is that of the velocity once
+        it moves faster than 1 m/s."""
+        x = self.x[rows]
+        v = np.hypot(x[:, 2], x[:, 3])
+        heading = np.where(v > 1.0, np.arctan2(x[:, 3], x[:, 2]), wrap_angle(x[:, 4]))
+        return np.column_stack([x[:, 0], x[:, 1], heading, v])

@@ -35,7 +35,7 @@ from cosim import frames
 from cosim.config import RunConfig
 from cosim.cooperation import CooperationLayer
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
-from cosim.sensors import NoisySensors, TrackFilter, make_ego_estimator
+from cosim.sensors import NoisySensors, TrackBank, make_ego_estimator
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
@@ -78,7 +78,8 @@ _active_simulation: Simulation | None = None  # libsumo runs one simulation per 
 
 @dataclass
 class _Track:
-    filt: TrackFilter
+    """What the ego knows of a perceived vehicle besides its filter (``Simulation.track_bank``)."""
+
     length: float
     width: float
     last_seen: float
@@ -119,6 +120,7 @@ class Simulation:
         self._traj: list[tuple] = []
         self.completion_time: float | None = None
         self.tracks: dict[str, _Track] = {}
+        self.track_bank = TrackBank(self.sensors, self.dt)
         self._ego_lane_held = False
         self._off_road = False
 
@@ -234,9 +236,12 @@ class Simulation:
             self.coop.register(
                 vid, float(eta_c or 0.0), float(eta_p or 0.0), libsumo.vehicle.getMinGap(vid)
             )
-        for vid in libsumo.simulation.getArrivedIDList():
+        arrived = set(libsumo.simulation.getArrivedIDList())
+        for vid in arrived:
             self.coop.forget(vid)
             self.tracks.pop(vid, None)
+        if arrived & self.track_bank.row.keys():
+            self.track_bank.remove(arrived)
 
     def _snapshot(self) -> TrafficState:
         res = libsumo.vehicle.getAllSubscriptionResults()
@@ -292,27 +297,30 @@ class Simulation:
         st = self.state
         i_ego = st.index(EGO_ID)
         dist = np.linalg.norm(st.xy - st.xy[i_ego], axis=1)
-        for k in np.flatnonzero(dist <= self.config.sensors.range):
+        seen = np.flatnonzero(dist <= self.config.sensors.range)
+        seen = seen[seen != i_ego]
+        meas = self.sensors.others(st.xy[seen, 0], st.xy[seen, 1], st.psi[seen])
+        bank = self.track_bank
+        known = np.array([st.ids[k] in bank.row for k in seen], dtype=bool)
+        for k, m in zip(seen[~known], meas[~known], strict=True):
             vid = st.ids[k]
-            if vid == EGO_ID:
-                continue
-            meas = self.sensors.other(st.xy[k, 0], st.xy[k, 1], st.psi[k])
-            track = self.tracks.get(vid)
-            if track is None:
-                track = _Track(
-                    TrackFilter(meas, self.sensors, self.dt),
-                    float(st.length[k]),
-                    float(st.width[k]),
-                    st.t,
-                    deque(maxlen=self.config.sensors.history),
-                )
-                self.tracks[vid] = track
-            else:
-                track.filt.step(meas)
+            bank.add(vid, m)
+            self.tracks[vid] = _Track(
+                float(st.length[k]), float(st.width[k]), st.t,
+                deque(maxlen=self.config.sensors.history),
+            )  # fmt: skip
+        rows = np.array([bank.row[st.ids[k]] for k in seen[known]], dtype=int)
+        bank.step(rows, meas[known])
+        for k in seen:
+            vid = st.ids[k]
+            track = self.tracks[vid]
             track.last_seen = st.t
-            track.history.append(track.filt.kf.x[:2].copy())
-        for vid in [v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT]:
+            track.history.append(bank.x[bank.row[vid], :2].copy())
+        gone = {v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT}
+        for vid in gone:
             del self.tracks[vid]
+        if gone:
+            bank.remove(gone)
 
     def planner_input(self) -> PlannerInput:
         """What the planner sees now: filtered estimates only."""
@@ -325,11 +333,11 @@ class Simulation:
             EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)),
             self.vehicle.length, self.vehicle.width, np.array(self.ego_history),
         )  # fmt: skip
+        now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= self.state.t]
+        poses = self.track_bank.pose_speed(np.array([self.track_bank.row[v] for v in now], int))
         agents = []
-        for vid, tr in self.tracks.items():
-            if tr.last_seen < self.state.t:
-                continue
-            ax, ay, apsi, av = tr.filt.pose_speed
+        for vid, (ax, ay, apsi, av) in zip(now, poses.tolist(), strict=True):
+            tr = self.tracks[vid]
             agents.append(
                 AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, np.array(tr.history))
             )
@@ -445,12 +453,10 @@ class Simulation:
             return
         i = st.index(EGO_ID)
         ego_box = box_corners(*self.z_true[:3], self.vehicle.length, self.vehicle.width)[0]
-        others = [
-            k
-            for k in range(len(st.ids))
-            if k != i and np.linalg.norm(st.xy[k] - self.z_true[:2]) < 8.0
-        ]
-        if others:
+        near = np.linalg.norm(st.xy - self.z_true[:2], axis=1) < 8.0
+        near[i] = False
+        others = np.flatnonzero(near)
+        if len(others):
             boxes = box_corners(
                 st.xy[others, 0],
                 st.xy[others, 1],
@@ -459,7 +465,7 @@ class Simulation:
                 st.width[others],
             )
             hit = boxes_overlap(ego_box, boxes)
-            for k in np.asarray(others)[hit]:
+            for k in others[hit]:
                 rel = st.xy[k] - self.z_true[:2]
                 ahead = rel @ np.array([math.cos(self.z_true[2]), math.sin(self.z_true[2])]) > 0
                 self.collisions.append(

@@ -39,18 +39,19 @@ class Polyline:
         be negative or exceed ``length``.
         """
         p = np.atleast_2d(np.asarray(xy, dtype=float))
-        rel = p[:, None, :] - self.points[None, :-1, :]  # (n, m, 2)
-        t = np.einsum("nmk,mk->nm", rel, self._seg_dir)
-        t_clip = np.clip(t, 0.0, self._seg_len[None, :])
+        px, py = p[:, :1], p[:, 1:2]  # (n, 1)
+        x0, y0 = self.points[:-1, 0], self.points[:-1, 1]  # (m,)
+        ux, uy = self._seg_dir[:, 0], self._seg_dir[:, 1]
+        t = (px - x0) * ux + (py - y0) * uy  # along each segment (n, m)
+        t_clip = np.minimum(np.maximum(t, 0.0), self._seg_len)
         t_clip[:, 0] = np.minimum(t[:, 0], self._seg_len[0])  # extend before the start
         t_clip[:, -1] = np.maximum(t[:, -1], 0.0)  # and past the end
-        foot = self.points[None, :-1, :] + t_clip[..., None] * self._seg_dir[None]
-        dist2 = np.sum((p[:, None, :] - foot) ** 2, axis=2)
-        k = np.argmin(dist2, axis=1)
+        ox = px - (x0 + t_clip * ux)  # from each segment's foot to the point
+        oy = py - (y0 + t_clip * uy)
+        k = np.argmin(ox * ox + oy * oy, axis=1)
         idx = np.arange(len(p))
         s = self.s_knots[k] + t_clip[idx, k]
-        off = p - foot[idx, k]
-        d = self._seg_dir[k, 0] * off[:, 1] - self._seg_dir[k, 1] * off[:, 0]
+        d = ux[k] * oy[idx, k] - uy[k] * ox[idx, k]
         return s, d
 
     def point_at(self, s: np.ndarray) -> np.ndarray:

@@ -54,7 +54,7 @@ from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput,
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver
-from nnmpc.vehicle import BicycleParams, actuate, ramp_step
+from nnmpc.vehicle import BicycleParams, actuate, clamp, ramp_step
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
 # standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
@@ -65,6 +65,9 @@ HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their head
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
 SPEED_RULES = ("hold", "faster", "slower", "keep")
+# Rollout speed rules in the order of their acceleration columns (``_rollout``); any other
+# (``decelerate``) takes the last, -decel.
+RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep")
 
 
 @dataclass(frozen=True)
@@ -189,10 +192,10 @@ class Evaluation:
 
 def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
     """Steering [rad] whose steady state drives path curvature ``kappa`` [1/m], within bounds."""
-    sin_beta = np.clip(np.asarray(kappa) * vehicle.l_r, -0.999, 0.999)
+    sin_beta = clamp(np.asarray(kappa) * vehicle.l_r, -0.999, 0.999)
     beta = np.arcsin(sin_beta)
     delta = np.arctan(np.tan(beta) * (vehicle.l_f + vehicle.l_r) / vehicle.l_r)
-    return np.clip(delta, -vehicle.delta_max, vehicle.delta_max)
+    return clamp(delta, -vehicle.delta_max, vehicle.delta_max)
 
 
 def steer_to_curvature(delta: float, vehicle: BicycleParams) -> float:
@@ -252,13 +255,17 @@ class NNMPCPlanner(Planner):
         self._u_prev = np.zeros(2)
         self._chosen: str | None = None  # the candidate chosen at the last planning step
         self._errors: dict[str, deque] = {}
+        self._margin: tuple[float, float] | None = None  # adaptive_margin() since the last errors
         self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
         self._lines: dict[tuple[int, float], Polyline] = {}
 
     # -- candidates ----------------------------------------------------------------------------
 
-    def _solve_spiral(self, name: str, ego: AgentEstimate, lane: Polyline, lookahead: float):
-        """Spiral from the ego's pose to ``lane``'s centre ``lookahead`` metres ahead, or None."""
+    def _spiral_end(
+        self, name: str, ego: AgentEstimate, lane: Polyline, lookahead: float
+    ) -> tuple[np.ndarray, float] | None:
+        """(end pose in the ego's frame (3,), end curvature) of the spiral to ``lane``'s centre
+        ``lookahead`` metres ahead, or None when that end is behind the ego."""
         s_end = float(lane.project(ego.xy)[0][0]) + lookahead
         end_xy = lane.point_at(np.array([s_end]))[0]
         end_psi = float(lane.heading_at(np.array([s_end]))[0])
@@ -270,17 +277,32 @@ class NNMPCPlanner(Planner):
         if end_local[0] <= 0.5:
             self._rejected_early[name] = "spiral:end behind the ego"
             return None
+        return end_local, lane_curvature(lane, s_end)
+
+    def _solve_spirals(self, ego: AgentEstimate, requests: list[tuple[str, Polyline, float]]):
+        """Solutions (None where there is none) of the spirals ``requests`` = (name, lane,
+        look-ahead), all warm-started from the last step's solution of the same name."""
+        ends = {name: self._spiral_end(name, ego, lane, look) for name, lane, look in requests}
+        names = [name for name, end in ends.items() if end is not None]
+        sols: dict[str, object] = dict.fromkeys(ends)
+        if not names:
+            return sols
         p0 = float(np.clip(steer_to_curvature(self._u_prev[1], self.vehicle), -0.4, 0.4))
-        sol = self.spiral.solve(
-            end_local, p0=p0, p3=lane_curvature(lane, s_end), warm=self._warm.get(name)
+        solved = self.spiral.solve_many(
+            np.array([ends[n][0] for n in names]),
+            np.full(len(names), p0),
+            np.array([ends[n][1] for n in names]),
+            [self._warm.get(n) for n in names],
         )
-        self._spiral_ms += sol.solve_ms
-        if not sol.success:
-            self._warm.pop(name, None)
-            self._rejected_early[name] = f"spiral:{sol.status}"
-            return None
-        self._warm[name] = np.array([sol.p[1], sol.p[2], sol.sf])
-        return sol
+        for name, sol in zip(names, solved, strict=True):
+            self._spiral_ms += sol.solve_ms
+            if not sol.success:
+                self._warm.pop(name, None)
+                self._rejected_early[name] = f"spiral:{sol.status}"
+                continue
+            self._warm[name] = np.array([sol.p[1], sol.p[2], sol.sf])
+            sols[name] = sol
+        return sols
 
     def candidates(self, inp: PlannerInput) -> list[Candidate]:
         """Every candidate of this planning step (intentions in ``INTENTIONS``)."""
@@ -289,19 +311,25 @@ class NNMPCPlanner(Planner):
             self._u_prev = np.asarray(inp.ego_command, dtype=float).copy()
         self._spiral_ms = 0.0
         self._rejected_early = {}
+        targets = [
+            (f"target-{look:g}m", road.target_line, look) for look in p.lane_change_lookaheads
+        ]
+        nudges = [
+            (f"nudge-{offset:g}m", self._offset_line(road, offset), p.source_lookahead)
+            for offset in p.nudge_offsets
+        ]
+        sols = self._solve_spirals(
+            ego, [*targets, *nudges, ("source", road.source_line, p.source_lookahead)]
+        )
         plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
-        for look in p.lane_change_lookaheads:
-            sol = self._solve_spiral(f"target-{look:g}m", ego, road.target_line, look)
-            if sol is not None:
-                plans += [(f"target-{look:g}m-{r}", "target", sol, r) for r in p.lane_change_speeds]
-        for offset in p.nudge_offsets:
-            line = self._offset_line(road, offset)
-            sol = self._solve_spiral(f"nudge-{offset:g}m", ego, line, p.source_lookahead)
-            if sol is not None:
-                plans.append((f"nudge-{offset:g}m", "nudge", sol, "stop"))
-        sol = self._solve_spiral("source", ego, road.source_line, p.source_lookahead)
-        if sol is not None:
-            plans.append(("source", "source", sol, "stop"))
+        for name, _, _ in targets:
+            if sols[name] is not None:
+                plans += [(f"{name}-{r}", "target", sols[name], r) for r in p.lane_change_speeds]
+        for name, _, _ in nudges:
+            if sols[name] is not None:
+                plans.append((name, "nudge", sols[name], "stop"))
+        if sols["source"] is not None:
+            plans.append(("source", "source", sols["source"], "stop"))
         plans.append(("accelerate", "accelerate", None, "accelerate"))
         plans.append(("decelerate", "decelerate", None, "decelerate"))
         controls, states = self._rollout(inp, [pl[2] for pl in plans], [pl[3] for pl in plans])
@@ -331,7 +359,9 @@ class NNMPCPlanner(Planner):
             if sol is not None:
                 coef[c] = sol.coefficients()
                 sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
-        rules_arr = np.array(rules)
+        # unknown rules (the constant decelerate) brake at -decel, the last column
+        rule_idx = np.array([RULE_COLUMNS.index(r) if r in RULE_COLUMNS else 6 for r in rules])
+        cols = np.arange(n_c)
         s_stop = float(src.project(inp.road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
         z = np.empty((n_c, n + 1, 4))
         z[:, 0] = (ego.x, ego.y, ego.psi, ego.v)
@@ -341,19 +371,24 @@ class NNMPCPlanner(Planner):
         a_now = float(self._u_prev[0])
         for k in range(n):
             v = z[:, k, 3]
-            towards_ref = np.clip((p.v_ref - v) / p.dt, -p.decel, p.accel)
+            towards_ref = clamp((p.v_ref - v) / p.dt, -p.decel, p.accel)
             room = s_stop - src.project(z[:, k, :2])[0]
             v_cap = np.sqrt(2 * p.decel * np.maximum(room, 0.0))
-            stop = np.clip((np.minimum(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel)
+            stop = clamp((np.minimum(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel)
             keep = np.where(a_now < 0, -np.minimum(-a_now, v / p.dt), a_now)
-            a = np.select(
-                [rules_arr == "hold", rules_arr == "slower", rules_arr == "faster",
-                 rules_arr == "stop", rules_arr == "accelerate", rules_arr == "keep"],
-                [0.0, -np.minimum(p.accel, v / p.dt), towards_ref, stop, p.accel, keep],
-                default=-p.decel,
-            )  # fmt: skip
-            a = np.clip(a, veh.a_min, veh.a_max)
-            a = np.clip(a, u_last[:, 0] - veh.jerk_max * p.dt, u_last[:, 0] + veh.jerk_max * p.dt)
+            # the speed rule's acceleration, by rule index (RULE_COLUMNS order)
+            options = (
+                0.0,
+                -np.minimum(p.accel, v / p.dt),
+                towards_ref,
+                stop,
+                p.accel,
+                keep,
+                -p.decel,
+            )
+            a = np.stack(np.broadcast_arrays(*options))[rule_idx, cols]
+            a = clamp(a, veh.a_min, veh.a_max)
+            a = clamp(a, u_last[:, 0] - veh.jerk_max * p.dt, u_last[:, 0] + veh.jerk_max * p.dt)
             # The steering reaches the spiral's curvature at the arc length where the step ends
             # (its mean over the ramp is then the spiral's over the step).
             v_next = np.maximum(v + 0.5 * (u_last[:, 0] + a) * p.dt, 0.0)
@@ -451,7 +486,7 @@ class NNMPCPlanner(Planner):
                 # heading, else a drift sideways would swing its box into the ego.
                 moved = nxt - agent_hist[:, :, -1]
                 moving = np.linalg.norm(moved, axis=-1) > HEADING_SPEED * p.dt
-                turn = np.clip(
+                turn = clamp(
                     wrap_angle(np.arctan2(moved[..., 1], moved[..., 0]) - psi),
                     -MAX_YAW_STEP, MAX_YAW_STEP,
                 )  # fmt: skip
@@ -573,6 +608,8 @@ class NNMPCPlanner(Planner):
 
     def adaptive_margin(self) -> tuple[float, float]:
         """(eps_lng, eps_lat): the default buffers plus the largest recent prediction errors."""
+        if self._margin is not None:
+            return self._margin
         p = self.params
         e_lng = e_lat = 0.0
         for errs in self._errors.values():
@@ -580,7 +617,8 @@ class NNMPCPlanner(Planner):
                 arr = np.abs(np.array(errs))
                 e_lng = max(e_lng, float(arr[:, 0].mean()))
                 e_lat = max(e_lat, float(arr[:, 1].mean()))
-        return p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap)
+        self._margin = (p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap))
+        return self._margin
 
     def _update_errors(self, inp: PlannerInput) -> None:
         """Compare predictions made ``dt`` ago with the vehicles' current estimates."""
@@ -602,6 +640,7 @@ class NNMPCPlanner(Planner):
         self._pending = keep
         for vid in [v for v in self._errors if v not in now]:
             del self._errors[vid]
+        self._margin = None
 
     # -- the step ------------------------------------------------------------------------------
 

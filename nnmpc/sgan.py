@@ -25,15 +25,17 @@ rotated back.  Without a heading, the frame of the scene's traffic flow is used 
 observed displacement of all agents along +x; no rotation when that is shorter than ``STILL``).
 The road frame is preferred: the flow of a standing queue is sensor noise.
 
-At planning time (``SGANPredictor``) the generator is called with two steps every other horizon
-step, on the last ``t_obs`` centres of each agent: observed ones, then its own predictions fed
-back, and the ego's planned centres.  ``Generator.rollout`` is that use as one differentiable
+At planning time (``SGANPredictor``, through ``PlanningGenerator``: the same forward pass in
+numpy) the generator is called with two steps every other horizon step, on the last ``t_obs``
+centres of each agent: observed ones, then its own predictions fed back, and the ego's planned
+centres.  ``Generator.rollout`` is that use as one differentiable
 call, for training on whole horizons (``rollout_steps``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import pickle
 import warnings
 from dataclasses import dataclass
@@ -348,6 +350,150 @@ def resolve_device(name: str) -> torch.device:
         raise ValueError(f"unknown torch device {name!r}") from None
 
 
+class PlanningGenerator:
+    """The generator's forward pass at planning time (z = 0), in numpy.
+
+    The same equations as ``Generator.sample`` with zero noise and all agents real, on the
+    generator's float32 weights; only the summation order of the products differs, so that
+    predictions agree to about 1e-5 m (``tests/test_sgan_rollout.py``).  Why: the networks are
+    small and a planning call is a few hundred tiny operations, where torch's per-operation cost
+    (about 10 us, 0.6 ms for the encoder's LSTM alone) is most of the time; numpy's is a fifth
+    of it.  Rows ``first:`` of a scene are the agents whose prediction is asked for (the ego,
+    row 0, only conditions the others), and a batch of identical scenes is computed once.
+    """
+
+    def __init__(self, generator: Generator) -> None:
+        cfg = generator.cfg
+        self.cfg = cfg
+        g = generator
+
+        def w(t: torch.Tensor) -> np.ndarray:
+            return t.detach().cpu().double().numpy()
+
+        def f32(a: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(a, dtype=np.float32)
+
+        def lstm(embed: nn.Linear, w_ih, w_hh, b_ih, b_hh) -> tuple[np.ndarray, ...]:
+            # Gates reordered (i, f, o | g) and the rows of i, f, o halved, so that one tanh
+            # covers all four: sigmoid(x) = (tanh(x / 2) + 1) / 2.  The input's embedding is
+            # folded into the input weights: W_i (W_e x + b_e) + b.
+            h = w_hh.shape[1]
+            order = np.r_[0 : 2 * h, 3 * h : 4 * h, 2 * h : 3 * h]
+            scale = np.r_[np.full(3 * h, 0.5), np.ones(h)][:, None]
+            wi, wh = w(w_ih)[order] * scale, w(w_hh)[order] * scale
+            b = (w(b_ih) + w(b_hh))[order] * scale[:, 0]
+            return (f32((wi @ w(embed.weight)).T), f32(wh.T), f32(wi @ w(embed.bias) + b))
+
+        self.enc = lstm(g.enc_embed, g.encoder.weight_ih_l0, g.encoder.weight_hh_l0,
+                        g.encoder.bias_ih_l0, g.encoder.bias_hh_l0)  # fmt: skip
+        self.dec = lstm(g.dec_embed, g.decoder.weight_ih, g.decoder.weight_hh,
+                        g.decoder.bias_ih, g.decoder.bias_hh)  # fmt: skip
+        first, second = g.pool_mlp[0], g.pool_mlp[2]
+        e = cfg.embedding_dim
+        w_e, w_h = w(first.weight)[:, :e], w(first.weight)[:, e:]
+        # The pair (i, j) enters as W (x_j - x_i) / pos_scale + W_h h_j + b: per agent terms.
+        self.pool_pos_w = f32((w_e @ w(g.pool_embed.weight)).T / cfg.pos_scale)
+        self.pool_b = f32(w_e @ w(g.pool_embed.bias) + w(first.bias))
+        self.pool_h_w = f32(w_h.T)
+        self.pool_out_w, self.pool_out_b = f32(w(second.weight).T), f32(w(second.bias))
+        self.ctx = [
+            (f32(w(m.weight).T), f32(w(m.bias))) for m in g.context if isinstance(m, nn.Linear)
+        ]
+        self.out_w, self.out_b = f32(w(g.to_disp.weight).T), f32(w(g.to_disp.bias))
+
+    @staticmethod
+    def _cell(pre: np.ndarray, h: np.ndarray, c: np.ndarray, w_h: np.ndarray):
+        """One LSTM step from the input's gate terms ``pre`` (N, 4H), gates (i, f, o | g) with
+        i, f, o at half scale (see ``lstm`` in ``__init__``)."""
+        t = np.tanh(pre + h @ w_h)
+        n = h.shape[1]
+        sig = 0.5 * t[:, : 3 * n] + 0.5
+        c = sig[:, n : 2 * n] * c + sig[:, :n] * t[:, 3 * n :]
+        return sig[:, 2 * n :] * np.tanh(c), c
+
+    def _encode(self, disp: np.ndarray) -> np.ndarray:
+        """Encoder states (N, H) of displacement sequences ``disp`` (N, t - 1, 2)."""
+        w_x, w_hh, b_x = self.enc
+        pre = disp @ w_x + b_x  # every step's input term in one product
+        h = np.zeros((len(disp), w_hh.shape[0]), dtype=np.float32)
+        cell = np.zeros_like(h)
+        for k in range(disp.shape[1]):
+            h, cell = self._cell(pre[:, k], h, cell, w_hh)
+        return h
+
+    def __call__(
+        self, obs: np.ndarray, heading: float | None, steps: int, first: int = 0
+    ) -> np.ndarray:
+        """Centres (B, A - first, steps, 2) [m] predicted for scenes ``obs`` (B, A, t_obs, 2) [m],
+        turned into the road's frame ``heading`` [rad] (the flow's frame when None)."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.shape[0] > 1 and (obs == obs[:1]).all():
+            one = self(obs[:1], heading, steps, first)
+            return np.broadcast_to(one, (obs.shape[0], *one.shape[1:])).copy()
+        b, a, t, _ = obs.shape
+        if heading is None:
+            total = (obs[:, :, -1] - obs[:, :, 0]).sum(axis=1)
+            norm = np.linalg.norm(total, axis=-1)
+            still = norm < STILL
+            safe = np.maximum(norm, STILL)
+            c = np.where(still, 1.0, total[:, 0] / safe).astype(np.float32)
+            s = np.where(still, 0.0, total[:, 1] / safe).astype(np.float32)
+        else:
+            c = np.full(b, math.cos(heading), dtype=np.float32)
+            s = np.full(b, math.sin(heading), dtype=np.float32)
+        c4, s4 = c[:, None, None], s[:, None, None]
+        origin = obs[:, :, -1].mean(axis=1)  # (B, 2)
+        rel0 = obs - origin[:, None, None]
+        local = np.stack(
+            [c4 * rel0[..., 0] + s4 * rel0[..., 1], c4 * rel0[..., 1] - s4 * rel0[..., 0]], axis=-1
+        )
+        # Encoder over the t - 1 displacements; an agent whose history is the same in every
+        # scene (the planner's candidates differ only in the ego's plan until the predictions
+        # react to it) is encoded once.
+        step = obs[:, :, 1:] - obs[:, :, :-1]  # rotated as a difference: no origin in it
+        disp = np.stack(
+            [c4 * step[..., 0] + s4 * step[..., 1], c4 * step[..., 1] - s4 * step[..., 0]], axis=-1
+        )  # (B, A, t - 1, 2)
+        same = (disp == disp[:1]).all(axis=(0, 2, 3)) if b > 1 else np.zeros(a, dtype=bool)
+        if same.any():
+            diff = ~same
+            n_diff = int(diff.sum()) * b
+            enc = self._encode(
+                np.concatenate([disp[:, diff].reshape(n_diff, t - 1, 2), disp[0, same]])
+            )
+            h = np.empty((b, a, enc.shape[1]), dtype=np.float32)
+            h[:, diff] = enc[:n_diff].reshape(b, -1, enc.shape[1])
+            h[:, same] = enc[n_diff:]
+        else:
+            h = self._encode(disp.reshape(b * a, t - 1, 2)).reshape(b, a, -1)
+        # pooling: rows i = first.. over every j
+        pos = local[:, :, -1] @ self.pool_pos_w  # (B, A, P)
+        pair = (pos + h @ self.pool_h_w)[:, None] - pos[:, first:, None] + self.pool_b
+        pooled = (np.maximum(pair, 0.0) @ self.pool_out_w).max(axis=2) + self.pool_out_b
+        z = np.concatenate([h[:, first:], pooled], axis=-1)
+        for k, (wk, bk) in enumerate(self.ctx):
+            z = z @ wk + bk
+            if k < len(self.ctx) - 1:
+                z = np.maximum(z, 0.0)
+        n = b * (a - first)
+        w_x, w_hh, b_x = self.dec
+        hd = np.concatenate([z.reshape(n, -1), np.zeros((n, self.cfg.noise_dim), np.float32)], 1)
+        cd = np.zeros_like(hd)
+        d = (local[:, first:, -1] - local[:, first:, -2]).reshape(n, 2)
+        at = local[:, first:, -1].reshape(n, 2)
+        out = np.empty((n, steps, 2), dtype=np.float32)
+        for k in range(steps):
+            hd, cd = self._cell(d @ w_x + b_x, hd, cd, w_hh)
+            d = hd @ self.out_w + self.out_b
+            at = at + d
+            out[:, k] = at
+        out = out.reshape(b, a - first, steps, 2)
+        back = np.stack(
+            [c4 * out[..., 0] - s4 * out[..., 1], s4 * out[..., 0] + c4 * out[..., 1]], axis=-1
+        )
+        return back + origin[:, None, None]
+
+
 class SGANPredictor(Predictor):
     """The Social-GAN as the NNMPC's predictor: one generator call per ``t_pred`` horizon steps.
 
@@ -363,7 +509,9 @@ class SGANPredictor(Predictor):
     turned into the road's frame, ``road_heading`` (set by the planner every step).  The decoder
     noise is z = 0, the centre of its distribution, so that a plan is deterministic.
     Non-finite histories make that call fall back to constant velocity; ``fallbacks`` counts
-    such calls.  ``ego=None`` (``training eval``): the scene is the agents alone.
+    such calls.  ``ego=None`` (``training eval``): the scene is the agents alone.  On the CPU
+    the calls run through :class:`PlanningGenerator` (numpy; the same predictions to float32
+    rounding), on another device through the torch generator.
     """
 
     name = "sgan"
@@ -384,6 +532,10 @@ class SGANPredictor(Predictor):
             )
         super().__init__(dt=self.config.dt, t_obs=self.config.t_obs)
         self.device = next(self.generator.parameters()).device
+        # numpy on the CPU (``PlanningGenerator``: the same numbers, a fifth of the time)
+        self.forward = (
+            PlanningGenerator(self.generator) if self.device.type == "cpu" else self._torch_forward
+        )
         if threads is not None:  # one planner per process: one core, as in ``cosim bench``
             torch.set_num_threads(threads)
         self._fallback = ConstantVelocityPredictor(dt=dt, t_obs=self.t_obs)
@@ -394,6 +546,16 @@ class SGANPredictor(Predictor):
         self.two_step = two_step and self.config.t_pred >= PLANNING_CALL_STEPS
         self.calls = 0  # generator calls, for benchmarks and tests
         self._cached: tuple[np.ndarray, np.ndarray] | None = None  # (first, second) step
+
+    def _torch_forward(
+        self, scene: np.ndarray, heading: float | None, steps: int, first: int
+    ) -> np.ndarray:
+        """``PlanningGenerator``'s call, by the torch generator on its device."""
+        obs = torch.as_tensor(scene, dtype=torch.float32, device=self.device)
+        mask = torch.ones(obs.shape[:2], dtype=torch.bool, device=self.device)
+        head = None if heading is None else torch.full((obs.shape[0],), heading, device=self.device)
+        with torch.inference_mode():
+            return self.generator(obs, mask, steps=steps, heading=head)[:, first:].cpu().numpy()
 
     def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
         out = self._fallback.predict_next(agents, ego)
@@ -409,14 +571,8 @@ class SGANPredictor(Predictor):
         if not np.isfinite(scene).all():
             self.fallbacks += 1
             return out
-        obs = torch.as_tensor(scene, dtype=torch.float32, device=self.device)
-        mask = torch.ones(obs.shape[:2], dtype=torch.bool, device=self.device)
-        heading = None
-        if self.road_heading is not None:
-            heading = torch.full((obs.shape[0],), self.road_heading, device=self.device)
         steps = PLANNING_CALL_STEPS if self.two_step else 1
-        with torch.inference_mode():
-            pred = self.generator(obs, mask, steps=steps, heading=heading)[:, first:].cpu().numpy()
+        pred = self.forward(scene, self.road_heading, steps, first)
         self.calls += 1
         out[:, : near.shape[1]] = pred[:, :, 0]
         if self.two_step:

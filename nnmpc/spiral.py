@@ -43,6 +43,9 @@ END_WEIGHT = 1e4  # weight of the soft end conditions (x, y in m^2, psi in rad^2
 END_TOLERANCE = 0.02  # [m, rad] a solution whose end misses by more counts as failed
 # SQP reports "search direction too small" when it has converged to within machine precision.
 CONVERGED = ("Solve_Succeeded", "Search_Direction_Becomes_Too_Small")
+NEWTON_STEPS = 4  # Newton steps of a warm start (``CasadiSpiralSolver.solve_many``)
+NEWTON_TOLERANCE = 1e-7  # largest last Newton step (p1, p2 [1/m], s_f [m]) of a kept result
+BOUND_ROOM = 1e-6  # [1/m] a kept Newton result keeps this far inside the curvature bounds
 SAMPLE_NODES = 1601  # nodes of the fine integration used to sample a solved spiral
 SF_RANGE = (0.9, 3.0)  # s_f bounds as multiples of the straight-line distance to the end
 
@@ -227,6 +230,25 @@ class CasadiSpiralSolver:
         self._solver = ca.nlpsol("spiral", "sqpmethod", {"x": w, "p": par, "f": f, "g": g}, opts)
         self._lbg = np.full(N_CURV_CHECK, -k_max)
         self._ubg = np.full(N_CURV_CHECK, k_max)
+        # Warm starts: NEWTON_STEPS Newton steps on the objective, w <- w - H(w)^-1 grad f(w),
+        # as one CasADi function; mapped over all spirals of a planning step (``solve_many``).
+        # It also returns what decides whether the result stands: the last step, the objective
+        # before and after, the end's miss (as ``end_residual``) and the largest |curvature|.
+        hess, grad = ca.hessian(f, w)
+        step = ca.Function("spiral_newton", [w, par], [w - ca.solve(hess, grad)])
+        wk = w
+        for _ in range(NEWTON_STEPS - 1):
+            wk = step(wk, par)
+        last = step(wk, par)
+        miss = ca.fmax(ca.fmax(ca.fabs(x - par[0]), ca.fabs(y - par[1])), ca.fabs(psi - par[2]))
+        k_abs = ca.fmax(ca.mmax(ca.fabs(g)), ca.fmax(ca.fabs(w[0]), ca.fabs(w[1])))
+        after = ca.Function("spiral_checks", [w, par], [f, miss, k_abs])(last, par)
+        self._newton = ca.Function(
+            "spiral_newton_steps",
+            [w, par],
+            [last, ca.norm_inf(last - wk), f, *after],
+        )
+        self._newton_maps: dict[int, ca.Function] = {}
 
     def objective(self, w: np.ndarray, p0: float, p3: float, end: np.ndarray) -> float:
         return float(self._objective(w, np.r_[end, p0, p3]))
@@ -257,6 +279,60 @@ class CasadiSpiralSolver:
         ok = status in CONVERGED and end_residual(w, p0, p3, end) < END_TOLERANCE
         p = np.array([p0, w[0], w[1], p3])
         return SpiralSolution(p, float(w[2]), ok, status, ms, float(res["f"]))
+
+    def solve_many(
+        self,
+        ends: np.ndarray,
+        p0: np.ndarray,
+        p3: np.ndarray,
+        warms: list[np.ndarray | None],
+    ) -> list[SpiralSolution]:
+        """``solve`` for n spirals: ends (n, 3), p0 (n,), p3 (n,), warm starts (n entries).
+
+        The warm-started ones first take ``NEWTON_STEPS`` Newton steps together, in one call:
+        planning steps 0.1 s apart move the end condition by centimetres, and from the last
+        step's solution Newton converges quadratically.  A result is kept when its last step is
+        below ``NEWTON_TOLERANCE`` (so it is the stationary point the SQP would converge to),
+        the objective did not increase, every bound and curvature check holds with room (an
+        inactive constraint: the unconstrained optimum is the constrained one) and the end is
+        met; any other spiral, and every cold start, is solved by the SQP (``solve``).
+        """
+        n = len(ends)
+        out: list[SpiralSolution | None] = [None] * n
+        warm = [k for k in range(n) if warms[k] is not None]
+        if warm:
+            t0 = time.perf_counter()
+            m = len(warm)
+            end = np.asarray(ends, dtype=float)[warm]
+            x0 = np.array([warms[k] for k in warm], dtype=float)
+            chord = np.maximum(np.hypot(end[:, 0], end[:, 1]), 0.5)
+            lo, hi = SF_RANGE[0] * chord, SF_RANGE[1] * chord  # as ``sf_bounds``
+            x0[:, 2] = np.clip(x0[:, 2], lo, hi)  # as ``start_point``
+            par = np.column_stack([end, np.asarray(p0)[warm], np.asarray(p3)[warm]])
+            fmap = self._newton_maps.get(m)
+            if fmap is None:
+                fmap = self._newton_maps[m] = self._newton.map(m)
+            w, last, f_old, f_new, miss, k_abs = (
+                np.asarray(r).reshape(-1, m) for r in fmap(x0.T, par.T)
+            )
+            ok = (
+                np.isfinite(w).all(axis=0)
+                & (last[0] < NEWTON_TOLERANCE)
+                & (f_new[0] <= f_old[0] + 1e-9)
+                & (lo <= w[2])
+                & (w[2] <= hi)
+                & (k_abs[0] < self.k_max - BOUND_ROOM)
+                & (miss[0] < END_TOLERANCE)
+            )
+            ms = (time.perf_counter() - t0) * 1e3 / m
+            for j in np.flatnonzero(ok):
+                k = warm[j]
+                p = np.array([p0[k], w[0, j], w[1, j], p3[k]])
+                out[k] = SpiralSolution(p, float(w[2, j]), True, "Newton", ms, float(f_new[0, j]))
+        for k in range(n):
+            if out[k] is None:
+                out[k] = self.solve(ends[k], p0[k], p3[k], warms[k])
+        return out
 
 
 class ScipySpiralSolver:

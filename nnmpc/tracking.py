@@ -47,6 +47,8 @@ from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step, steer_servo_le
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
 HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
+NEWTON_STEPS = 3  # Newton steps of the lateral MPC from the last tick's correction
+NEWTON_TOLERANCE = 1e-9  # [rad] largest last Newton step of a kept correction
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,17 @@ class LateralMPC:
         # corruption then aborted libsumo).
         nlp = {"x": corr, "p": par, "f": cost, "g": corr}
         self._solver = ca.nlpsol("lateral_mpc", "sqpmethod", nlp, opts)
+        # Newton on the one variable, from the last tick's correction: c <- c - J'(c) / J''(c).
+        hess, grad = ca.hessian(cost, corr)
+        step = ca.Function("lateral_newton", [corr, par], [corr - grad / hess])
+        c = corr
+        for _ in range(NEWTON_STEPS - 1):
+            c = step(c, par)
+        last = step(c, par)
+        curvature = ca.substitute(hess, corr, last)
+        self._newton = ca.Function(
+            "lateral_newton_steps", [corr, par], [last, ca.fabs(last - c), curvature]
+        )
         self._guess = 0.0
 
     def solve(
@@ -135,13 +148,13 @@ class LateralMPC:
         ref = np.asarray(ref, dtype=float).copy()
         ref[2] = state[2] + wrap_angle(ref[2] - state[2])  # heading error without a 2 pi jump
         dmax = 2.0 * self.vehicle.delta_max
-        res = self._solver(
-            x0=self._guess,
-            p=np.r_[state, ref, preview, profile],
-            lbg=-dmax,
-            ubg=dmax,
-        )
-        corr = float(res["x"])
+        par = np.r_[state, ref, preview, profile]
+        # Newton from the last tick's answer, a few steps; the SQP where it does not settle, is
+        # not at a minimum or leaves the bound.  Both stop at the cost's stationary point (to
+        # the SQP's tolerance: corrections agree to about 1e-7 rad).
+        corr, last, curvature = (float(r) for r in self._newton(self._guess, par))
+        if not (last < NEWTON_TOLERANCE and curvature > 0 and abs(corr) < dmax):
+            corr = float(self._solver(x0=self._guess, p=par, lbg=-dmax, ubg=dmax)["x"])
         self._guess = corr if np.isfinite(corr) else 0.0
         return self._guess
 

@@ -64,6 +64,12 @@ class BicycleParams:
             )
 
 
+def clamp(x, lo, hi):
+    """``np.clip(x, lo, hi)`` (the same values) as two ufunc calls: in the planner's per-step
+    loops np.clip's own overhead was most of the cost of clipping a few dozen numbers."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def bicycle_step(z: np.ndarray, u: np.ndarray, dt: float, params: BicycleParams) -> np.ndarray:
     """One Euler step of the kinematic bicycle.
 
@@ -72,13 +78,16 @@ def bicycle_step(z: np.ndarray, u: np.ndarray, dt: float, params: BicycleParams)
     """
     z = np.asarray(z, dtype=float)
     u = np.asarray(u, dtype=float)
-    x, y, psi, v = np.moveaxis(z, -1, 0)
-    a, delta = np.moveaxis(u, -1, 0)
+    single = z.ndim == 1 and u.ndim == 1  # one state: the same ufuncs, without the stacking
+    x, y, psi, v = z if single else np.moveaxis(z, -1, 0)
+    a, delta = u if single else np.moveaxis(u, -1, 0)
     beta = np.arctan(params.l_r / (params.l_f + params.l_r) * np.tan(delta))
     x_next = x + dt * v * np.cos(psi + beta)
     y_next = y + dt * v * np.sin(psi + beta)
     psi_next = psi + dt * v / params.l_r * np.sin(beta)
     v_next = np.maximum(v + dt * a, 0.0)
+    if single:
+        return np.array([x_next, y_next, psi_next, v_next])
     return np.stack(np.broadcast_arrays(x_next, y_next, psi_next, v_next), axis=-1)
 
 
@@ -126,7 +135,7 @@ def actuate(
     step = np.array(
         [params.jerk_emergency if emergency else params.jerk_max, params.steer_rate_max]
     )
-    return u_prev + np.clip(np.asarray(u_cmd, dtype=float) - u_prev, -step * dt, step * dt)
+    return u_prev + clamp(np.asarray(u_cmd, dtype=float) - u_prev, -step * dt, step * dt)
 
 
 def steer_servo_lead(rate: float, dt: float, params: BicycleParams) -> float:

@@ -43,6 +43,32 @@ def test_spiral_meets_end_conditions_bounds_and_the_reference_cost(solvers, end)
     assert sol.cost <= ref.cost * 1.01 + 1e-9
 
 
+def test_warm_started_spirals_are_the_sqp_solutions(solvers):
+    """``solve_many``'s batched Newton steps from warm starts land where the SQP does; cold
+    starts and spirals that press on the curvature bound are left to the SQP."""
+    casadi, _ = solvers
+    rng = np.random.default_rng(4)
+    ends = np.array(
+        [[look, rng.uniform(-3.5, 3.5), rng.uniform(-0.1, 0.1)] for look in (5, 8, 12, 12, 20)]
+    )
+    p0, p3 = rng.uniform(-0.05, 0.05, 5), np.zeros(5)
+    first = [casadi.solve(e, a, b) for e, a, b in zip(ends, p0, p3, strict=True)]
+    warms = [np.array([f.p[1], f.p[2], f.sf]) for f in first]
+    moved = ends + rng.normal(0.0, 0.01, ends.shape) * [1.0, 1.0, 0.1]  # one planning step on
+    many = casadi.solve_many(moved, p0, p3, [*warms[:-1], None])
+    assert [m.status for m in many].count("Newton") >= 3 and many[-1].status != "Newton"
+    for m, e, a, b, w in zip(many, moved, p0, p3, warms, strict=True):
+        ref = casadi.solve(e, a, b, w)
+        assert m.success and ref.success
+        np.testing.assert_allclose(m.p, ref.p, atol=1e-9)
+        assert abs(m.sf - ref.sf) < 1e-8 and m.cost == pytest.approx(ref.cost, abs=1e-9)
+    # an end the bound cannot reach without touching it: the SQP answers, at the bound
+    tight = np.array([[4.0, 3.2, 0.0]])
+    warm = casadi.solve(tight[0]).p[1:3].tolist() + [casadi.solve(tight[0]).sf]
+    sol = casadi.solve_many(tight, np.zeros(1), np.zeros(1), [np.array(warm)])[0]
+    assert sol.status != "Newton"
+
+
 def test_spiral_gradient_matches_finite_differences(solvers):
     casadi, _ = solvers
     rng = np.random.default_rng(0)

@@ -9,7 +9,14 @@ import pytest
 import torch
 
 from nnmpc.prediction import ConstantVelocityPredictor, rollout
-from nnmpc.sgan import Generator, SGANConfig, SGANPredictor, load_generator, save_checkpoint
+from nnmpc.sgan import (
+    Generator,
+    PlanningGenerator,
+    SGANConfig,
+    SGANPredictor,
+    load_generator,
+    save_checkpoint,
+)
 from training.dataset import DatasetError
 from training.evaluate import evaluate, planner_rollout
 from training.train import ARCHITECTURES
@@ -147,3 +154,26 @@ def test_rollout_steps_is_a_checked_config_field(tmp_path):
         SGANConfig(rollout_steps=-1)
     # weights_only loading: the shipped checkpoint holds plain containers and tensors only.
     assert isinstance(torch.load(tmp_path / "r.pt", weights_only=True)["config"], dict)
+
+
+@pytest.mark.parametrize("shape", [(18, 7), (1, 3), (4, 13)])
+@pytest.mark.parametrize("heading", [0.3, None])
+def test_the_numpy_planning_call_is_the_torch_generator(shape, heading):
+    """``PlanningGenerator`` (what the planner calls) against ``Generator`` (what was trained):
+    the same predictions to float32 rounding, far below a millimetre, with the ego row dropped
+    and a batch of identical scenes computed once."""
+    gen, _, _ = load_generator("default")
+    fast = PlanningGenerator(gen)
+    b, a = shape
+    rng = np.random.default_rng(b * a)
+    obs = np.cumsum(rng.normal([1.0, 0.05], 0.3, (b, a, T_OBS, 2)), axis=2)
+    obs = (obs + rng.normal(0.0, 30.0, (b, a, 1, 2))).astype(np.float32)
+    head = None if heading is None else torch.full((b,), heading)
+    with torch.inference_mode():
+        ref = gen(torch.as_tensor(obs), torch.ones(b, a, dtype=torch.bool), steps=2, heading=head)
+    np.testing.assert_allclose(fast(obs, heading, 2, first=1), ref[:, 1:].numpy(), atol=1e-4)
+    same = np.broadcast_to(obs[:1], obs.shape)
+    with torch.inference_mode():
+        ref = gen(torch.as_tensor(same.copy()), torch.ones(b, a, dtype=torch.bool), steps=3,
+                  heading=None if head is None else head)  # fmt: skip
+    np.testing.assert_allclose(fast(same, heading, 3), ref.numpy(), atol=1e-4)

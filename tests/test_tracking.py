@@ -107,3 +107,31 @@ def test_tracker_parameters_are_validated():
         TrackerParams(anchor_gain=0.0)
     with pytest.raises(ValueError, match="anchor_band"):
         TrackerParams(anchor_band=(1.0, -0.5, 0.1, 0.5))
+
+
+def test_the_lateral_mpcs_newton_steps_land_on_the_sqp_solution():
+    """From the last tick's correction, Newton gives the SQP's answer; far off or against the
+    bound, the SQP itself answers."""
+    from nnmpc.tracking import LateralMPC
+
+    veh, params = BicycleParams(), TrackerParams()
+    mpc = LateralMPC(veh, params)
+    rng = np.random.default_rng(6)
+    dmax = 2.0 * veh.delta_max
+    for _ in range(30):
+        state = np.array([rng.uniform(0, 50), rng.uniform(-2, 2), rng.uniform(-0.2, 0.2), 4.0])
+        profile = np.full(params.substeps, rng.uniform(-0.1, 0.1))
+        ref = mpc.predict(
+            state + [0.0, rng.normal(0, 0.05), rng.normal(0, 0.01), 0.0], 0.6, profile
+        )
+        par = np.r_[state, ref, 0.6, profile]
+        sqp = float(mpc._solver(x0=0.0, p=par, lbg=-dmax, ubg=dmax)["x"])
+        mpc._guess = sqp + rng.normal(0.0, 1e-3)  # last tick's answer, near this one's
+        assert mpc.solve(state, ref, 0.6, profile) == pytest.approx(sqp, abs=1e-6)
+    # a target no correction within the bound reaches: the bound
+    state = np.array([0.0, 0.0, 0.0, 4.0])
+    far = mpc.predict(state, 0.6, np.full(params.substeps, 0.45)) + [0.0, 30.0, 0.0]
+    mpc._guess = 0.0
+    assert abs(mpc.solve(state, far, 0.6, np.zeros(params.substeps))) == pytest.approx(
+        dmax, abs=1e-6
+    )

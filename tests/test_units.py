@@ -1,13 +1,12 @@
 """Vehicle model, filters and metrics, without SUMO."""
 
-import math
-
 import numpy as np
 import pytest
 
 from cosim.config import SensorConfig
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
-from cosim.sensors import EgoFilter, NoisySensors, TrackFilter
+from cosim.sensors import EgoFilter, NoisySensors, TrackBank, position_cov
+from nnmpc.geometry import wrap_angle
 from nnmpc.vehicle import Actuators, BicycleParams, bicycle_step, steering_for_yaw_rate
 
 P = BicycleParams()
@@ -53,18 +52,73 @@ def test_ego_filter_beats_raw_localisation():
     assert np.mean(est_err[50:]) < 0.6 * np.mean(raw_err[50:])
 
 
-def test_track_filter_estimates_speed_and_heading():
+def test_track_bank_estimates_speed_and_heading():
     rng = np.random.default_rng(1)
     sensors = NoisySensors(SensorConfig(perception_scale=2.0), rng)
-    psi, v = math.radians(35), 3.0
-    pos = lambda k: np.array([k * 0.05 * v * math.cos(psi), k * 0.05 * v * math.sin(psi)])  # noqa: E731
-    trk = TrackFilter(sensors.other(*pos(0), psi), sensors, 0.05)
-    for k in range(1, 200):
-        trk.step(sensors.other(*pos(k), psi))
-    x, y, h, speed = trk.pose_speed
-    assert speed == pytest.approx(v, abs=0.3)
-    assert h == pytest.approx(psi, abs=0.05)
-    assert np.hypot(x - pos(199)[0], y - pos(199)[1]) < 0.2
+    psi = np.radians([35.0, -120.0])
+    v = np.array([3.0, 0.5])  # the second below 1 m/s: its heading is the filtered one
+
+    def pos(k: int) -> np.ndarray:
+        return np.column_stack([k * 0.05 * v * np.cos(psi), k * 0.05 * v * np.sin(psi)])
+
+    def meas(k: int) -> np.ndarray:
+        return sensors.others(pos(k)[:, 0], pos(k)[:, 1], psi)
+
+    bank = TrackBank(sensors, 0.05)
+    bank.add("a", meas(0)[0])
+    bank.step(np.array([0]), meas(1)[:1])
+    bank.add("b", meas(1)[1])  # seen one step later
+    for k in range(2, 200):
+        bank.step(np.array([0, 1]), meas(k))
+    est = bank.pose_speed(np.array([0, 1]))
+    np.testing.assert_allclose(est[:, 3], v, atol=0.3)
+    np.testing.assert_allclose(est[:, 2], psi, atol=0.05)
+    assert np.all(np.hypot(*(est[:, :2] - pos(199)).T) < 0.2)
+    bank.remove({"a"})
+    assert bank.ids == ["b"] and bank.row == {"b": 0} and bank.x.shape == (1, 6)
+
+
+def test_track_bank_is_the_kalman_filter_of_each_vehicle():
+    """Stacked, the bank's step is filterpy's KalmanFilter predict + update for every row."""
+    from filterpy.kalman import KalmanFilter
+
+    sensors = NoisySensors(SensorConfig(), np.random.default_rng(2))
+    bank = TrackBank(sensors, 0.05)
+    rng = np.random.default_rng(3)
+    first = rng.normal(0.0, 5.0, (3, 3))
+    ref = []
+    for r, m in enumerate(first):
+        bank.add(f"v{r}", m)
+        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf.x, kf.P, kf.F, kf.Q = bank.x[r].copy(), bank.P[r].copy(), bank.F, bank.Q
+        kf.H = np.zeros((3, 6))
+        kf.H[0, 0] = kf.H[1, 1] = kf.H[2, 4] = 1.0
+        ref.append(kf)
+    for _ in range(20):
+        meas = first + rng.normal(0.0, 0.3, (3, 3))
+        bank.step(np.arange(3), meas)
+        for kf, m in zip(ref, meas, strict=True):
+            kf.predict()
+            m = m.copy()
+            m[2] = kf.x[4] + wrap_angle(m[2] - kf.x[4])
+            r = np.zeros((3, 3))
+            r[:2, :2] = position_cov(kf.x[4], *bank._std[:2])
+            r[2, 2] = bank._std[2] ** 2
+            kf.update(m, R=r)
+    np.testing.assert_allclose(bank.x, [kf.x for kf in ref], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(bank.P, [kf.P for kf in ref], rtol=1e-10, atol=1e-14)
+
+
+def test_perception_draws_are_those_of_one_vehicle_at_a_time():
+    cfg = SensorConfig(perception_scale=3.0)
+    many = NoisySensors(cfg, np.random.default_rng(4))
+    one = NoisySensors(cfg, np.random.default_rng(4))
+    x, y, psi = np.array([1.0, 20.0, -4.0]), np.array([0.0, 3.2, 6.4]), np.array([0.1, 0.0, 3.0])
+    got = many.others(x, y, psi)
+    for k in range(3):
+        np.testing.assert_allclose(
+            got[k], one.others(x[k : k + 1], y[k : k + 1], psi[k : k + 1])[0]
+        )
 
 
 def test_comfort_metrics_on_known_sequences():
