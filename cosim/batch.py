@@ -32,7 +32,7 @@ import os
 import queue
 import time
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -257,10 +257,15 @@ def _process_results(
             free.put(slot)
 
     pool = ThreadPoolExecutor(max_workers=workers)
-    futures = [pool.submit(task, s) for s in specs]
+    pending = {pool.submit(task, s) for s in specs}
     try:
-        for fut in as_completed(futures):
-            yield fut.result()
+        # Wake up twice a second: a Ctrl-C that the kernel hands to one of the pool's threads
+        # only reaches Python when the main thread next runs, and blocked in a plain wait
+        # that would be the end of the next run, minutes later on a loaded machine.
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
         for slot in slots:  # ends the runs still going; their threads then return
