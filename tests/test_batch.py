@@ -39,6 +39,10 @@ def outcomes(df: pd.DataFrame) -> pd.DataFrame:
     return df[cols].sort_values("run_key").reset_index(drop=True)
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _children(pid: int) -> list[int]:
     out = []
     for task in Path(f"/proc/{pid}/task").glob("*/children"):
@@ -258,6 +262,9 @@ def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path
          "--planners", "keep-lane", "--runs", "4", "--workers", "2",
          "--set", "sim.time_limit=300", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # as from a terminal: a suite started in the background (`make test &`) has Ctrl-C
+        # ignored, and an ignored signal stays ignored in every child it starts
+        preexec_fn=_default_sigint,
     )  # fmt: skip
     deadline = time.monotonic() + 60
     while len(_children(proc.pid)) < 2 and time.monotonic() < deadline:
