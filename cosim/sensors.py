@@ -187,9 +187,6 @@ class TrackBank:
         self.x = np.zeros((0, 6))
         self.P = np.zeros((0, 6, 6))
 
-    def __len__(self) -> int:
-        return len(self.ids)
-
     def add(self, vid: str, meas: np.ndarray) -> None:
         """A new filter for ``vid`` at its first measurement [x, y, psi]; velocity unknown:
         at rest with a wide prior (std 3 m/s)."""

@@ -239,9 +239,15 @@ class Simulation:
         arrived = set(libsumo.simulation.getArrivedIDList())
         for vid in arrived:
             self.coop.forget(vid)
-            self.tracks.pop(vid, None)
-        if arrived & self.track_bank.row.keys():
-            self.track_bank.remove(arrived)
+        self._forget_tracks(arrived)
+
+    def _forget_tracks(self, ids: set[str]) -> None:
+        """Drop the tracks (and their filters) of vehicles ``ids``, where there are any."""
+        gone = ids & self.tracks.keys()
+        for vid in gone:
+            del self.tracks[vid]
+        if gone:
+            self.track_bank.remove(gone)
 
     def _snapshot(self) -> TrafficState:
         res = libsumo.vehicle.getAllSubscriptionResults()
@@ -316,11 +322,9 @@ class Simulation:
             track = self.tracks[vid]
             track.last_seen = st.t
             track.history.append(bank.x[bank.row[vid], :2].copy())
-        gone = {v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT}
-        for vid in gone:
-            del self.tracks[vid]
-        if gone:
-            bank.remove(gone)
+        self._forget_tracks(
+            {v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT}
+        )
 
     def planner_input(self) -> PlannerInput:
         """What the planner sees now: filtered estimates only."""

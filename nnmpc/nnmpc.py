@@ -65,9 +65,8 @@ HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their head
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
 SPEED_RULES = ("hold", "faster", "slower", "keep")
-# Rollout speed rules in the order of their acceleration columns (``_rollout``); any other
-# (``decelerate``) takes the last, -decel.
-RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep")
+# Every rollout speed rule, in the order of its acceleration column in ``_rollout``.
+RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate")
 
 
 @dataclass(frozen=True)
@@ -359,8 +358,7 @@ class NNMPCPlanner(Planner):
             if sol is not None:
                 coef[c] = sol.coefficients()
                 sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
-        # unknown rules (the constant decelerate) brake at -decel, the last column
-        rule_idx = np.array([RULE_COLUMNS.index(r) if r in RULE_COLUMNS else 6 for r in rules])
+        rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
         cols = np.arange(n_c)
         s_stop = float(src.project(inp.road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
         z = np.empty((n_c, n + 1, 4))

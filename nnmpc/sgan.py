@@ -28,8 +28,8 @@ The road frame is preferred: the flow of a standing queue is sensor noise.
 At planning time (``SGANPredictor``, through ``PlanningGenerator``: the same forward pass in
 numpy) the generator is called with two steps every other horizon step, on the last ``t_obs``
 centres of each agent: observed ones, then its own predictions fed back, and the ego's planned
-centres.  ``Generator.rollout`` is that use as one differentiable
-call, for training on whole horizons (``rollout_steps``).
+centres.  ``Generator.rollout`` is that use as one differentiable call, for training on whole
+horizons (``rollout_steps``).
 """
 
 from __future__ import annotations
@@ -357,9 +357,11 @@ class PlanningGenerator:
     generator's float32 weights; only the summation order of the products differs, so that
     predictions agree to about 1e-5 m (``tests/test_sgan_rollout.py``).  Why: the networks are
     small and a planning call is a few hundred tiny operations, where torch's per-operation cost
-    (about 10 us, 0.6 ms for the encoder's LSTM alone) is most of the time; numpy's is a fifth
-    of it.  Rows ``first:`` of a scene are the agents whose prediction is asked for (the ego,
-    row 0, only conditions the others), and a batch of identical scenes is computed once.
+    (about 10 us; 0.6 ms for the encoder's LSTM alone) is most of the time.  On one core a call
+    of 18 scenes of 7 agents with nothing shared takes about 0.8 ms here against 1.4 ms in torch,
+    and less where scenes or histories are shared.  Rows ``first:`` of a scene are the agents
+    whose prediction is asked for (the ego, row 0, only conditions the others), and a batch of
+    identical scenes is computed once.
     """
 
     def __init__(self, generator: Generator) -> None:
@@ -411,6 +413,12 @@ class PlanningGenerator:
         c = sig[:, n : 2 * n] * c + sig[:, :n] * t[:, 3 * n :]
         return sig[:, 2 * n :] * np.tanh(c), c
 
+    @staticmethod
+    def _turn(v: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Vectors ``v`` (B, ..., 2) rotated by minus the angle whose (cos, sin) are ``c``,
+        ``s`` (B, 1, 1): into the frame of that angle (``s`` negated: back out of it)."""
+        return np.stack([c * v[..., 0] + s * v[..., 1], c * v[..., 1] - s * v[..., 0]], axis=-1)
+
     def _encode(self, disp: np.ndarray) -> np.ndarray:
         """Encoder states (N, H) of displacement sequences ``disp`` (N, t - 1, 2)."""
         w_x, w_hh, b_x = self.enc
@@ -443,17 +451,12 @@ class PlanningGenerator:
             s = np.full(b, math.sin(heading), dtype=np.float32)
         c4, s4 = c[:, None, None], s[:, None, None]
         origin = obs[:, :, -1].mean(axis=1)  # (B, 2)
-        rel0 = obs - origin[:, None, None]
-        local = np.stack(
-            [c4 * rel0[..., 0] + s4 * rel0[..., 1], c4 * rel0[..., 1] - s4 * rel0[..., 0]], axis=-1
-        )
+        local = self._turn(obs - origin[:, None, None], c4, s4)
         # Encoder over the t - 1 displacements; an agent whose history is the same in every
         # scene (the planner's candidates differ only in the ego's plan until the predictions
         # react to it) is encoded once.
-        step = obs[:, :, 1:] - obs[:, :, :-1]  # rotated as a difference: no origin in it
-        disp = np.stack(
-            [c4 * step[..., 0] + s4 * step[..., 1], c4 * step[..., 1] - s4 * step[..., 0]], axis=-1
-        )  # (B, A, t - 1, 2)
+        # (B, A, t - 1, 2), rotated as differences: no origin in them
+        disp = self._turn(obs[:, :, 1:] - obs[:, :, :-1], c4, s4)
         same = (disp == disp[:1]).all(axis=(0, 2, 3)) if b > 1 else np.zeros(a, dtype=bool)
         if same.any():
             diff = ~same
@@ -488,10 +491,7 @@ class PlanningGenerator:
             at = at + d
             out[:, k] = at
         out = out.reshape(b, a - first, steps, 2)
-        back = np.stack(
-            [c4 * out[..., 0] - s4 * out[..., 1], s4 * out[..., 0] + c4 * out[..., 1]], axis=-1
-        )
-        return back + origin[:, None, None]
+        return self._turn(out, c4, -s4) + origin[:, None, None]
 
 
 class SGANPredictor(Predictor):
@@ -532,7 +532,7 @@ class SGANPredictor(Predictor):
             )
         super().__init__(dt=self.config.dt, t_obs=self.config.t_obs)
         self.device = next(self.generator.parameters()).device
-        # numpy on the CPU (``PlanningGenerator``: the same numbers, a fifth of the time)
+        # numpy on the CPU (``PlanningGenerator``: the same numbers, fewer overheads)
         self.forward = (
             PlanningGenerator(self.generator) if self.device.type == "cpu" else self._torch_forward
         )

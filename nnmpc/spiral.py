@@ -177,8 +177,10 @@ def initial_guess(
     return np.r_[np.clip(knots, -k_max, k_max), sf]
 
 
-def sf_bounds(end: np.ndarray) -> tuple[float, float]:
-    chord = max(float(np.hypot(end[0], end[1])), 0.5)
+def sf_bounds(end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) bounds of s_f for end poses ``end`` (..., 3): SF_RANGE times the chord."""
+    end = np.asarray(end, dtype=float)
+    chord = np.maximum(np.hypot(end[..., 0], end[..., 1]), 0.5)
     return SF_RANGE[0] * chord, SF_RANGE[1] * chord
 
 
@@ -188,6 +190,20 @@ def start_point(end, p0, p3, k_max, warm) -> tuple[np.ndarray, float, float]:
     x0 = initial_guess(end, p0, p3, k_max) if warm is None else np.asarray(warm, float).copy()
     x0[2] = np.clip(x0[2], lo, hi)
     return x0, lo, hi
+
+
+def newton_steps(f: ca.SX, x: ca.SX, par: ca.SX, steps: int) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``steps`` Newton steps x <- x - H(x)^-1 grad f(x) on the objective ``f`` of the decision
+    ``x`` (parameters ``par``), unrolled into expressions of the starting x: (the last iterate,
+    the one before it, the Hessian H as an expression of x).  Cheap warm starts for problems
+    solved again and again from a nearby solution; the caller checks the result."""
+    hess, grad = ca.hessian(f, x)
+    delta = grad / hess if x.numel() == 1 else ca.solve(hess, grad)
+    step = ca.Function("newton_step", [x, par], [x - delta])
+    prev = x
+    for _ in range(steps - 1):
+        prev = step(prev, par)
+    return step(prev, par), prev, hess
 
 
 def quiet_sqp_options(max_iter: int, **extra) -> dict:
@@ -234,12 +250,7 @@ class CasadiSpiralSolver:
         # as one CasADi function; mapped over all spirals of a planning step (``solve_many``).
         # It also returns what decides whether the result stands: the last step, the objective
         # before and after, the end's miss (as ``end_residual``) and the largest |curvature|.
-        hess, grad = ca.hessian(f, w)
-        step = ca.Function("spiral_newton", [w, par], [w - ca.solve(hess, grad)])
-        wk = w
-        for _ in range(NEWTON_STEPS - 1):
-            wk = step(wk, par)
-        last = step(wk, par)
+        last, wk, _ = newton_steps(f, w, par, NEWTON_STEPS)
         miss = ca.fmax(ca.fmax(ca.fabs(x - par[0]), ca.fabs(y - par[1])), ca.fabs(psi - par[2]))
         k_abs = ca.fmax(ca.mmax(ca.fabs(g)), ca.fmax(ca.fabs(w[0]), ca.fabs(w[1])))
         after = ca.Function("spiral_checks", [w, par], [f, miss, k_abs])(last, par)
@@ -305,8 +316,7 @@ class CasadiSpiralSolver:
             m = len(warm)
             end = np.asarray(ends, dtype=float)[warm]
             x0 = np.array([warms[k] for k in warm], dtype=float)
-            chord = np.maximum(np.hypot(end[:, 0], end[:, 1]), 0.5)
-            lo, hi = SF_RANGE[0] * chord, SF_RANGE[1] * chord  # as ``sf_bounds``
+            lo, hi = sf_bounds(end)
             x0[:, 2] = np.clip(x0[:, 2], lo, hi)  # as ``start_point``
             par = np.column_stack([end, np.asarray(p0)[warm], np.asarray(p3)[warm]])
             fmap = self._newton_maps.get(m)

@@ -42,7 +42,7 @@ import numpy as np
 
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
-from nnmpc.spiral import quiet_sqp_options
+from nnmpc.spiral import newton_steps, quiet_sqp_options
 from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step, steer_servo_lead
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
@@ -127,12 +127,7 @@ class LateralMPC:
         nlp = {"x": corr, "p": par, "f": cost, "g": corr}
         self._solver = ca.nlpsol("lateral_mpc", "sqpmethod", nlp, opts)
         # Newton on the one variable, from the last tick's correction: c <- c - J'(c) / J''(c).
-        hess, grad = ca.hessian(cost, corr)
-        step = ca.Function("lateral_newton", [corr, par], [corr - grad / hess])
-        c = corr
-        for _ in range(NEWTON_STEPS - 1):
-            c = step(c, par)
-        last = step(c, par)
+        last, c, hess = newton_steps(cost, corr, par, NEWTON_STEPS)
         curvature = ca.substitute(hess, corr, last)
         self._newton = ca.Function(
             "lateral_newton_steps", [corr, par], [last, ca.fabs(last - c), curvature]
