@@ -64,8 +64,9 @@ def test_warm_started_spirals_are_the_sqp_solutions(solvers):
         assert abs(m.sf - ref.sf) < 1e-8 and m.cost == pytest.approx(ref.cost, abs=1e-9)
     # an end the bound cannot reach without touching it: the SQP answers, at the bound
     tight = np.array([[4.0, 3.2, 0.0]])
-    warm = casadi.solve(tight[0]).p[1:3].tolist() + [casadi.solve(tight[0]).sf]
-    sol = casadi.solve_many(tight, np.zeros(1), np.zeros(1), [np.array(warm)])[0]
+    cold = casadi.solve(tight[0])
+    warm = np.array([cold.p[1], cold.p[2], cold.sf])
+    sol = casadi.solve_many(tight, np.zeros(1), np.zeros(1), [warm])[0]
     assert sol.status != "Newton"
 
 
