@@ -28,6 +28,7 @@ import functools
 import hashlib
 import itertools
 import json
+import math
 import os
 import queue
 import time
@@ -48,6 +49,7 @@ PATHS = "paths.parquet"
 LOG = "batch.log"
 LOCK = ".batch.lock"
 HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
+WRITE_SHARE = 10.0  # the tables are rewritten at most once per this many times a write's cost
 EXECUTORS = ("process", "dask")
 DEFAULT_RUN_TIMEOUT = 600.0  # [s] wall clock per run; a normal run takes 2-20 s here
 
@@ -189,19 +191,40 @@ class ResultStore:
         if (out / PATHS).is_file():
             old_paths = pd.read_parquet(out / PATHS)
             self.paths = {k: g.drop(columns="run_key") for k, g in old_paths.groupby("run_key")}
+        self._unwritten, self._paths_changed = 0, False
+        self._written_at, self._write_s = -math.inf, 0.0
 
     def done(self, retry_errors: bool = False) -> set[str]:
         return {k for k, r in self.rows.items() if not (retry_errors and r["outcome"] == "error")}
 
     def add(self, row: dict, path: pd.DataFrame | None) -> None:
-        """Record one run; the path first, so that every row's path is already on disk."""
+        """Record one run, and write the tables when they are due (:meth:`flush`)."""
         key = row["run_key"]
         if path is not None and len(path):
             self.paths[key] = path
+            self._paths_changed = True
+        self.rows[key] = row
+        self._unwritten += 1
+        if time.monotonic() - self._written_at >= WRITE_SHARE * self._write_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write what :meth:`add` recorded: the paths first, so that every row's path is
+        already on disk.  Rewriting both tables costs time that grows with the batch (0.2 s at
+        800 runs), in the process that also feeds the workers; so ``add`` writes at most once
+        per ``WRITE_SHARE`` times the last write's duration: every run while the tables are
+        small, every few seconds in a long batch (a killed batch then reruns those runs)."""
+        if not self._unwritten:
+            return
+        t0 = time.monotonic()
+        if self._paths_changed:
             frames = [p.assign(run_key=k) for k, p in self.paths.items()]
             _write_atomic(pd.concat(frames, ignore_index=True), self.out / PATHS)
-        self.rows[key] = row
+            self._paths_changed = False
         _write_atomic(pd.DataFrame(list(self.rows.values())), self.out / RESULTS)
+        self._unwritten = 0
+        self._written_at = time.monotonic()
+        self._write_s = self._written_at - t0
 
 
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:
@@ -372,31 +395,38 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
     failed = 0
     started = time.time()
     bar = tqdm(total=len(todo), unit="run", dynamic_ncols=True, disable=not todo)
+
+    def stored(write) -> None:
+        try:
+            write()
+        except OSError as exc:  # the folder became unwritable (permissions, disk full...)
+            why = exc.strerror or type(exc).__name__
+            raise BatchWriteError(
+                f"cannot write into the batch folder {str(out)!r} ({why}); "
+                "the rows stored so far are intact, rerun to resume"
+            ) from None
+
     try:
         for spec, (row, path) in results:
             row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
-            try:
-                store.add(row, path)
-            except OSError as exc:  # the folder became unwritable (permissions, disk full...)
-                why = exc.strerror or type(exc).__name__
-                raise BatchWriteError(
-                    f"cannot write into the batch folder {str(out)!r} ({why}); "
-                    "the rows stored so far are intact, rerun to resume"
-                ) from None
+            stored(lambda row=row, path=path: store.add(row, path))
             failed += row["outcome"] == "error"
             bar.update(1)
             bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
     finally:
         bar.close()
         results.close()
-        entry = {
-            "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
-            "command": command, "specs": len(key_of), "ran": bar.n, "failed": failed,
-            "wall_s": round(time.time() - started, 1), "executor": executor,
-            "workers": workers, "complete": bar.n == len(todo),
-        }  # fmt: skip
-        with contextlib.suppress(OSError), open(out / HISTORY, "a") as fh:
-            fh.write(json.dumps(entry) + "\n")
+        try:
+            stored(store.flush)
+        finally:
+            entry = {
+                "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
+                "command": command, "specs": len(key_of), "ran": bar.n, "failed": failed,
+                "wall_s": round(time.time() - started, 1), "executor": executor,
+                "workers": workers, "complete": bar.n == len(todo),
+            }  # fmt: skip
+            with contextlib.suppress(OSError), open(out / HISTORY, "a") as fh:
+                fh.write(json.dumps(entry) + "\n")
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:

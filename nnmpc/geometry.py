@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnmpc.kernels import project_many
+
 
 class Polyline:
     """A piecewise-linear curve through ``points`` (n, 2), n >= 2, with arc-length queries."""
@@ -32,27 +34,20 @@ class Polyline:
         self.s_knots = np.r_[0.0, np.cumsum(self._seg_len)]
         self.length = float(self.s_knots[-1])
 
+    @property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """(points, unit segment directions, segment lengths, knots): what the compiled
+        projection (``nnmpc.kernels.project_point``) reads."""
+        return (self.points, self._seg_dir, self._seg_len, self.s_knots)
+
     def project(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Frenet coordinates of points ``xy`` (n, 2) -> ``s`` (n,), ``d`` (n,).
 
         Points beyond the ends are projected on the extension of the end segments, so ``s`` may
         be negative or exceed ``length``.
         """
-        p = np.atleast_2d(np.asarray(xy, dtype=float))
-        px, py = p[:, :1], p[:, 1:2]  # (n, 1)
-        x0, y0 = self.points[:-1, 0], self.points[:-1, 1]  # (m,)
-        ux, uy = self._seg_dir[:, 0], self._seg_dir[:, 1]
-        t = (px - x0) * ux + (py - y0) * uy  # along each segment (n, m)
-        t_clip = np.minimum(np.maximum(t, 0.0), self._seg_len)
-        t_clip[:, 0] = np.minimum(t[:, 0], self._seg_len[0])  # extend before the start
-        t_clip[:, -1] = np.maximum(t[:, -1], 0.0)  # and past the end
-        ox = px - (x0 + t_clip * ux)  # from each segment's foot to the point
-        oy = py - (y0 + t_clip * uy)
-        k = np.argmin(ox * ox + oy * oy, axis=1)
-        idx = np.arange(len(p))
-        s = self.s_knots[k] + t_clip[idx, k]
-        d = ux[k] * oy[idx, k] - uy[k] * ox[idx, k]
-        return s, d
+        p = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=float)))
+        return project_many(*self.arrays, p)
 
     def point_at(self, s: np.ndarray) -> np.ndarray:
         """Points at arc lengths ``s`` (n,) -> (n, 2); extrapolates linearly past the ends."""

@@ -49,12 +49,13 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from nnmpc import kernels
 from nnmpc.geometry import Polyline, boxes_on_road, wrap_angle
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver
-from nnmpc.vehicle import BicycleParams, actuate, clamp, ramp_step
+from nnmpc.vehicle import BicycleParams, clamp
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
 # standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
@@ -66,7 +67,7 @@ MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
 SPEED_RULES = ("hold", "faster", "slower", "keep")
 # Every rollout speed rule, in the order of its acceleration column in ``_rollout``.
-RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate")
+RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate", "brake")
 
 
 @dataclass(frozen=True)
@@ -202,10 +203,10 @@ def steer_to_curvature(delta: float, vehicle: BicycleParams) -> float:
     return math.sin(beta) / vehicle.l_r
 
 
-def lane_curvature(lane: Polyline, s: float, ds: float = 2.0) -> float:
-    """Curvature [1/m] of a lane centre line around arc length ``s``, by finite differences."""
-    h = lane.heading_at(np.array([s - ds, s + ds]))
-    return float(wrap_angle(h[1] - h[0]) / (2 * ds))
+def lane_curvature(lane: Polyline, s: np.ndarray, ds: float = 2.0) -> np.ndarray:
+    """Curvature [1/m] of a lane centre line around arc lengths ``s`` (n,), by finite
+    differences of its heading ``ds`` [m] either side -> (n,)."""
+    return wrap_angle(lane.heading_at(s + ds) - lane.heading_at(s - ds)) / (2 * ds)
 
 
 def least_cost(cost: np.ndarray, feasible: np.ndarray) -> int | None:
@@ -260,28 +261,41 @@ class NNMPCPlanner(Planner):
 
     # -- candidates ----------------------------------------------------------------------------
 
-    def _spiral_end(
-        self, name: str, ego: AgentEstimate, lane: Polyline, lookahead: float
-    ) -> tuple[np.ndarray, float] | None:
-        """(end pose in the ego's frame (3,), end curvature) of the spiral to ``lane``'s centre
-        ``lookahead`` metres ahead, or None when that end is behind the ego."""
-        s_end = float(lane.project(ego.xy)[0][0]) + lookahead
-        end_xy = lane.point_at(np.array([s_end]))[0]
-        end_psi = float(lane.heading_at(np.array([s_end]))[0])
+    def _spiral_ends(
+        self, ego: AgentEstimate, requests: list[tuple[str, Polyline, float]]
+    ) -> dict[str, tuple[np.ndarray, float] | None]:
+        """Per request (name, lane, look-ahead): (end pose in the ego's frame (3,), end
+        curvature) of the spiral to the lane's centre that far ahead of the ego's projection,
+        or None when that end is behind the ego.  One set of lane queries per lane."""
+        by_lane: dict[int, list[int]] = {}
+        for i, (_, lane, _) in enumerate(requests):
+            by_lane.setdefault(id(lane), []).append(i)
         c, s = math.cos(ego.psi), math.sin(ego.psi)
-        rel = end_xy - ego.xy
-        end_local = np.array(
-            [c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], wrap_angle(end_psi - ego.psi)]
-        )
-        if end_local[0] <= 0.5:
-            self._rejected_early[name] = "spiral:end behind the ego"
-            return None
-        return end_local, lane_curvature(lane, s_end)
+        ends: dict[str, tuple[np.ndarray, float] | None] = {}
+        for idx in by_lane.values():
+            lane = requests[idx[0]][1]
+            s_end = float(lane.project(ego.xy)[0][0]) + np.array([requests[i][2] for i in idx])
+            end_xy = lane.point_at(s_end)
+            end_psi = lane.heading_at(s_end)
+            kappa = lane_curvature(lane, s_end)
+            for j, i in enumerate(idx):
+                name = requests[i][0]
+                rel = end_xy[j] - ego.xy
+                local = np.array([
+                    c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1],
+                    wrap_angle(float(end_psi[j]) - ego.psi),
+                ])  # fmt: skip
+                if local[0] <= 0.5:
+                    self._rejected_early[name] = "spiral:end behind the ego"
+                    ends[name] = None
+                else:
+                    ends[name] = (local, float(kappa[j]))
+        return {name: ends[name] for name, _, _ in requests}
 
     def _solve_spirals(self, ego: AgentEstimate, requests: list[tuple[str, Polyline, float]]):
         """Solutions (None where there is none) of the spirals ``requests`` = (name, lane,
         look-ahead), all warm-started from the last step's solution of the same name."""
-        ends = {name: self._spiral_end(name, ego, lane, look) for name, lane, look in requests}
+        ends = self._spiral_ends(ego, requests)
         names = [name for name, end in ends.items() if end is not None]
         sols: dict[str, object] = dict.fromkeys(ends)
         if not names:
@@ -346,7 +360,8 @@ class NNMPCPlanner(Planner):
         candidate towards a straight wheel.
         Speed rules: ``hold`` (a = 0), ``faster`` (towards v_ref), ``slower`` (-accel),
         ``keep`` (the applied acceleration, a braking one ending at standstill),
-        ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``.
+        ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``,
+        ``brake`` (a_min at the emergency jerk, a straight wheel; the fallback).
         """
         p, veh, ego, src = self.params, self.vehicle, inp.ego, inp.road.source_line
         n_c, n = len(spirals), p.steps
@@ -359,46 +374,16 @@ class NNMPCPlanner(Planner):
                 coef[c] = sol.coefficients()
                 sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
         rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
-        cols = np.arange(n_c)
         s_stop = float(src.project(inp.road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
-        z = np.empty((n_c, n + 1, 4))
-        z[:, 0] = (ego.x, ego.y, ego.psi, ego.v)
-        u = np.empty((n_c, n, 2))
-        arc = np.zeros(n_c)
-        u_last = np.broadcast_to(self._u_prev, (n_c, 2))
-        a_now = float(self._u_prev[0])
-        for k in range(n):
-            v = z[:, k, 3]
-            towards_ref = clamp((p.v_ref - v) / p.dt, -p.decel, p.accel)
-            room = s_stop - src.project(z[:, k, :2])[0]
-            v_cap = np.sqrt(2 * p.decel * np.maximum(room, 0.0))
-            stop = clamp((np.minimum(p.v_ref, v_cap) - v) / p.dt, -p.decel, p.accel)
-            keep = np.where(a_now < 0, -np.minimum(-a_now, v / p.dt), a_now)
-            # the speed rule's acceleration, by rule index (RULE_COLUMNS order)
-            options = (
-                0.0,
-                -np.minimum(p.accel, v / p.dt),
-                towards_ref,
-                stop,
-                p.accel,
-                keep,
-                -p.decel,
-            )
-            a = np.stack(np.broadcast_arrays(*options))[rule_idx, cols]
-            a = clamp(a, veh.a_min, veh.a_max)
-            a = clamp(a, u_last[:, 0] - veh.jerk_max * p.dt, u_last[:, 0] + veh.jerk_max * p.dt)
-            # The steering reaches the spiral's curvature at the arc length where the step ends
-            # (its mean over the ramp is then the spiral's over the step).
-            v_next = np.maximum(v + 0.5 * (u_last[:, 0] + a) * p.dt, 0.0)
-            end = arc + 0.5 * (v + v_next) * p.dt
-            poly = coef[:, 0] + end * (coef[:, 1] + end * (coef[:, 2] + end * coef[:, 3]))
-            kappa = np.where(end < sf, poly, k_end)
-            u_des = np.column_stack([a, np.where(straight, 0.0, curvature_to_steer(kappa, veh))])
-            u[:, k] = actuate(u_last, u_des, p.dt, veh)
-            z[:, k + 1] = ramp_step(z[:, k], u_last, u[:, k], p.dt, veh)
-            u_last = u[:, k]
-            arc = end
-        return u, z
+        ego_z = np.array([ego.x, ego.y, ego.psi, ego.v])
+        if not np.isfinite(ego_z).all():  # no pose to plan from: brake where the last plan was
+            ego_z = np.nan_to_num(ego_z, nan=0.0)
+        return kernels.rollout(
+            ego_z, np.asarray(self._u_prev, dtype=float), n, rule_idx, coef, sf, k_end,
+            straight, src.arrays, s_stop, np.array([p.dt, p.v_ref, p.accel, p.decel]),
+            np.array([veh.l_f, veh.l_r, veh.a_min, veh.a_max, veh.jerk_max,
+                      veh.steer_rate_max, veh.delta_max, veh.jerk_emergency]),
+        )  # fmt: skip
 
     def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
         """The source lane's centre line shifted ``offset`` towards the target lane (cached)."""
@@ -728,18 +713,8 @@ class NNMPCPlanner(Planner):
 
     def _brake_candidate(self, inp: PlannerInput) -> Candidate:
         """Maximum brake, zero steering, from the ego's estimate (paper Fig. 5)."""
-        p, veh = self.params, self.vehicle
-        u = np.empty((p.steps, 2))
-        z = np.empty((p.steps + 1, 4))
-        z[0] = (inp.ego.x, inp.ego.y, inp.ego.psi, inp.ego.v)
-        if not np.isfinite(z[0]).all():  # no pose to brake from: stop where the last plan was
-            z[0] = np.nan_to_num(z[0], nan=0.0)
-        u_last = self._u_prev
-        for k in range(p.steps):
-            u[k] = actuate(u_last, (veh.a_min, 0.0), p.dt, veh, emergency=True)
-            z[k + 1] = ramp_step(z[k], u_last, u[k], p.dt, veh)
-            u_last = u[k]
-        return Candidate("brake", "brake", u, z)
+        u, z = self._rollout(inp, [None], ["brake"])
+        return Candidate("brake", "brake", u[0], z[0])
 
     def _fallback(self, inp: PlannerInput, diag: dict) -> PlannerOutput:
         """Maximum brake, zero steering (paper Fig. 5)."""

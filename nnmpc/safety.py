@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CORNER_DEFICIT = np.sqrt(2.0) - 1.0  # a corner's distance outside the circles, per unit of w
+from nnmpc import kernels
 
 
 def three_circle_distance(
@@ -58,55 +58,25 @@ def three_circle_distance(
     psi: np.ndarray,
     hl: np.ndarray,
     hw: np.ndarray,
+    boxes: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """g_i and the direction phi (in vehicle i's frame) for every candidate and vehicle.
 
     ``ego_xy`` (C, 2), ``ego_psi`` (C,); ``xy`` (C, A, 2), ``psi`` (C, A); ``hl``, ``hw`` (A,)
-    half sizes of the vehicles -> (g (C, A) [m], phi (C, A) [rad]).
+    half sizes of the vehicles -> (g (C, A) [m], phi (C, A) [rad]).  ``boxes``: g as in the
+    module docstring (the corner deficit and the edge normals); False: the paper's g_circ alone,
+    phi then always the direction between the nearest circles.
     """
-    q = np.array([-1.0, 0.0, 1.0])
-    ce, se = np.cos(ego_psi)[:, None], np.sin(ego_psi)[:, None]  # (C, 1)
-    co, so = np.cos(psi), np.sin(psi)  # (C, A)
-    # Circle centres: ego (C, 3), others (C, A, 3), x and y apart (cheaper than stacking).
-    off_e = (ego_hl - ego_hw) * q
-    ex = ego_xy[:, 0:1] + off_e * ce
-    ey = ego_xy[:, 1:2] + off_e * se
-    off_o = (np.asarray(hl) - np.asarray(hw))[..., None] * q  # (A, 3) or (C, A, 3)
-    ox = xy[..., 0:1] + off_o * co[..., None]
-    oy = xy[..., 1:2] + off_o * so[..., None]
-    rx = ex[:, None, :, None] - ox[:, :, None, :]  # (C, A, 3 ego, 3 other)
-    ry = ey[:, None, :, None] - oy[:, :, None, :]
-    d2 = (rx * rx + ry * ry).reshape(*psi.shape, 9)
-    k = np.argmin(d2, axis=-1)[..., None]
-    g_circ = np.sqrt(np.take_along_axis(d2, k, axis=-1)[..., 0]) - (ego_hw + hw) * (
-        1 + CORNER_DEFICIT
-    )
-    rmx = np.take_along_axis(rx.reshape(*psi.shape, 9), k, axis=-1)[..., 0]
-    rmy = np.take_along_axis(ry.reshape(*psi.shape, 9), k, axis=-1)[..., 0]
-    phi = np.arctan2(rmy, rmx) - psi
-    # Projections on the four edge normals (separating axes): (t_e, n_e, t_o, n_o).
-    dx = xy[..., 0] - ego_xy[:, 0:1]
-    dy = xy[..., 1] - ego_xy[:, 1:2]
-    ce, se = np.broadcast_to(ce, psi.shape), np.broadcast_to(se, psi.shape)
-    cos_rel = np.abs(ce * co + se * so)  # |t_e . t_o| = |n_e . n_o|
-    sin_rel = np.abs(ce * so - se * co)  # |t_e . n_o| = |n_e . t_o|
-    gaps = (
-        np.abs(ce * dx + se * dy) - ego_hl - hl * cos_rel - hw * sin_rel,  # along t_e
-        np.abs(-se * dx + ce * dy) - ego_hw - hl * sin_rel - hw * cos_rel,  # along n_e
-        np.abs(co * dx + so * dy) - hl - ego_hl * cos_rel - ego_hw * sin_rel,  # along t_o
-        np.abs(-so * dx + co * dy) - hw - ego_hl * sin_rel - ego_hw * cos_rel,  # along n_o
-    )
-    stacked = np.stack(gaps)
-    best = np.argmax(stacked, axis=0)
-    gap_sat = np.take_along_axis(stacked, best[None], axis=0)[0]
-    # Direction of the separation in vehicle i's frame: that of the separating axis when it
-    # gives the bound, else that of the nearest circles.
-    rel_psi = ego_psi[:, None] - psi
-    axis_phi = np.choose(
-        best, [rel_psi, rel_psi + np.pi / 2, np.zeros_like(psi), np.full_like(psi, np.pi / 2)]
-    )
-    phi = np.where(gap_sat >= g_circ, axis_phi, phi)
-    return np.maximum(g_circ, gap_sat), phi
+    psi = np.asarray(psi, dtype=float)
+    n_c, n_a = psi.shape
+
+    def f8(a, shape: tuple[int, ...]) -> np.ndarray:  # what the compiled kernel takes
+        return np.require(np.broadcast_to(a, shape), float, ["C", "W"])
+
+    return kernels.circle_gaps(
+        f8(ego_xy, (n_c, 2)), f8(ego_psi, (n_c,)), float(ego_hl), float(ego_hw),
+        f8(xy, (n_c, n_a, 2)), f8(psi, (n_c, n_a)), f8(hl, (n_a,)), f8(hw, (n_a,)), boxes,
+    )  # fmt: skip
 
 
 def safety_margin(phi: np.ndarray, eps_lng: float, eps_lat: float) -> np.ndarray:

@@ -49,6 +49,7 @@ from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 
 DEFAULT_MODEL = Path(__file__).with_name("models") / "sgan_default.pt"
 STILL = 1e-3  # [m] a scene whose summed displacement is shorter than this keeps its frame
+SHARED_ORIGIN = 50.0  # [m] candidate scenes whose origins are this close share the first's
 PLANNING_CALL_STEPS = 2  # steps per generator call at planning time (``SGANPredictor``)
 
 
@@ -420,6 +421,22 @@ class PlanningGenerator:
         return np.stack([c * v[..., 0] + s * v[..., 1], c * v[..., 1] - s * v[..., 0]], axis=-1)
 
     def _encode(self, disp: np.ndarray) -> np.ndarray:
+        """Encoder states (B, A, H) of displacement sequences ``disp`` (B, A, t - 1, 2).  An
+        agent whose history is the same in every scene (the planner's candidates differ only in
+        the ego's plan until the predictions react to it) is encoded once."""
+        b, a, n_steps, _ = disp.shape
+        same = (disp == disp[:1]).all(axis=(0, 2, 3)) if b > 1 else np.zeros(a, dtype=bool)
+        if not same.any():
+            return self._lstm(disp.reshape(b * a, n_steps, 2)).reshape(b, a, -1)
+        diff = ~same
+        n_diff = int(diff.sum()) * b
+        enc = self._lstm(np.concatenate([disp[:, diff].reshape(n_diff, n_steps, 2), disp[0, same]]))
+        h = np.empty((b, a, enc.shape[1]), dtype=np.float32)
+        h[:, diff] = enc[:n_diff].reshape(b, -1, enc.shape[1])
+        h[:, same] = enc[n_diff:]
+        return h
+
+    def _lstm(self, disp: np.ndarray) -> np.ndarray:
         """Encoder states (N, H) of displacement sequences ``disp`` (N, t - 1, 2)."""
         w_x, w_hh, b_x = self.enc
         pre = disp @ w_x + b_x  # every step's input term in one product
@@ -428,6 +445,45 @@ class PlanningGenerator:
         for k in range(disp.shape[1]):
             h, cell = self._cell(pre[:, k], h, cell, w_hh)
         return h
+
+    def _pool(self, last: np.ndarray, h: np.ndarray, first: int) -> np.ndarray:
+        """Pooled context (B, A - first, bottleneck) of rows ``first:``, from the agents' local
+        last positions ``last`` (B, A, 2) [m] and encoder states ``h`` (B, A, H).
+
+        P_i = max_j W2 relu(W (x_j - x_i) / pos_scale + W_h h_j + b) + b2 (``__init__`` folds
+        the embedding into W).  A pair of agents that are alike in every scene (same position
+        and state: the candidates differ only in the ego) is computed once.
+        """
+        b, a = last.shape[:2]
+        p_dim = self.pool_pos_w.shape[1]
+        pos = (last.reshape(-1, 2) @ self.pool_pos_w).reshape(b, a, p_dim)
+        src = pos + (h.reshape(b * a, -1) @ self.pool_h_w).reshape(b, a, p_dim)
+        alike = np.zeros(a, dtype=bool)
+        if b > 1:
+            alike = (last == last[:1]).all(axis=(0, 2)) & (h == h[:1]).all(axis=(0, 2))
+        rows = np.arange(first, a)
+
+        def pooled(src_j: np.ndarray, pos_i: np.ndarray) -> np.ndarray:
+            # (..., J, P) sources and (..., I, P) rows -> (..., I, bottleneck), max over J
+            pair = src_j[..., None, :, :] - pos_i[..., :, None, :] + self.pool_b
+            np.maximum(pair, 0.0, out=pair)
+            out = pair.reshape(-1, p_dim) @ self.pool_out_w
+            return out.reshape(*pair.shape[:-1], -1).max(axis=-2)
+
+        if not alike[first:].any():
+            return pooled(src, pos[:, first:]) + self.pool_out_b
+        out = np.empty((b, a - first, self.pool_out_w.shape[1]), dtype=np.float32)
+        r_alike, r_other = rows[alike[first:]], rows[~alike[first:]]
+        # rows alike in every scene: over the alike columns once, the others per scene
+        shared = pooled(src[0, alike], pos[0, r_alike])  # (I, bottleneck)
+        if alike.all():
+            out[:] = shared
+        else:
+            part = pooled(src[:, ~alike], pos[:, r_alike])  # (B, I, bottleneck)
+            out[:, r_alike - first] = np.maximum(part, shared)
+        if len(r_other):
+            out[:, r_other - first] = pooled(src, pos[:, r_other])
+        return out + self.pool_out_b
 
     def __call__(
         self, obs: np.ndarray, heading: float | None, steps: int, first: int = 0
@@ -451,36 +507,23 @@ class PlanningGenerator:
             s = np.full(b, math.sin(heading), dtype=np.float32)
         c4, s4 = c[:, None, None], s[:, None, None]
         origin = obs[:, :, -1].mean(axis=1)  # (B, 2)
+        if b > 1 and np.abs(origin - origin[:1]).max() < SHARED_ORIGIN:
+            # Candidate scenes around one ego: one origin, so that an agent alike in every
+            # scene has the same local coordinates in each (the model is translation
+            # invariant; the origin only keeps float32 coordinates small).
+            origin = np.broadcast_to(origin[:1], origin.shape)
         local = self._turn(obs - origin[:, None, None], c4, s4)
-        # Encoder over the t - 1 displacements; an agent whose history is the same in every
-        # scene (the planner's candidates differ only in the ego's plan until the predictions
-        # react to it) is encoded once.
         # (B, A, t - 1, 2), rotated as differences: no origin in them
-        disp = self._turn(obs[:, :, 1:] - obs[:, :, :-1], c4, s4)
-        same = (disp == disp[:1]).all(axis=(0, 2, 3)) if b > 1 else np.zeros(a, dtype=bool)
-        if same.any():
-            diff = ~same
-            n_diff = int(diff.sum()) * b
-            enc = self._encode(
-                np.concatenate([disp[:, diff].reshape(n_diff, t - 1, 2), disp[0, same]])
-            )
-            h = np.empty((b, a, enc.shape[1]), dtype=np.float32)
-            h[:, diff] = enc[:n_diff].reshape(b, -1, enc.shape[1])
-            h[:, same] = enc[n_diff:]
-        else:
-            h = self._encode(disp.reshape(b * a, t - 1, 2)).reshape(b, a, -1)
-        # pooling: rows i = first.. over every j
-        pos = local[:, :, -1] @ self.pool_pos_w  # (B, A, P)
-        pair = (pos + h @ self.pool_h_w)[:, None] - pos[:, first:, None] + self.pool_b
-        pooled = (np.maximum(pair, 0.0) @ self.pool_out_w).max(axis=2) + self.pool_out_b
-        z = np.concatenate([h[:, first:], pooled], axis=-1)
+        h = self._encode(self._turn(obs[:, :, 1:] - obs[:, :, :-1], c4, s4))
+        z = np.concatenate([h[:, first:], self._pool(local[:, :, -1], h, first)], axis=-1)
+        n = b * (a - first)
+        z = z.reshape(n, -1)
         for k, (wk, bk) in enumerate(self.ctx):
             z = z @ wk + bk
             if k < len(self.ctx) - 1:
                 z = np.maximum(z, 0.0)
-        n = b * (a - first)
         w_x, w_hh, b_x = self.dec
-        hd = np.concatenate([z.reshape(n, -1), np.zeros((n, self.cfg.noise_dim), np.float32)], 1)
+        hd = np.concatenate([z, np.zeros((n, self.cfg.noise_dim), np.float32)], 1)
         cd = np.zeros_like(hd)
         d = (local[:, first:, -1] - local[:, first:, -2]).reshape(n, 2)
         at = local[:, first:, -1].reshape(n, 2)

@@ -177,3 +177,20 @@ def test_the_numpy_planning_call_is_the_torch_generator(shape, heading):
         ref = gen(torch.as_tensor(same.copy()), torch.ones(b, a, dtype=torch.bool), steps=3,
                   heading=None if head is None else head)  # fmt: skip
     np.testing.assert_allclose(fast(same, heading, 3), ref.numpy(), atol=1e-4)
+
+
+@pytest.mark.parametrize("paper_size", [False, True])
+def test_candidate_scenes_alike_but_for_the_ego_match_each_scene_alone(paper_size):
+    """Scenes that differ only in the ego (the planner's second call) share the other agents'
+    encoder states and pooling pairs; each prediction is what that scene alone gives."""
+    torch.manual_seed(0)
+    gen = Generator(SGANConfig()) if paper_size else load_generator("default")[0]
+    fast = PlanningGenerator(gen)
+    rng = np.random.default_rng(3)
+    obs = np.cumsum(rng.normal([1.0, 0.05], 0.3, (1, 7, T_OBS, 2)), axis=2)
+    obs = np.repeat(obs + rng.normal(0.0, 15.0, (1, 7, 1, 2)), 5, axis=0).astype(np.float32)
+    obs[:, 0, -2:] += rng.normal(0.0, 0.5, (5, 2, 2)).astype(np.float32)  # the ego's plans
+    together = fast(obs, 0.2, 2, first=1)
+    alone = np.concatenate([fast(obs[i : i + 1], 0.2, 2, first=1) for i in range(5)])
+    np.testing.assert_allclose(together, alone, atol=2e-5)
+    assert np.abs(together[1:] - together[:1]).max() > 2e-4  # the ego's plan matters
