@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 from torch import nn
 
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
@@ -581,6 +582,9 @@ class SGANPredictor(Predictor):
         )
         if threads is not None:  # one planner per process: one core, as in ``cosim bench``
             torch.set_num_threads(threads)
+            # numpy's BLAS too: its threads spin on products this small, and with two batch
+            # workers on two cores a run took 3x as long (4.7 s against 1.6 s).
+            threadpool_limits(threads, user_api="blas")
         self._fallback = ConstantVelocityPredictor(dt=dt, t_obs=self.t_obs)
         self.fallbacks = 0
         if max_agents < 1:
