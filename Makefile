@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-slow lint format clean sgan-model studies studies-baselines \
-	studies-ablations table1 table1-lane table3 ride scaling
+	ablation table1 table1-lane table3 ride scaling figures
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -45,12 +45,21 @@ studies-baselines: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic,sumo \
 		--runs 20 --workers 2 --out studies/baselines
 
-studies-ablations: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --workers 2 \
-		--out studies/nnmpc-no-nudge --set planner.nudge=false --set planner.predictor=cv
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --workers 2 \
-		--out studies/nnmpc-one-candidate --set planner.lane_change_variants=false \
-		--set planner.predictor=cv
+# The ablation: the paper's method (planner.profile=paper), then one extension after another
+# switched on (nnmpc.profiles), up to all of them (= the default); 20 seeds x 4 presets each,
+# Social-GAN, into one folder; its report has the ablation table.
+ABLATION_STEPS := variants nudges stop_profile commitment box_gap lateral_buffer margin_cap \
+	brake_reference margin_recovery hard_gap road_edge standing_buffer predicted_heading \
+	terminal_line
+ablation: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
+		--workers 2 --set planner.profile=paper --out studies/ablation
+	add=""; for e in $(ABLATION_STEPS); do add="$${add:+$$add,}$$e"; \
+		$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
+			--workers 2 --set planner.profile=paper --set planner.add=$$add \
+			--out studies/ablation || exit 1; \
+	done
+	$(BIN)/cosim report studies/ablation
 
 studies: $(STAMP)
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \
@@ -59,13 +68,16 @@ studies: $(STAMP)
 		--runs 20 --workers 2 --out studies/nnmpc-cv --set planner.predictor=cv
 
 # The paper's Table I at its run counts: per preset 100 NNMPC runs (seeds 0-99) and 50 of each
-# baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the report; resumable
-# (rerun the same target after an interruption). docs/table1/ holds the committed result.
+# baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the paper's method as a
+# row of its own (planner.profile=paper, 100 runs per preset) and the report; resumable (rerun
+# the same target after an interruption). docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
 		--runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic \
 		--runs 50 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=paper \
+		--runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 
 # Table I with zone A as the driver's whole lane corridor instead of its own path (the first

@@ -11,9 +11,11 @@ value).  Each spec runs in a worker process (:mod:`cosim.worker`) on one of two 
   worker down.
 
 Every finished run's row (its spec columns and its ``summary.json`` fields, the nested
-configuration left out) is added to ``results.parquet`` at once, by writing the whole table to a
-temporary file and renaming it over the old one, so a batch killed at any moment leaves a
-readable table.  Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
+configuration left out) goes into ``results.parquet`` by writing the whole table to a temporary
+file and renaming it over the old one, so a batch killed at any moment leaves a readable table;
+in a long batch the table is rewritten every few seconds rather than after every run
+(:meth:`ResultStore.flush`), and a killed batch reruns the runs of those last seconds.
+Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
 resolved configuration), so rerunning a command runs only the specs without a row, and two specs
 that resolve to the same configuration (``sensors.localization_scale=1`` and the default, say)
 run once.  ``paths.parquet`` holds each run's ego path in the road frame (for the report).

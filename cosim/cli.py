@@ -84,6 +84,17 @@ def _build_parser() -> argparse.ArgumentParser:
     report = sub.add_parser("report", help="Table I / Table III and figures of a batch folder")
     report.add_argument("folder", type=Path, help="a cosim batch --out folder")
 
+    figures = sub.add_parser(
+        "figures", help="the paper's figures of one run: prediction error, predictions, "
+        "planned vs executed, candidates"
+    )  # fmt: skip
+    figures.add_argument("folder", type=Path, help="a cosim run --out folder")
+    figures.add_argument("--out", type=Path, help="folder for the PNGs (default: the run's)")
+    figures.add_argument(
+        "--at", type=float, metavar="SECONDS",
+        help="planning time of the step figures (default: 1 s before the merge)",
+    )  # fmt: skip
+
     bench = sub.add_parser("bench", help="planner latency, spiral solvers, real-time factor")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--quick", action="store_true", help="shorter runs, smaller grid")
@@ -269,6 +280,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from cosim.figures import write_figures
+
+    for path in write_figures(args.folder, args.out, args.at):
+        print(path)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from cosim.bench import format_bench, run_bench
 
@@ -316,6 +335,7 @@ def main(argv: list[str] | None = None) -> int:
         "run": _cmd_run,
         "batch": _cmd_batch,
         "report": _cmd_report,
+        "figures": _cmd_figures,
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
     }

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
+from nnmpc.profiles import enabled_extensions
 from sumo_scenarios import ScenarioSpec
 
 PREDICTORS = ("cv", "sgan")
@@ -91,8 +92,11 @@ class PlannerConfig:
     model: str = "default"  # Social-GAN checkpoint: "default" (shipped) or a path to a .pt
     device: str = "cpu"  # torch device of the Social-GAN
     v_ref: float = 5.0  # [m/s] reference speed
-    lane_change_variants: bool = True  # NNMPC: 3 look-aheads x 4 speed rules (else 1 x 1)
-    nudge: bool = True  # NNMPC: nudge candidates towards the boundary
+    # NNMPC: "extended" (every extension of ``nnmpc.profiles``) or "paper" (none: the method as
+    # the paper writes it); ``add`` / ``drop`` switch single extensions on / off over it.
+    profile: str = "extended"
+    add: tuple[str, ...] = ()
+    drop: tuple[str, ...] = ()
     soft_collision: bool = False  # NNMPC: safety as a penalty instead of a constraint
 
     def __post_init__(self) -> None:
@@ -101,6 +105,10 @@ class PlannerConfig:
                 f"planner.predictor must be one of {', '.join(PREDICTORS)}, got {self.predictor!r}"
             )
         _positive("planner", self, "v_ref")
+        try:
+            enabled_extensions(self.profile, self.add, self.drop)
+        except ValueError as exc:
+            raise ValueError(f"planner.profile / add / drop: {exc}") from None
 
 
 SUMO_MIN_STEP = 0.001  # [s] the smallest --step-length SUMO accepts

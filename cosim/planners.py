@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 from collections.abc import Callable
 
@@ -13,6 +12,7 @@ from nnmpc.interface import Planner, PlannerInput, PlannerOutput
 from nnmpc.keep_lane import KeepLaneParams, KeepLanePlanner
 from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
+from nnmpc.profiles import enabled_extensions, switched_off
 
 
 class SumoPlanner(Planner):
@@ -41,15 +41,15 @@ def make_predictor(config: RunConfig, dt: float) -> Predictor:
     raise KeyError(f"unknown predictor {name!r}; choose cv or sgan")
 
 
-def _nnmpc(config: RunConfig) -> Planner:
+def nnmpc_params(config: RunConfig) -> NNMPCParams:
+    """The NNMPC's parameters: its profile and extension switches (``nnmpc.profiles``)."""
     pc = config.planner
-    params = NNMPCParams(v_ref=pc.v_ref, soft_collision=pc.soft_collision)
-    if not pc.lane_change_variants:  # the paper's single lane-change candidate
-        params = dataclasses.replace(
-            params, lane_change_lookaheads=(12.0,), lane_change_speeds=("faster",)
-        )
-    if not pc.nudge:
-        params = dataclasses.replace(params, nudge_offsets=())
+    enabled = enabled_extensions(pc.profile, pc.add, pc.drop)
+    return NNMPCParams(v_ref=pc.v_ref, soft_collision=pc.soft_collision, **switched_off(enabled))
+
+
+def _nnmpc(config: RunConfig) -> Planner:
+    params = nnmpc_params(config)
     return NNMPCPlanner(params, make_predictor(config, params.dt))
 
 

@@ -23,9 +23,8 @@ OUTCOME_COLOURS = {
 }
 
 
-def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -> None:
-    """Write ``path`` (PNG): road, the ego's true path coloured by time, final traffic boxes."""
-    fig, ax = plt.subplots(figsize=(12, 4.5), dpi=110)
+def draw_road(ax, road: RoadContext) -> None:
+    """The lanes as strips of the lane width: the source lane red, the target lane blue."""
     half_w = road.lane_width / 2.0
     for k, lane in enumerate(road.lanes):
         pts = lane.resample(2.0)
@@ -35,6 +34,12 @@ def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -
         colour = "#f4d6d6" if k == road.source else ("#d6e6f4" if k == road.target else "#eeeeee")
         outline = np.vstack([pts + half_w * normal, (pts - half_w * normal)[::-1]])
         ax.add_patch(Polygon(outline, closed=True, facecolor=colour, edgecolor="grey", lw=0.6))
+
+
+def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -> None:
+    """Write ``path`` (PNG): road, the ego's true path coloured by time, final traffic boxes."""
+    fig, ax = plt.subplots(figsize=(12, 4.5), dpi=110)
+    draw_road(ax, road)
     ego = traj[traj["is_ego"]]
     sc = ax.scatter(ego["x"], ego["y"], c=ego["t"], s=2, cmap="viridis", zorder=3)
     fig.colorbar(sc, ax=ax, label="t [s]", fraction=0.03)

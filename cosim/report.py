@@ -143,6 +143,61 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+PLANNER_SWITCHES = ("planner.profile", "planner.add", "planner.drop")  # nnmpc.profiles
+
+
+def ablation_table(df: pd.DataFrame) -> pd.DataFrame | None:
+    """One row per NNMPC configuration (``planner.profile`` and its ``add`` / ``drop``
+    switches), in the order the batch first ran them, and per scenario: runs, success and
+    collision %, mean time to merge [s] over the successful runs.  ``label``: the profile, or
+    "+ name" where a row adds exactly one extension to the row before it (a cumulative
+    ablation).  None when the batch varies none of the switches."""
+    keys = [c for c in PLANNER_SWITCHES if c in df]
+    if not set(keys) & set(varied_columns(df)):
+        return None
+    nn = df[df["planner"] == "nnmpc"].copy()
+    for c in keys:
+        nn[c] = nn[c].fillna("").astype(str)
+    rows, previous = [], None
+    for values, g in nn.groupby(keys, sort=False):
+        conf = dict(zip(keys, values if isinstance(values, tuple) else (values,), strict=True))
+        added = [a for a in conf.get("planner.add", "").split(",") if a]
+        label = conf.get("planner.profile") or "extended"
+        if previous is not None and added[:-1] == previous and added:
+            label = f"+ {added[-1]}"
+        elif added:
+            label += " + " + ", ".join(added)
+        if conf.get("planner.drop"):
+            label += " - " + conf["planner.drop"].replace(",", ", ")
+        previous = added
+        for scenario, h in g.groupby("scenario", sort=False):
+            ok = h["outcome"] == "success"
+            rows.append(
+                {"label": label, "scenario": scenario, "runs": len(h),
+                 "success": 100.0 * ok.mean(),
+                 "collision": 100.0 * (h["outcome"] == "collision").mean(),
+                 "merge": mean_ci(h.loc[ok, "time_to_merge_s"])[0] if ok.any() else math.nan}
+            )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _ablation_md(ab: pd.DataFrame) -> str:
+    scenarios = list(dict.fromkeys(ab["scenario"]))
+    header = ["Configuration", *(f"{s}: succ. / coll. % / merge [s]" for s in scenarios)]
+    rows = []
+    for label, g in ab.groupby("label", sort=False):
+        cells = [label]
+        for s in scenarios:
+            hit = g[g["scenario"] == s]
+            if len(hit):
+                h = hit.iloc[0]
+                cells.append(f"{h['success']:.0f} / {h['collision']:.0f} / {_fmt(h['merge'])}")
+            else:
+                cells.append("-")
+        rows.append(cells)
+    return markdown_table(header, rows)
+
+
 def _fmt(x, digits: int = 1) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
@@ -420,6 +475,18 @@ def write_report(folder: Path) -> Path:
         "![completion time](time.png)",
         "",
     ]
+    ablation = ablation_table(df)
+    if ablation is not None:
+        lines += [
+            "## Ablation: the paper's method and each extension",
+            "",
+            "NNMPC configurations (``planner.profile``, ``planner.add`` / ``planner.drop``; "
+            '"+ name": the row above with that extension switched on): success and '
+            "collision % and the mean time to merge of the successful runs, per scenario.",
+            "",
+            _ablation_md(ablation),
+            "",
+        ]
     if t3 is not None:
         lines += [
             "## Table III: sensitivity to sensor noise",

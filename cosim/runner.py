@@ -23,6 +23,8 @@ from cosim.planners import make_planner
 from cosim.plot import plot_run
 from cosim.simulation import Simulation
 from cosim.usage import check_writable
+from nnmpc.geometry import Polyline
+from nnmpc.interface import RoadContext
 from sumo_scenarios import build
 
 
@@ -85,7 +87,8 @@ def atomic_dir(out: Path, marker: str = "summary.json") -> Iterator[Path]:
 
 
 def run_to_dir(config: RunConfig, out: Path) -> dict:
-    """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, fcd.xml, plot.png."""
+    """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, plans.parquet,
+    road.json, fcd.xml, plot.png."""
     sim = prepare(config)
     with atomic_dir(out) as tmp:
         if config.sim.fcd_output:
@@ -94,10 +97,40 @@ def run_to_dir(config: RunConfig, out: Path) -> dict:
         traj = sim.trajectories()
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
         sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)
+        sim.plans_log().to_parquet(tmp / "plans.parquet", index=False)
+        if hasattr(sim, "context"):
+            (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if len(traj) and hasattr(sim, "context"):
             plot_run(traj, sim.context, summary, tmp / "plot.png")
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     return summary
+
+
+def road_to_json(road: RoadContext) -> dict:
+    """The road of a run (``road.json``): lane centre lines as point lists [m], the source and
+    target lane indices, lane width [m], dead end and goal points [m], road heading [rad]."""
+    return {
+        "lanes": [lane.points.tolist() for lane in road.lanes],
+        "source": road.source,
+        "target": road.target,
+        "lane_width": road.lane_width,
+        "dead_end": road.dead_end.tolist(),
+        "goal": road.goal.tolist(),
+        "road_heading": road.road_heading,
+    }
+
+
+def road_from_json(data: dict) -> RoadContext:
+    """The :class:`RoadContext` of ``road.json``."""
+    return RoadContext(
+        lanes=tuple(Polyline(np.asarray(pts, dtype=float)) for pts in data["lanes"]),
+        source=int(data["source"]),
+        target=int(data["target"]),
+        lane_width=float(data["lane_width"]),
+        dead_end=np.asarray(data["dead_end"], dtype=float),
+        road_heading=float(data["road_heading"]),
+        goal=np.asarray(data["goal"], dtype=float),
+    )
 
 
 def json_safe(obj):

@@ -38,7 +38,14 @@ from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
 from cosim.sensors import NoisySensors, TrackBank, make_ego_estimator
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
-from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
+from nnmpc.interface import (
+    AgentEstimate,
+    Planner,
+    PlannerInput,
+    PlannerOutput,
+    PlanRecord,
+    RoadContext,
+)
 from nnmpc.tracking import WaypointTracker
 from nnmpc.vehicle import (
     Actuators,
@@ -117,6 +124,7 @@ class Simulation:
         self.collisions: list[dict] = []
         self.sumo_collisions: list[dict] = []
         self.ego_rows: list[dict] = []
+        self.plan_records: list[tuple[float, PlanRecord]] = []  # (t, what the planner weighed)
         self._traj: list[tuple] = []
         self.completion_time: float | None = None
         self.tracks: dict[str, _Track] = {}
@@ -363,6 +371,8 @@ class Simulation:
                     stop, out.waypoint_dt, "fallback", {"fallback": "non-finite plan"}
                 )
             self.plan_t = self.state.t
+            if self.plan_out.record is not None:
+                self.plan_records.append((self.state.t, self.plan_out.record))
             self._next_plan_t += self.planner.replan_period
             self._replanned = True
 
@@ -627,6 +637,48 @@ class Simulation:
         import pandas as pd
 
         return pd.DataFrame(self.ego_rows)
+
+    def plans_log(self):
+        """What the planner weighed at every planning step (``plans.parquet``; pandas).
+
+        One row per planning time ``t`` [s], ``candidate`` and horizon ``step`` (0 = now, one
+        per ``step_dt`` [s]), ``kind`` "ego" (x, y [m], heading [rad], speed [m/s] of that
+        candidate's planned state; ``feasible``, ``applied``) or "prediction" (the centre the
+        predictor gave vehicle ``vehicle_id`` under the applied plan; steps from 1).  Empty for
+        planners without such a record (keep-lane, sumo).
+        """
+        import pandas as pd
+
+        cols = ("t", "kind", "candidate", "feasible", "applied", "vehicle_id", "step",
+                "step_dt", "x", "y", "heading", "speed")  # fmt: skip
+        parts = []
+        for t, rec in self.plan_records:
+            n_c, n1 = rec.states.shape[:2]
+            ego = {
+                "t": t, "kind": "ego", "candidate": np.repeat(rec.names, n1),
+                "feasible": np.repeat(rec.feasible, n1),
+                "applied": np.repeat(np.arange(n_c) == rec.applied, n1), "vehicle_id": EGO_ID,
+                "step": np.tile(np.arange(n1), n_c), "step_dt": rec.dt,
+                "x": rec.states[..., 0].ravel(), "y": rec.states[..., 1].ravel(),
+                "heading": rec.states[..., 2].ravel(), "speed": rec.states[..., 3].ravel(),
+            }  # fmt: skip
+            parts.append(pd.DataFrame(ego))
+            n, n_a = rec.predictions.shape[:2]
+            if n_a:
+                pred = {
+                    "t": t, "kind": "prediction", "candidate": rec.names[rec.applied],
+                    "feasible": bool(rec.feasible[rec.applied]), "applied": True,
+                    "vehicle_id": np.tile(np.array(rec.agent_ids, dtype=object), n),
+                    "step": np.repeat(np.arange(1, n + 1), n_a), "step_dt": rec.dt,
+                    "x": rec.predictions[..., 0].ravel(), "y": rec.predictions[..., 1].ravel(),
+                    "heading": np.nan, "speed": np.nan,
+                }  # fmt: skip
+                parts.append(pd.DataFrame(pred))
+        if not parts:
+            return pd.DataFrame({c: [] for c in cols})
+        df = pd.concat(parts, ignore_index=True)[list(cols)]
+        df["vehicle_id"] = df["vehicle_id"].astype(str)
+        return df
 
     def ego_path(self, every_s: float = 0.5):
         """The ego's true path in the road frame, one row per ``every_s`` [s] (pandas).

@@ -43,6 +43,7 @@ Where the papers are silent, the values here are our choices; the README lists t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -218,7 +219,7 @@ class GameTreePlanner(NNMPCPlanner):
         ]
         ev = Evaluation(
             cost, feasible, reason, np.minimum(ev_y.min_slack, ev_n.min_slack),
-            ev_n.first_prediction, min(ev_y.start_slack, ev_n.start_slack),
+            ev_n.predictions, min(ev_y.start_slack, ev_n.start_slack), ev_n.brake_predictions,
         )  # fmt: skip
         diag.update(interacting=target.agent_id, belief=b)
         return least_cost(ev.cost, ev.feasible), ev
@@ -325,5 +326,5 @@ class ProbabilisticPlanner(NNMPCPlanner):
         if not mask.any() and decision == "merge":  # no safe merge yet: wait
             mask = ev.feasible & np.isin(intention, ("nudge", "source", "decelerate"))
         diag.update(p_yield=p, decision=decision)
-        ev = Evaluation(ev.cost, mask, ev.reason, ev.min_slack, ev.first_prediction, ev.start_slack)
+        ev = dataclasses.replace(ev, feasible=mask)
         return least_cost(ev.cost, ev.feasible), ev

@@ -79,6 +79,26 @@ class PlannerInput:
 
 
 @dataclass(frozen=True)
+class PlanRecord:
+    """What a planning step weighed, for the run's ``plans.parquet`` (``cosim figures``).
+
+    ``names`` (C,): the candidates evaluated and ``states`` (C, N + 1, 4) their ego states
+    (x [m], y [m], psi [rad], v [m/s]) every ``dt`` [s] from now; ``feasible`` (C,) whether each
+    passed every constraint; ``applied``: the index of the plan driven (the brake fallback, when
+    none was feasible, is the last entry, never checked); ``predictions`` (N, A, 2) [m]: the
+    centres the predictor gave the vehicles ``agent_ids`` (A,) under that plan, steps 1..N.
+    """
+
+    names: tuple[str, ...]
+    states: np.ndarray
+    feasible: np.ndarray
+    applied: int
+    agent_ids: tuple[str, ...]
+    predictions: np.ndarray
+    dt: float
+
+
+@dataclass(frozen=True)
 class PlannerOutput:
     """Waypoints ``(x, y, v)`` (n, 3) at times ``t + k * waypoint_dt``, k = 1..n.
 
@@ -86,6 +106,7 @@ class PlannerOutput:
     planned (a, delta) sequence (n, 2) behind the waypoints, when the planner has one: control
     k is reached at ``t + (k + 1) * waypoint_dt``, linearly from control k - 1 (control 0 from
     the command applied at ``t``), the waypoints following by ``nnmpc.vehicle.ramp_step``.
+    ``record``: the candidates and predictions behind the plan, when the planner has them.
     """
 
     waypoints: np.ndarray
@@ -93,6 +114,7 @@ class PlannerOutput:
     intention: str
     diagnostics: Mapping[str, float | str] = field(default_factory=dict)
     controls: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    record: PlanRecord | None = None
 
 
 class Planner(ABC):

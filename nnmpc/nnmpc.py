@@ -51,7 +51,14 @@ import numpy as np
 
 from nnmpc import kernels
 from nnmpc.geometry import Polyline, boxes_on_road, wrap_angle
-from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
+from nnmpc.interface import (
+    AgentEstimate,
+    Planner,
+    PlannerInput,
+    PlannerOutput,
+    PlanRecord,
+    RoadContext,
+)
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver
@@ -108,6 +115,18 @@ class NNMPCParams:
     # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
     path_margin: float = 0.1
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
+    # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
+    # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
+    source_speed: str = "stop"
+    # Safety rules beyond the paper's (each False: as the paper writes it; see ``EXTENSIONS``).
+    box_gap: bool = True  # g with the corner deficit and the edge normals (else circles only)
+    brake_reference: bool = True  # never stricter than maximum braking, step by step
+    margin_recovery: bool = True  # inside the margin now: may stay, not get closer
+    hard_gap: bool = True  # within HARD_GAP of anything: not any closer
+    road_edge: bool = True  # every planned box on the road
+    standing_buffer: bool = True  # no front/rear buffer ahead of a vehicle predicted to stand
+    predicted_heading: bool = True  # predicted vehicles turn towards their predicted motion
+    terminal_cap: bool = True  # the terminal half-plane capped at the lane boundary
     lambda_g: float = 1e6  # weight of the soft safety penalty
     perception_radius: float = 40.0  # [m] vehicles considered
     max_agents: int = 12
@@ -117,7 +136,9 @@ class NNMPCParams:
             value = getattr(self, f.name)
             if isinstance(value, bool | tuple):
                 continue
-            if not math.isfinite(value):
+            if isinstance(value, str):
+                continue
+            if not math.isfinite(value) and not (f.name == "ade_cap" and value == math.inf):
                 raise ValueError(f"NNMPCParams.{f.name} must be finite, got {value!r}")
             if f.name.startswith("lambda") and value < 0:
                 raise ValueError(f"NNMPCParams.{f.name} must be >= 0, got {value!r}")
@@ -158,6 +179,11 @@ class NNMPCParams:
             raise ValueError(
                 f"NNMPCParams.nudge_offsets must be in [0, 3) m, got {self.nudge_offsets!r}"
             )
+        if self.source_speed not in (*SPEED_RULES, "stop"):
+            raise ValueError(
+                f"NNMPCParams.source_speed must be one of {(*SPEED_RULES, 'stop')}, "
+                f"got {self.source_speed!r}"
+            )
         if self.ade_window < 1 or self.max_agents < 1:
             raise ValueError("NNMPCParams.ade_window and max_agents must be >= 1")
 
@@ -179,15 +205,17 @@ class Candidate:
 @dataclass(frozen=True)
 class Evaluation:
     """Costs (C,), feasibility (C,), the rejecting constraint per candidate ('' if feasible),
-    the smallest safety slack g - margin over the horizon (C,), the first-step predictions
-    of every agent under every candidate (C, A, 2), and the smallest slack now."""
+    the smallest safety slack g - margin over the horizon (C,), the predicted centres of every
+    agent under every candidate (C, N, A, 2) [m], the smallest slack now, and the predictions
+    under the brake reference (N, A, 2)."""
 
     cost: np.ndarray
     feasible: np.ndarray
     reason: list[str]
     min_slack: np.ndarray
-    first_prediction: np.ndarray
+    predictions: np.ndarray
     start_slack: float = np.inf  # smallest slack at the current positions
+    brake_predictions: np.ndarray | None = None
 
 
 def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
@@ -256,6 +284,7 @@ class NNMPCPlanner(Planner):
         self._chosen: str | None = None  # the candidate chosen at the last planning step
         self._errors: dict[str, deque] = {}
         self._margin: tuple[float, float] | None = None  # adaptive_margin() since the last errors
+        self._pred_error = (0.0, 0.0)  # [m] along / across: what adaptive_margin() adds
         self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
         self._lines: dict[tuple[int, float], Polyline] = {}
 
@@ -342,7 +371,7 @@ class NNMPCPlanner(Planner):
             if sols[name] is not None:
                 plans.append((name, "nudge", sols[name], "stop"))
         if sols["source"] is not None:
-            plans.append(("source", "source", sols["source"], "stop"))
+            plans.append(("source", "source", sols["source"], p.source_speed))
         plans.append(("accelerate", "accelerate", None, "accelerate"))
         plans.append(("decelerate", "decelerate", None, "decelerate"))
         controls, states = self._rollout(inp, [pl[2] for pl in plans], [pl[3] for pl in plans])
@@ -446,15 +475,15 @@ class NNMPCPlanner(Planner):
             # there but must not get closer, so that the ego can always back out.
             g0, phi0 = three_circle_distance(
                 states[:, 0, :2], states[:, 0, 2], veh.length / 2, veh.width / 2,
-                agent_hist[:, :, -1], psi, hl, hw,
+                agent_hist[:, :, -1], psi, hl, hw, p.box_gap,
             )  # fmt: skip
             standing0 = np.array([a.v < HEADING_SPEED for a in agents])
             lng0 = self._lng_buffer(eps_lng, states[:, 0, :2], agent_hist[:, :, -1], psi, standing0)
             slack0 = g0 - safety_margin(phi0, lng0, eps_lat)
-            allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE
+            # the paper: the margin at every step (no recovery from inside it)
+            allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE if p.margin_recovery else 0.0
             g_now = g0 - SLACK_TOLERANCE
         cost = np.zeros(n_c)
-        first = np.zeros((n_c, n_a, 2))
         # The prediction is sequential (each step conditions on the last); the checks are not,
         # so they run once on all N steps at the end: (C, N, ...) arrays, fewer numpy calls.
         pred_xy = np.zeros((n_c, n, n_a, 2))
@@ -473,17 +502,20 @@ class NNMPCPlanner(Planner):
                     wrap_angle(np.arctan2(moved[..., 1], moved[..., 0]) - psi),
                     -MAX_YAW_STEP, MAX_YAW_STEP,
                 )  # fmt: skip
-                psi = np.where(moving, psi + turn, psi)
+                if p.predicted_heading:
+                    psi = np.where(moving, psi + turn, psi)
                 agent_hist = np.concatenate([agent_hist[:, :, 1:], nxt[:, :, None]], axis=2)
                 pred_xy[:, step - 1], pred_psi[:, step - 1] = nxt, psi
                 pred_moving[:, step - 1] = moving
             ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
         z = states[:, 1:]  # (C, N, 4)
         flat = z.reshape(-1, 4)
-        on_road = boxes_on_road(
-            road.lanes, road.lane_width, flat[:, 0], flat[:, 1], flat[:, 2],
-            self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
-        ).reshape(n_c, n)  # fmt: skip
+        on_road = np.ones((n_c, n), dtype=bool)
+        if p.road_edge:
+            on_road = boxes_on_road(
+                road.lanes, road.lane_width, flat[:, 0], flat[:, 1], flat[:, 2],
+                self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
+            ).reshape(n_c, n)  # fmt: skip
         d = np.abs(road.target_line.project(flat[:, :2])[1]).reshape(n_c, n)
         to_end = np.maximum(np.linalg.norm(z[..., :2] - road.dead_end, axis=-1), 1.0)
         w_step = p.discount ** np.arange(1, n + 1)
@@ -493,10 +525,9 @@ class NNMPCPlanner(Planner):
         bad_step = np.zeros((n_c, n), dtype=bool)
         min_slack = np.full(n_c, np.inf)
         if n_a:
-            first = pred_xy[:, 0].copy()
             g, phi = three_circle_distance(
                 flat[:, :2], flat[:, 2], veh.length / 2, veh.width / 2,
-                pred_xy.reshape(n_c * n, n_a, 2), pred_psi.reshape(n_c * n, n_a), hl, hw,
+                pred_xy.reshape(n_c * n, n_a, 2), pred_psi.reshape(n_c * n, n_a), hl, hw, p.box_gap,
             )  # fmt: skip
             lng = self._lng_buffer(
                 eps_lng, flat[:, :2], pred_xy.reshape(n_c * n, n_a, 2),
@@ -505,9 +536,14 @@ class NNMPCPlanner(Planner):
             g, phi = g.reshape(n_c, n, n_a), phi.reshape(n_c, n, n_a)
             slack = g - safety_margin(phi, lng.reshape(n_c, n, n_a), eps_lat)
             min_slack = slack.min(axis=(1, 2))
-            ok_slack = np.minimum(allowed[:, None], slack[ref][None] - SLACK_TOLERANCE)
-            ok_gap = np.minimum(g_now[:, None], g[ref][None] - SLACK_TOLERANCE)
-            bad = (slack < ok_slack) | ((g < HARD_GAP) & (g < ok_gap))  # (C, N, A)
+            ok_slack = np.broadcast_to(allowed, g0.shape)[:, None]
+            ok_gap = g_now[:, None]
+            if p.brake_reference:
+                ok_slack = np.minimum(ok_slack, slack[ref][None] - SLACK_TOLERANCE)
+                ok_gap = np.minimum(ok_gap, g[ref][None] - SLACK_TOLERANCE)
+            bad = slack < ok_slack  # (C, N, A)
+            if p.hard_gap:
+                bad |= (g < HARD_GAP) & (g < ok_gap)
             if p.soft_collision:
                 cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=(1, 2))
             else:
@@ -546,7 +582,7 @@ class NNMPCPlanner(Planner):
         side = 1.0 if road.target > road.source else -1.0
         term_ok = terminal_feasible(
             states[:, -1, :2], road.dead_end, road.road_heading, side, veh.delta_max,
-            p.terminal_setback, road.lane_width / 2,
+            p.terminal_setback, road.lane_width / 2 if p.terminal_cap else np.inf,
         )  # fmt: skip
         for c in range(n_c):
             if feasible[c] and not bounds_ok[c]:
@@ -558,8 +594,9 @@ class NNMPCPlanner(Planner):
         start = float(slack0.min()) if n_a else np.inf
         keep = slice(0, ref)  # the reference is not a candidate
         return Evaluation(
-            cost[keep], feasible[keep], reason[keep], min_slack[keep], first[keep], start
-        )
+            cost[keep], feasible[keep], reason[keep], min_slack[keep], pred_xy[keep], start,
+            pred_xy[ref],
+        )  # fmt: skip
 
     def _lng_buffer(
         self,
@@ -582,6 +619,8 @@ class NNMPCPlanner(Planner):
         for the ego for good.
         """
         p = self.params
+        if not p.standing_buffer:
+            return np.full(xy.shape[:-1], eps_lng)
         relaxed = eps_lng - max(0.0, p.eps_lng - p.eps_lat)
         rel = ego_xy[:, None, :] - xy
         ahead = rel[..., 0] * np.cos(psi) + rel[..., 1] * np.sin(psi) > 0
@@ -600,6 +639,7 @@ class NNMPCPlanner(Planner):
                 arr = np.abs(np.array(errs))
                 e_lng = max(e_lng, float(arr[:, 0].mean()))
                 e_lat = max(e_lat, float(arr[:, 1].mean()))
+        self._pred_error = (e_lng, e_lat)
         self._margin = (p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap))
         return self._margin
 
@@ -687,6 +727,10 @@ class NNMPCPlanner(Planner):
                 "n_agents": len(agents),
                 "eps_lng": eps_lng,
                 "eps_lat": eps_lat,
+                # the real-time prediction error behind them: the largest over the vehicles of
+                # the mean |one-step error| over the last ade_window steps, along / across
+                "pred_error_lng_m": self._pred_error[0],
+                "pred_error_lat_m": self._pred_error[1],
                 "spiral_ms": self._spiral_ms,
                 "candidates_ms": (t1 - t0) * 1e3,
                 "evaluate_ms": (t2 - t1) * 1e3,
@@ -695,7 +739,9 @@ class NNMPCPlanner(Planner):
             }
         )
         if best is None:
-            return self._fallback(inp, {**diag, "fallback": "no feasible candidate"})
+            return self._fallback(
+                inp, {**diag, "fallback": "no feasible candidate"}, (cands, ev, agents)
+            )
         chosen = cands[best]
         diag["chosen"] = chosen.name
         diag["min_slack_m"] = float(ev.min_slack[best])
@@ -704,26 +750,48 @@ class NNMPCPlanner(Planner):
             self._pending.append(
                 (
                     inp.t + p.dt,
-                    {a.agent_id: ev.first_prediction[best, k] for k, a in enumerate(agents)},
+                    {a.agent_id: ev.predictions[best, 0, k] for k, a in enumerate(agents)},
                 )
             )
         self._u_prev = chosen.controls[0].copy()
         wps = np.column_stack([chosen.states[1:, :2], chosen.states[1:, 3]])
-        return PlannerOutput(wps, p.dt, chosen.intention, diag, controls=chosen.controls.copy())
+        record = PlanRecord(
+            tuple(c.name for c in cands), np.stack([c.states for c in cands]), ev.feasible.copy(),
+            best, tuple(a.agent_id for a in agents), ev.predictions[best], p.dt,
+        )  # fmt: skip
+        return PlannerOutput(
+            wps, p.dt, chosen.intention, diag, controls=chosen.controls.copy(), record=record
+        )
 
     def _brake_candidate(self, inp: PlannerInput) -> Candidate:
         """Maximum brake, zero steering, from the ego's estimate (paper Fig. 5)."""
         u, z = self._rollout(inp, [None], ["brake"])
         return Candidate("brake", "brake", u[0], z[0])
 
-    def _fallback(self, inp: PlannerInput, diag: dict) -> PlannerOutput:
-        """Maximum brake, zero steering (paper Fig. 5)."""
+    def _fallback(
+        self,
+        inp: PlannerInput,
+        diag: dict,
+        weighed: tuple[list[Candidate], Evaluation, list[AgentEstimate]] | None = None,
+    ) -> PlannerOutput:
+        """Maximum brake, zero steering (paper Fig. 5); ``weighed``: the candidates, their
+        evaluation and the agents, when there were any (for the plan's record)."""
         p = self.params
         brake = self._brake_candidate(inp)
         u, z = brake.controls, brake.states
         self._u_prev = u[0].copy()
         wps = np.column_stack([z[1:, :2], z[1:, 3]])
-        return PlannerOutput(wps, p.dt, "brake", {**diag, "chosen": "brake"}, controls=u)
+        record = None
+        if weighed is not None:
+            cands, ev, agents = weighed
+            record = PlanRecord(
+                (*(c.name for c in cands), "brake"),
+                np.stack([*(c.states for c in cands), z]),
+                np.r_[ev.feasible, False], len(cands), tuple(a.agent_id for a in agents),
+                ev.brake_predictions, p.dt,
+            )  # fmt: skip
+        diag = {**diag, "chosen": "brake"}
+        return PlannerOutput(wps, p.dt, "brake", diag, controls=u, record=record)
 
 
 __all__ = ["INTENTIONS", "Candidate", "Evaluation", "NNMPCParams", "NNMPCPlanner", "RoadContext"]

@@ -1,0 +1,79 @@
+"""``plans.parquet`` (what the planner weighed) and ``cosim figures`` on a real run."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cosim.figures import FIGURES, Run, one_step_errors
+from tests.test_cli import cosim
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig") / "run"
+    res = cosim(
+        "run", "--scenario", "coop-sparse", "--seed", "3", "--out", str(out),
+        "--set", "planner.predictor=cv", "--set", "sim.time_limit=30",
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_plans_record_every_planning_step(run_dir):
+    plans = pd.read_parquet(run_dir / "plans.parquet")
+    ego = pd.read_parquet(run_dir / "ego.parquet")
+    planned = ego.loc[ego["replanned"], "t"].to_numpy()
+    assert np.allclose(np.sort(plans["t"].unique()), planned)
+    cands = plans[plans["kind"] == "ego"]
+    per_step = cands[cands["step"] == 0].groupby("t")
+    assert (per_step["applied"].sum() == 1).all()  # one plan driven per step
+    # every candidate of a step starts from the same state: where the planner saw the ego
+    first = cands[cands["step"] == 0].groupby("t")[["x", "y"]].agg(["min", "max"])
+    assert (first.xs("max", axis=1, level=1) - first.xs("min", axis=1, level=1)).max().max() < 1e-9
+    pred = plans[plans["kind"] == "prediction"]
+    assert len(pred) and pred["applied"].all() and (pred["step"] >= 1).all()
+    assert set(pred["vehicle_id"]) <= set(
+        pd.read_parquet(run_dir / "trajectories.parquet")["vehicle_id"]
+    )
+    road = json.loads((run_dir / "road.json").read_text())
+    assert len(road["lanes"]) >= 2 and road["source"] != road["target"]
+
+
+def test_one_step_prediction_errors_are_small_and_against_the_truth(run_dir):
+    err = one_step_errors(Run(run_dir))
+    assert len(err) > 100
+    # constant velocity over 0.3 s in slow traffic: centimetres to decimetres, never metres
+    assert err["along"].abs().mean() < 0.5 and err["across"].abs().mean() < 0.3
+    assert err["along"].abs().max() < 3.0
+
+
+def test_figures_writes_the_four_pngs(run_dir, tmp_path):
+    res = cosim("figures", str(run_dir), "--out", str(tmp_path / "figs"))
+    assert res.returncode == 0, res.stderr
+    for name in FIGURES:
+        assert (tmp_path / "figs" / name).stat().st_size > 10_000, name
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--at", "999"], "--at 999 s is outside the run's planning steps"),
+        (["missing-folder"], "run folder 'missing-folder' does not exist"),
+    ],
+)
+def test_figures_bad_input_is_one_line_with_status_2(run_dir, tmp_path, args, needle):
+    argv = args if args[0] == "missing-folder" else [str(run_dir), *args]
+    res = cosim("figures", *argv, "--out", str(tmp_path / "figs"))
+    assert res.returncode == 2 and needle in res.stderr and len(res.stderr.splitlines()) == 1
+    assert not (tmp_path / "figs").exists()
+
+
+def test_figures_refuses_a_run_without_plans(tmp_path):
+    out = tmp_path / "sumo"
+    res = cosim("run", "--scenario", "coop-sparse", "--planner", "sumo", "--out", str(out),
+                "--set", "sim.time_limit=5")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    res = cosim("figures", str(out))
+    assert res.returncode == 2 and "holds no planning records" in res.stderr
