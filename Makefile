@@ -46,16 +46,20 @@ studies-baselines: $(STAMP)
 		--runs 20 --workers 2 --out studies/baselines
 
 # The ablation: the paper's method (planner.profile=paper), then one extension after another
-# switched on (nnmpc.profiles), up to all of them (= the default); 20 seeds x 4 presets each,
-# Social-GAN, into one folder; its report has the ablation table.
-ABLATION_STEPS := variants nudges stop_profile commitment box_gap lateral_buffer margin_cap \
-	brake_reference margin_recovery hard_gap road_edge standing_buffer predicted_heading \
-	terminal_line
+# switched on (nnmpc.profiles), up to all of them (= the default); ABLATION_RUNS seeds x 4
+# presets each, Social-GAN, into one folder; its report has the ablation table.  The committed
+# docs/ablation report was run with ABLATION_RUNS=10 (the configurations that freeze time out
+# after 80 s each, so a row of 80 runs takes up to 6 minutes).
+ABLATION_RUNS ?= 20
+ABLATION_STEPS := variants nudges stop_profile commitment terminal_line road_edge box_gap \
+	lateral_buffer margin_cap brake_reference margin_recovery hard_gap standing_buffer \
+	predicted_heading
 ablation: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
-		--workers 2 --set planner.profile=paper --out studies/ablation
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs $(ABLATION_RUNS) \
+		--seed 0 --workers 2 --set planner.profile=paper --out studies/ablation
 	add=""; for e in $(ABLATION_STEPS); do add="$${add:+$$add,}$$e"; \
-		$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
+		$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs $(ABLATION_RUNS) \
+			--seed 0 \
 			--workers 2 --set planner.profile=paper --set planner.add=$$add \
 			--out studies/ablation || exit 1; \
 	done
@@ -69,15 +73,16 @@ studies: $(STAMP)
 
 # The paper's Table I at its run counts: per preset 100 NNMPC runs (seeds 0-99) and 50 of each
 # baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the paper's method as a
-# row of its own (planner.profile=paper, 100 runs per preset) and the report; resumable (rerun
-# the same target after an interruption). docs/table1/ holds the committed result.
+# row of its own (planner.profile=paper, 20 runs per preset, seeds 0-19: most of its runs time
+# out, 80 s each) and the report; resumable (rerun the same target after an interruption).
+# docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
 		--runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic \
 		--runs 50 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=paper \
-		--runs 100 --seed 0 --workers 2 --out studies/table1
+		--runs 20 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 
 # Table I with zone A as the driver's whole lane corridor instead of its own path (the first
@@ -100,6 +105,13 @@ table3: $(STAMP)
 		$(TABLE3_STD) --grid sensors.ego_filter=ekf,none --grid sensors.perception_scale=1,2,5 \
 		--out studies/table3
 	$(BIN)/cosim report studies/table3
+
+# The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
+# Social-GAN, a merge after 13 s of waiting for a gap; cosim figures picks the planning step 1 s
+# before the merge.
+figures: $(STAMP)
+	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
+	$(BIN)/cosim figures runs/figures --out docs/figures
 
 # The ride and the predictors in closed loop: 20 seeds x 4 presets, Social-GAN and constant
 # velocity; the report's ride table has the steering-rate reversals, |d delta/dt| p99 and jerk.

@@ -6,9 +6,10 @@ each, some 30 per horizon step), not by arithmetic.  These kernels run the same 
 scalar loops, compiled once (``cache=True``: to ``__pycache__``, or numba's user cache where the
 package is not writable).
 
-Arithmetic: the same operations in the same order as the numpy forms they replace, so that
-sums and products agree bit for bit; the transcendental functions (tan, arctan, arcsin) come
-from the C library here and may differ from numpy's vectorised ones in the last bit.
+Arithmetic: the same operations in the same order as the numpy forms they replaced (kept as
+references in the tests), so that sums and products agree bit for bit; the transcendental
+functions (tan, arctan, arcsin) come from the C library here and may differ from numpy's
+vectorised ones in the last bit.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ def project_point(
 ) -> tuple[float, float]:  # fmt: skip
     """Frenet ``(s, d)`` of the point (px, py) on the polyline of ``points`` (m + 1, 2) with unit
     segment directions ``seg_dir`` (m, 2), lengths ``seg_len`` (m,) and knots ``s_knots``
-    (m + 1,): the nearest foot over all segments, the first and last extended past the ends
-    (``nnmpc.geometry.Polyline.project``, to the bit)."""
+    (m + 1,): the nearest foot over all segments (the first of equals), the first and last
+    segments extended past the ends (what ``nnmpc.geometry.Polyline.project`` returns)."""
     m = len(seg_len)
     best, s, d = np.inf, 0.0, 0.0
     for j in range(m):

@@ -292,3 +292,23 @@ def test_table_three_needs_the_other_noise_at_one():
     assert t3[["noise", "scale", "runs", "success"]].values.tolist() == [
         ["localisation", 5.0, 1, 0.0]
     ]
+
+
+def test_the_ablation_table_labels_each_added_extension():
+    from cosim.report import ablation_table
+
+    rows = []
+    for add, outcomes in (("", ["timeout", "collision"]), ("variants", ["success", "timeout"]),
+                          ("variants,nudges", ["success", "success"])):  # fmt: skip
+        for seed, outcome in enumerate(outcomes):
+            rows.append(
+                {"planner": "nnmpc", "scenario": "agg-dense", "seed": seed, "outcome": outcome,
+                 "time_to_merge_s": 5.0 + seed if outcome == "success" else None,
+                 "planner.profile": "paper", "planner.add": add or None}
+            )  # fmt: skip
+    ab = ablation_table(pd.DataFrame(rows))
+    assert ab["label"].tolist() == ["paper", "+ variants", "+ nudges"]
+    assert ab["success"].tolist() == [0.0, 50.0, 100.0]
+    assert ab["collision"].tolist() == [50.0, 0.0, 0.0]
+    assert ab["merge"].tolist()[1:] == [5.0, 5.5]
+    assert ablation_table(pd.DataFrame(rows[:2])) is None  # nothing varied: no ablation

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from cosim import frames
@@ -16,6 +16,33 @@ def test_projection_of_a_straight_line_is_exact():
     s, d = line.project(np.array([[5.0, 5.0], [0.0, 2.0], [20.0, 20.0]]))
     assert s == pytest.approx([math.sqrt(50), math.sqrt(2), math.sqrt(800)])
     assert d == pytest.approx([0.0, math.sqrt(2), 0.0])  # left of the line is positive
+
+
+def _numpy_project(line: Polyline, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vectorised numpy projection the compiled kernel replaced (the reference)."""
+    pts, seg = line.points, np.diff(line.points, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    ux, uy = (seg / seg_len[:, None]).T
+    px, py = p[:, :1], p[:, 1:2]
+    x0, y0 = pts[:-1, 0], pts[:-1, 1]
+    t = (px - x0) * ux + (py - y0) * uy
+    tc = np.minimum(np.maximum(t, 0.0), seg_len)
+    tc[:, 0] = np.minimum(t[:, 0], seg_len[0])
+    tc[:, -1] = np.maximum(t[:, -1], 0.0)
+    ox, oy = px - (x0 + tc * ux), py - (y0 + tc * uy)
+    k = np.argmin(ox * ox + oy * oy, axis=1)
+    i = np.arange(len(p))
+    return line.s_knots[k] + tc[i, k], ux[k] * oy[i, k] - uy[k] * ox[i, k]
+
+
+@pytest.mark.parametrize("n_points", [2, 3, 40])
+def test_the_compiled_projection_is_the_numpy_one_to_the_bit(n_points):
+    rng = np.random.default_rng(n_points)
+    line = Polyline(np.cumsum(rng.normal([3.0, 0.0], 1.0, (n_points, 2)), axis=0))
+    p = rng.uniform(-20, 3 * n_points + 20, (500, 2))
+    s, d = line.project(p)
+    s_ref, d_ref = _numpy_project(line, p)
+    assert np.array_equal(s, s_ref) and np.array_equal(d, d_ref)
 
 
 def test_projection_round_trips_on_an_arc():
@@ -72,6 +99,13 @@ def _overlap_reference(a, b) -> bool:
 @settings(max_examples=400, deadline=None)
 @given(pose, pose)
 def test_box_overlap_agrees_with_an_exact_reference(a, b):
+    def resized(pose, by):
+        return box_corners(*pose[:3], pose[3] + by, pose[4] + by)[0]
+
+    # Boxes that touch to within rounding (a corner on an edge, at headings like pi whose sine
+    # is 1e-16) are ambiguous to any exact test: only clear cases count.
+    assume(_overlap_reference(resized(a, -1e-9), resized(b, -1e-9))
+           == _overlap_reference(resized(a, 1e-9), resized(b, 1e-9)))  # fmt: skip
     ca = box_corners(*a)[0]
     cb = box_corners(*b)
     assert bool(boxes_overlap(ca, cb)[0]) == _overlap_reference(ca, cb[0])
