@@ -15,8 +15,16 @@ import shlex
 import sys
 from pathlib import Path
 
-from cosim.config import SECTIONS, RunConfig, apply_overrides, apply_values, load_toml
+from cosim.config import (
+    PLANNER_NAMES,
+    SECTIONS,
+    RunConfig,
+    apply_overrides,
+    apply_values,
+    load_toml,
+)
 from cosim.usage import OneLineParser, report_usage_error
+from cosim.versions import versions
 from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
 from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
 
@@ -31,6 +39,12 @@ def _build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="cosim", description="Co-simulate an ego planner with SUMO traffic."
     )
+    v = versions()
+    parser.add_argument(
+        "--version", action="version",
+        version=f"cosim {v['package']} ({v['git_commit'] or 'no git checkout'}; "
+        f"SUMO {v['sumo']}, torch {v['torch']})",
+    )  # fmt: skip
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     run = sub.add_parser("run", help="run one scenario headless and write its outputs")
@@ -44,7 +58,10 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--target-lane", help="with --net: target lane id (default: the lane to the left)"
     )
-    run.add_argument("--planner", default=None, help="planner name (default: nnmpc)")
+    run.add_argument(
+        "--planner", default=None,
+        help=f"{', '.join(PLANNER_NAMES)} or module:factory (default: nnmpc)",
+    )  # fmt: skip
     run.add_argument("--seed", type=int, default=None, help="scenario seed (default 0)")
     run.add_argument("--out", type=Path, required=True, help="output folder (replaced if present)")
     run.add_argument(
@@ -61,12 +78,13 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     batch.add_argument("--scenarios", required=True, help="comma-separated presets")
     batch.add_argument(
-        "--planners", required=True, help="comma-separated planners (or module:factory)"
-    )
+        "--planners", required=True,
+        help=f"comma-separated: {', '.join(PLANNER_NAMES)} or module:factory",
+    )  # fmt: skip
     batch.add_argument(
-        "--runs", type=int, default=20, help="seeds per scenario, planner, grid point"
+        "--runs", type=int, default=20, help="seeds per scenario, planner, grid point (default 20)"
     )
-    batch.add_argument("--seed", type=int, default=0, help="first seed")
+    batch.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     batch.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     batch.add_argument("--executor", default="process", help="process (default) or dask")
     batch.add_argument("--scheduler", help="with --executor dask: tcp://host:port (default: a "
@@ -75,7 +93,10 @@ def _build_parser() -> argparse.ArgumentParser:
                        help="wall-clock limit per run (default 600 s), else an error")  # fmt: skip
     batch.add_argument("--retry-errors", action="store_true", help="rerun runs that ended in error")
     batch.add_argument("--out", type=Path, required=True, help="batch folder (resumed if present)")
-    batch.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    batch.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help=f"override a configuration field for every run; sections: {', '.join(SECTIONS)}",
+    )  # fmt: skip
     batch.add_argument(
         "--grid", action="append", default=[], metavar="KEY=V1,V2,...",
         help="vary a configuration field; several --grid multiply",

@@ -18,6 +18,9 @@ from nnmpc.profiles import enabled_extensions
 from sumo_scenarios import ScenarioSpec
 
 PREDICTORS = ("cv", "sgan")
+# the registered planners (cosim.planners.PLANNERS; named here for help texts that must not
+# import the planners)
+PLANNER_NAMES = ("nnmpc", "game-tree", "probabilistic", "keep-lane", "sumo")
 ZONE_A_MODES = ("lane", "path")  # see cosim.cooperation
 EGO_FILTERS = ("ekf", "none")  # see cosim.sensors
 

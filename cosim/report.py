@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -25,12 +26,12 @@ matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from scipy.stats import binomtest  # noqa: E402
 from scipy.stats import t as t_dist  # noqa: E402
 
 from cosim.batch import HISTORY, PATHS, read_results  # noqa: E402
 from cosim.plot import OUTCOME_COLOURS  # noqa: E402
 
-Z95 = 1.959964
 PAPER_PLANNERS = {"nnmpc": "Ours", "game-tree": "Game tree", "probabilistic": "Probabilistic"}
 COMFORT = {  # our column -> the paper's heading (its "angular" columns are the steering's)
     "brake_avg": "Brake avg",
@@ -88,14 +89,11 @@ NOISE = {"localization_scale": "localisation", "perception_scale": "perception"}
 
 
 def wilson(k: int, n: int) -> tuple[float, float]:
-    """95 % Wilson interval [%] of a proportion of ``k`` successes in ``n`` runs."""
+    """95 % Wilson interval [%] of a proportion of ``k`` successes in ``n`` runs (scipy)."""
     if n == 0:
         return math.nan, math.nan
-    p = k / n
-    denom = 1 + Z95**2 / n
-    centre = (p + Z95**2 / (2 * n)) / denom
-    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / denom
-    return 100 * max(0.0, centre - half), 100 * min(1.0, centre + half)
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    return 100 * ci.low, 100 * ci.high
 
 
 def mean_ci(x: pd.Series) -> tuple[float, float]:
@@ -361,10 +359,11 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
         ax.set_ylim(0, 105)
     else:
         ax.set_ylabel("completion time [s] (95 % CI)")
-    ax.legend(fontsize=7, ncol=2, loc="lower right" if kind == "success" else "upper right")
+    # beside the axes: inside, it hid bars and the paper's markers
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -401,12 +400,11 @@ def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: i
                 ax.set_xlabel("s - s_dead_end [m]", fontsize=8)
             if len(runs):
                 ax.legend(fontsize=6, loc="upper left")
-    fig.suptitle(
-        "Sample ego paths: lateral offset from the source lane vs distance to the dead end",
-        fontsize=9,
-    )  # noqa: E501
+    title = "Sample ego paths: lateral offset from the source lane vs distance to the dead end"
+    # wrapped to the figure's width (one scenario column is 3.2 in wide)
+    fig.suptitle(textwrap.fill(title, max(30, int(14 * fig.get_figwidth()))), fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 

@@ -37,6 +37,7 @@ from cosim.cooperation import CooperationLayer
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
 from cosim.sensors import NoisySensors, TrackBank, make_ego_estimator
 from cosim.traffic import RoadGeometry, TrafficState
+from cosim.versions import versions
 from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
 from nnmpc.interface import (
     AgentEstimate,
@@ -593,6 +594,7 @@ class Simulation:
                 "sim_steps": self.steps,
                 "sim_time_s": self.t,
                 "wall_time_s": wall_time_s,
+                **{f"version_{k}": v for k, v in versions().items()},
                 "config": self.config.to_dict(),
             }
         )

@@ -42,9 +42,11 @@ def test_run_writes_every_output(tmp_path):
         "throttle_jerk_avg", "ang_acc_avg", "ang_acc_max", "ang_jerk_avg", "ang_jerk_max",
         "steer_reversals_per_s", "steer_rate_p99_rad_s", "steer_rate_max_rad_s",
         "jerk_mean_m_s3", "jerk_p95_m_s3", "planner_step_ms_median", "planner_step_ms_p99",
-        "sim_steps", "wall_time_s", "config",
+        "sim_steps", "wall_time_s", "config", "version_package", "version_git_commit",
+        "version_sumo", "version_torch",
     ):  # fmt: skip
         assert key in summary
+    assert summary["version_sumo"].startswith("1.28") and summary["version_torch"]
     assert summary["config"]["sim"]["time_limit"] == 20.0
     assert summary["config"]["sensors"]["localization_scale"] == 2.0
     assert summary["outcome"] in ("success", "timeout", "collision")
@@ -97,6 +99,21 @@ def test_defaults_are_the_paper_world_and_a_raw_ego_fix_is_recorded(tmp_path):
     # Unfiltered, the estimate is each step's raw fix: its lateral error is the 0.1 m noise.
     err = (ego["y_est"] - ego["y_true"]).abs().mean()
     assert err > 0.03
+
+
+def test_the_help_texts_name_every_registered_planner():
+    from cosim.config import PLANNER_NAMES
+    from cosim.planners import PLANNERS
+
+    assert tuple(PLANNERS) == PLANNER_NAMES
+    text = " ".join(cosim("batch", "--help").stdout.split()).replace("- ", "-")  # unwrapped
+    assert all(name in text for name in PLANNERS)
+
+
+def test_version_names_the_package_sumo_and_torch():
+    res = cosim("--version")
+    assert res.returncode == 0
+    assert res.stdout.startswith("cosim 0.") and "SUMO 1.28" in res.stdout and "torch" in res.stdout
 
 
 def test_scenarios_lists_presets_and_parameters():

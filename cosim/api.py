@@ -1,0 +1,106 @@
+"""The Python API: one run of a scenario, as ``cosim run`` does it, returned as data.
+
+Example::
+
+    import cosim
+
+    res = cosim.run("agg-dense", planner="nnmpc", seed=3,
+                    overrides={"planner.predictor": "cv", "sim.time_limit": 40})
+    res.outcome                    # "success", "timeout", "collision" or "error"
+    res.summary["time_to_merge_s"] # every summary.json key
+    res.trajectories               # one row per vehicle per 0.05 s step (pandas)
+    res.ego                        # one row per tracker tick: commands, estimates, diagnostics
+    res.plans                      # what the planner weighed at every planning step
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from cosim.config import RunConfig, apply_overrides, apply_values, load_toml
+from sumo_scenarios import ScenarioSpec, get_scenario
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A finished run: ``summary`` (the ``summary.json`` dict), its ``outcome``, and the
+    ``trajectories``, ``ego`` and ``plans`` tables (``docs/outputs.md``); ``folder``: where
+    they were written, or None."""
+
+    summary: dict
+    trajectories: pd.DataFrame
+    ego: pd.DataFrame
+    plans: pd.DataFrame
+    folder: Path | None = None
+
+    @property
+    def outcome(self) -> str:
+        return self.summary["outcome"]
+
+
+def resolve_config(
+    scenario: str | ScenarioSpec,
+    planner: str = "nnmpc",
+    seed: int = 0,
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    config: RunConfig | str | Path | None = None,
+) -> RunConfig:
+    """The run's configuration, lowest precedence first: the preset (or ``ScenarioSpec``), then
+    ``config`` (a :class:`RunConfig`, or a TOML file as ``cosim run --config`` reads), then
+    ``planner`` and ``seed``, then ``overrides`` (``{"section.field": value}`` or
+    ``["section.field=value", ...]``).  ``ValueError`` / ``KeyError`` name a bad value."""
+    spec = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
+    if isinstance(config, RunConfig):
+        cfg = dataclasses.replace(config, scenario=spec)
+    else:
+        cfg = RunConfig(scenario=spec)
+        if config is not None:
+            cfg = load_toml(cfg, Path(config))
+    cfg = apply_values(cfg, {"planner.name": planner, "scenario.seed": seed})
+    if overrides is None:
+        return cfg
+    if isinstance(overrides, Mapping):
+        return apply_values(cfg, dict(overrides))
+    return apply_overrides(cfg, list(overrides))
+
+
+def run(
+    scenario: str | ScenarioSpec,
+    *,
+    planner: str = "nnmpc",
+    seed: int = 0,
+    overrides: Mapping[str, Any] | Sequence[str] | None = None,
+    config: RunConfig | str | Path | None = None,
+    out: str | Path | None = None,
+) -> RunResult:
+    """Run one scenario (a preset name or a :class:`ScenarioSpec`) with ``planner``.
+
+    Files are written only when ``out`` is given: then the folder ``cosim run --out`` writes
+    (replaced if it holds an earlier run).  A failure inside the simulation is outcome
+    ``error`` with the reason in ``summary["detail"]``, as on the command line; bad input raises
+    ``ValueError`` (or ``KeyError`` for an unknown planner) before anything runs.
+    """
+    from cosim.runner import json_safe, prepare, run_to_dir
+
+    cfg = resolve_config(scenario, planner, seed, overrides, config)
+    if out is not None:
+        folder = Path(out)
+        run_to_dir(cfg, folder)
+        return RunResult(
+            json.loads((folder / "summary.json").read_text()),
+            pd.read_parquet(folder / "trajectories.parquet"),
+            pd.read_parquet(folder / "ego.parquet"),
+            pd.read_parquet(folder / "plans.parquet"),
+            folder.resolve(),
+        )
+    cfg = apply_values(cfg, {"sim.fcd_output": False})
+    sim = prepare(cfg)
+    summary = json_safe(sim.summary(sim.run_captured()))  # as summary.json has it
+    return RunResult(summary, sim.trajectories(), sim.ego_log(), sim.plans_log())

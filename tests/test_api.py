@@ -1,0 +1,33 @@
+"""``cosim.run``: the Python API gives what ``cosim run`` writes, and writes only when asked."""
+
+import pandas as pd
+import pytest
+
+import cosim
+
+
+def test_run_in_memory_is_the_run_on_disk(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    kwargs = dict(planner="nnmpc", seed=4, overrides={"planner.predictor": "cv",
+                                                      "sim.time_limit": 25})  # fmt: skip
+    mem = cosim.run("coop-sparse", **kwargs)
+    assert list(tmp_path.iterdir()) == []  # nothing written without out
+    disk = cosim.run("coop-sparse", **kwargs, out=tmp_path / "run")
+    assert disk.folder == (tmp_path / "run").resolve() and (disk.folder / "fcd.xml").is_file()
+    assert mem.outcome == disk.outcome == mem.summary["outcome"]
+    for key in ("completion_time_s", "time_to_merge_s", "collided_with", "sim_steps"):
+        assert mem.summary[key] == disk.summary[key], key
+    pd.testing.assert_frame_equal(mem.trajectories, disk.trajectories)
+    assert len(mem.plans) == len(disk.plans) > 0
+    assert mem.summary["config"]["planner"]["predictor"] == "cv"
+
+
+def test_run_refuses_bad_input_before_running(tmp_path):
+    with pytest.raises(KeyError, match="unknown scenario"):
+        cosim.run("no-such-preset")
+    with pytest.raises(ValueError, match="planner.predictor"):
+        cosim.run("coop-sparse", overrides=["planner.predictor=lstm"])
+    with pytest.raises(KeyError, match="unknown planner 'nope'"):
+        cosim.run("coop-sparse", planner="nope", out=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+    assert cosim.__all__ == ["RunResult", "resolve_config", "run"]
