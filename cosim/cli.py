@@ -173,7 +173,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     try:
-        summary = run_to_dir(config, args.out)
+        summary = run_to_dir(config, args.out, progress=not args.quiet)
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
     if args.quiet:

@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from cosim.config import RunConfig
 from cosim.planners import make_planner
@@ -86,14 +87,24 @@ def atomic_dir(out: Path, marker: str = "summary.json") -> Iterator[Path]:
         raise
 
 
-def run_to_dir(config: RunConfig, out: Path) -> dict:
+def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
     """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, plans.parquet,
-    road.json, fcd.xml, plot.png."""
+    road.json, fcd.xml, plot.png.  ``progress``: a progress line of the simulated time on
+    stderr."""
     sim = prepare(config)
     with atomic_dir(out) as tmp:
         if config.sim.fcd_output:
             sim.fcd_file = tmp / "fcd.xml"
-        summary = sim.summary(sim.run_captured())  # a failed run still fills the folder
+        bar = tqdm(
+            total=config.sim.time_limit, disable=not progress,
+            bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}]",
+        )  # fmt: skip
+        try:
+            wall = sim.run_captured(lambda t: bar.update(t - bar.n))
+        finally:
+            bar.update(max(0.0, sim.steps * sim.dt - bar.n))  # the last part-second
+            bar.close()
+        summary = sim.summary(wall)  # a failed run still fills the folder
         traj = sim.trajectories()
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
         sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)

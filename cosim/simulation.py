@@ -24,6 +24,7 @@ import enum
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -541,13 +542,18 @@ class Simulation:
 
     # -- whole run -----------------------------------------------------------------------------
 
-    def run(self) -> None:
-        """Tick until an outcome (success, collision, timeout, error)."""
+    def run(self, progress: Callable[[float], None] | None = None) -> None:
+        """Tick until an outcome (success, collision, timeout, error); ``progress`` is called
+        with the simulated time [s] once per simulated second."""
+        shown = 0
         while self.outcome is None:
             self.tick()
+            if progress is not None and self.steps * self.dt >= shown + 1.0 - 1e-9:
+                shown = int(self.steps * self.dt + 1e-9)
+                progress(self.steps * self.dt)
         self._log_traffic(self.state)
 
-    def run_captured(self) -> float:
+    def run_captured(self, progress: Callable[[float], None] | None = None) -> float:
         """Start, run and close; an exception ends the run in outcome ``error`` with its reason.
 
         Returns the wall time [s].  The logs so far stay available for the outputs.
@@ -555,7 +561,7 @@ class Simulation:
         t0 = time.perf_counter()
         try:
             with self:
-                self.run()
+                self.run(progress)
         except Exception as exc:
             self.outcome, self.detail = "error", f"{type(exc).__name__}: {exc}"
         return time.perf_counter() - t0
