@@ -30,6 +30,7 @@ import functools
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
 import queue
@@ -51,6 +52,7 @@ PATHS = "paths.parquet"
 LOG = "batch.log"
 LOCK = ".batch.lock"
 HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
+log = logging.getLogger("cosim.batch")
 WRITE_SHARE = 10.0  # the tables are rewritten at most once per this many times a write's cost
 EXECUTORS = ("process", "dask")
 DEFAULT_RUN_TIMEOUT = 600.0  # [s] wall clock per run; a normal run takes 2-20 s here
@@ -413,6 +415,7 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
             row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
             stored(lambda row=row, path=path: store.add(row, path))
             failed += row["outcome"] == "error"
+            log.info("%s: %s %s", row["run_key"], row["outcome"], row.get("detail") or "")
             bar.update(1)
             bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
     finally:

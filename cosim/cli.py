@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import logging
 import shlex
 import sys
 from pathlib import Path
@@ -72,6 +73,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"override a configuration field; sections: {', '.join(SECTIONS)}",
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="print only the output folder")
+    run.add_argument("-v", "--verbose", action="store_true", help="log what the run does")
 
     batch = sub.add_parser(
         "batch", help="run scenarios x planners x grid x seeds on worker processes (resumable)"
@@ -92,6 +94,7 @@ def _build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--run-timeout", type=float, default=None, metavar="SECONDS",
                        help="wall-clock limit per run (default 600 s), else an error")  # fmt: skip
     batch.add_argument("--retry-errors", action="store_true", help="rerun runs that ended in error")
+    batch.add_argument("-v", "--verbose", action="store_true", help="log each run as it ends")
     batch.add_argument("--out", type=Path, required=True, help="batch folder (resumed if present)")
     batch.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -352,6 +355,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
+    if getattr(args, "verbose", False):
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     handlers = {
         "run": _cmd_run,
         "batch": _cmd_batch,

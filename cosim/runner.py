@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
 import shutil
@@ -28,6 +29,8 @@ from nnmpc.geometry import Polyline
 from nnmpc.interface import RoadContext
 from sumo_scenarios import build
 
+log = logging.getLogger("cosim.run")
+
 
 def prepare(config: RunConfig) -> Simulation:
     """Validate everything a user can get wrong before anything is written.
@@ -35,7 +38,9 @@ def prepare(config: RunConfig) -> Simulation:
     Raises ``KeyError`` (unknown planner), ``ValueError`` / ``ScenarioError`` (bad scenario).
     """
     planner = make_planner(config)
+    log.info("planner %s (%s)", config.planner.name, type(planner).__name__)
     files = build(config.scenario)
+    log.info("scenario %s seed %d: %s", config.scenario.name, config.scenario.seed, files.net_file)
     return Simulation(config, planner, files=files)
 
 
@@ -105,6 +110,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             bar.update(max(0.0, sim.steps * sim.dt - bar.n))  # the last part-second
             bar.close()
         summary = sim.summary(wall)  # a failed run still fills the folder
+        log.info("%s after %.1f s simulated, %.1f s wall", summary["outcome"], sim.t, wall)
         traj = sim.trajectories()
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
         sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)
