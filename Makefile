@@ -16,10 +16,12 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/cosim run --scenario agg-dense --planner sumo --seed 1 --out runs/demo
-	@echo "demo outputs: $(CURDIR)/runs/demo (summary.json, trajectories.parquet, ego.parquet, fcd.xml, plot.png)"
+	$(BIN)/cosim run --scenario agg-dense --planner nnmpc --seed 1 --out runs/demo
+	$(BIN)/cosim figures runs/demo > /dev/null
+	@echo "demo (the NNMPC with the Social-GAN, agg-dense seed 1): $(CURDIR)/runs/demo"
+	@echo "  plot: runs/demo/plot.png; the paper's figures: runs/demo/prediction_error.png,"
+	@echo "  predictions.png, planned_vs_executed.png, candidates.png"
 
-# pytest exits 5 when it collects no test; that is not a failure of the suite.
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
