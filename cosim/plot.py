@@ -10,7 +10,7 @@ matplotlib.use("Agg")  # headless: never open a window
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from matplotlib.patches import Polygon  # noqa: E402
+from matplotlib.patches import Patch, Polygon  # noqa: E402
 
 from nnmpc.geometry import box_corners  # noqa: E402
 from nnmpc.interface import RoadContext  # noqa: E402
@@ -36,12 +36,28 @@ def draw_road(ax, road: RoadContext) -> None:
         ax.add_patch(Polygon(outline, closed=True, facecolor=colour, edgecolor="grey", lw=0.6))
 
 
-def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -> None:
-    """Write ``path`` (PNG): road, the ego's true path coloured by time, final traffic boxes."""
-    fig, ax = plt.subplots(figsize=(12, 4.5), dpi=110)
+def _road_frame(road: RoadContext, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(s, d) [m]: along the source lane from the dead end, offset towards the target lane."""
+    src = road.source_line
+    s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
+    s_dead = src.project(road.dead_end[None])[0][0]
+    side = np.sign(src.project(road.goal[None])[1][0]) or 1.0
+    return s - s_dead, side * d
+
+
+def plot_run(
+    traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path,
+    ego: pd.DataFrame | None = None,
+) -> None:  # fmt: skip
+    """Write ``path`` (PNG): the road from above with the ego's true path coloured by time and
+    the traffic at the end; below, the ego's speed and lateral offset over time with the times
+    a driver yielded to it shaded (from ``ego``, the run's ``ego.parquet``), and the outcome."""
+    fig = plt.figure(figsize=(12, 7.5), dpi=110)
+    grid = fig.add_gridspec(3, 1, height_ratios=[2.2, 1, 1], hspace=0.45)
+    ax = fig.add_subplot(grid[0])
     draw_road(ax, road)
-    ego = traj[traj["is_ego"]]
-    sc = ax.scatter(ego["x"], ego["y"], c=ego["t"], s=2, cmap="viridis", zorder=3)
+    me = traj[traj["is_ego"]]
+    sc = ax.scatter(me["x"], me["y"], c=me["t"], s=2, cmap="viridis", zorder=3)
     fig.colorbar(sc, ax=ax, label="t [s]", fraction=0.03)
     last = traj[traj["t"] == traj["t"].max()]
     corners = box_corners(last["x"], last["y"], last["heading"], last["length"], last["width"])
@@ -50,11 +66,18 @@ def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -
         ax.add_patch(Polygon(poly, closed=True, facecolor=colour, alpha=0.8, zorder=4))
     ax.plot(*road.goal, marker="*", ms=14, color="gold", mec="k", zorder=5, label="goal")
     ax.plot(*road.dead_end, marker="x", ms=10, color="k", zorder=5, label="dead end")
+    legend = [
+        Patch(facecolor="#f4d6d6", edgecolor="grey", label="source lane (closed)"),
+        Patch(facecolor="#d6e6f4", edgecolor="grey", label="target lane"),
+        Patch(facecolor="tab:green", label="ego (at the end)"),
+        Patch(facecolor="tab:blue", label="traffic (at the end)"),
+        Patch(facecolor="black", label="broken car"),
+    ]
     # Frame the ego's path and the goal with a margin, widened to the axes' aspect ratio.
-    pts = np.vstack([ego[["x", "y"]].to_numpy(), road.goal[None], road.dead_end[None]])
-    lo, hi = pts.min(axis=0) - 15.0, pts.max(axis=0) + 15.0
+    pts = np.vstack([me[["x", "y"]].to_numpy(), road.goal[None], road.dead_end[None]])
+    lo, hi = pts.min(axis=0) - 12.0, pts.max(axis=0) + 12.0
     centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
-    aspect = 2.6  # width / height of the drawing area
+    aspect = 3.2  # width / height of the drawing area
     half = np.maximum(half, [half[1] * aspect, half[0] / aspect])
     ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
     ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
@@ -64,12 +87,39 @@ def plot_run(traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path) -
     title += f": {outcome}"
     if summary.get("completion_time_s") is not None:
         title += f" in {summary['completion_time_s']:.1f} s"
+    if summary.get("time_to_merge_s") is not None:
+        title += f" (merged at {summary['time_to_merge_s']:.1f} s)"
     if summary.get("collided_with"):
         title += f" with {', '.join(summary['collided_with'])}"
     ax.set_title(title, color=OUTCOME_COLOURS.get(outcome, "black"))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=[*handles, *legend], loc="upper left", fontsize=7, ncol=2)
+    ax_v = fig.add_subplot(grid[1])
+    ax_d = fig.add_subplot(grid[2], sharex=ax_v)
+    ax_v.plot(me["t"], me["speed"], color="tab:green", label="ego speed (true)")
+    s, d = _road_frame(road, me[["x", "y"]].to_numpy())
+    ax_d.plot(me["t"], d, color="tab:green", label="ego lateral offset (true)")
+    target_d = _road_frame(road, road.target_line.points[[len(road.target_line.points) // 2]])[1]
+    half_w = road.lane_width / 2.0
+    for y, label in ((half_w, "lane boundary"), (float(target_d[0]), "target lane centre")):
+        ax_d.axhline(y, color="grey", ls="--" if label == "lane boundary" else ":", lw=0.8,
+                     label=label)  # fmt: skip
+    if ego is not None and "yielding_drivers" in ego:
+        yielding = ego["yielding_drivers"].to_numpy() > 0
+        for axis in (ax_v, ax_d):
+            axis.fill_between(ego["t"], 0, 1, where=yielding, step="mid", color="gold",
+                              alpha=0.3, transform=axis.get_xaxis_transform(),
+                              label="a driver yields to the ego")  # fmt: skip
+    merge = summary.get("time_to_merge_s")
+    for axis in (ax_v, ax_d):
+        if merge is not None:
+            axis.axvline(merge, color="tab:purple", lw=1, label="merge")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax_v.set_ylabel("speed [m/s]")
+    ax_d.set_ylabel("d towards the\ntarget lane [m]")
+    ax_d.set_xlabel("t [s]")
+    fig.savefig(path, bbox_inches="tight")
     plt.close(fig)

@@ -118,7 +118,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         if hasattr(sim, "context"):
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if len(traj) and hasattr(sim, "context"):
-            plot_run(traj, sim.context, summary, tmp / "plot.png")
+            plot_run(traj, sim.context, summary, tmp / "plot.png", sim.ego_log())
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     return summary
 
