@@ -119,6 +119,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help="planning time of the step figures (default: 1 s before the merge)",
     )  # fmt: skip
 
+    rep = sub.add_parser("replay", help="replay a run folder in sumo-gui (its fcd.xml)")
+    rep.add_argument("folder", type=Path, help="a cosim run --out folder")
+    rep.add_argument("--headless", action="store_true", help="run the replay in sumo, no GUI")
+
     bench = sub.add_parser("bench", help="planner latency, spiral solvers, real-time factor")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--quick", action="store_true", help="shorter runs, smaller grid")
@@ -312,6 +316,13 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from cosim.replay import replay
+
+    replay(args.folder, gui=not args.headless)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from cosim.bench import format_bench, run_bench
 
@@ -362,6 +373,7 @@ def main(argv: list[str] | None = None) -> int:
         "batch": _cmd_batch,
         "report": _cmd_report,
         "figures": _cmd_figures,
+        "replay": _cmd_replay,
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
     }

@@ -23,6 +23,7 @@ from tqdm import tqdm
 from cosim.config import RunConfig
 from cosim.planners import make_planner
 from cosim.plot import plot_run
+from cosim.replay import write_replay_files
 from cosim.simulation import Simulation
 from cosim.usage import check_writable
 from nnmpc.geometry import Polyline
@@ -94,7 +95,8 @@ def atomic_dir(out: Path, marker: str = "summary.json") -> Iterator[Path]:
 
 def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
     """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, plans.parquet,
-    road.json, fcd.xml, plot.png.  ``progress``: a progress line of the simulated time on
+    road.json, fcd.xml with what sumo-gui needs to replay it (``cosim.replay``), plot.png.
+    ``progress``: a progress line of the simulated time on
     stderr."""
     sim = prepare(config)
     with atomic_dir(out) as tmp:
@@ -117,6 +119,10 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         sim.plans_log().to_parquet(tmp / "plans.parquet", index=False)
         if hasattr(sim, "context"):
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
+        if config.sim.fcd_output:
+            write_replay_files(
+                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, sim.t
+            )
         if len(traj) and hasattr(sim, "context"):
             plot_run(traj, sim.context, summary, tmp / "plot.png", sim.ego_log())
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))

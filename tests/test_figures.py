@@ -1,6 +1,7 @@
 """``plans.parquet`` (what the planner weighed) and ``cosim figures`` on a real run."""
 
 import json
+import os
 
 import numpy as np
 import pandas as pd
@@ -77,3 +78,37 @@ def test_figures_refuses_a_run_without_plans(tmp_path):
     assert res.returncode == 0, res.stderr
     res = cosim("figures", str(out))
     assert res.returncode == 2 and "holds no planning records" in res.stderr
+
+
+def test_the_run_folder_replays_in_sumo_as_it_happened(run_dir, tmp_path):
+    """``replay.sumocfg`` (what ``cosim replay`` opens in sumo-gui) moves the ego along the
+    recorded trajectory: the replay's own fcd output puts it where the run had it."""
+    import shutil
+    import subprocess
+    import xml.etree.ElementTree as ET
+
+    import sumo
+
+    folder = tmp_path / "copy"
+    shutil.copytree(run_dir, folder)
+    subprocess.run(
+        [f"{sumo.SUMO_HOME}/bin/sumo", "-c", "replay.sumocfg", "--fcd-output", "check.xml"],
+        cwd=folder, capture_output=True, check=True,
+    )  # fmt: skip
+
+    def ego(path):
+        return {
+            ts.get("time"): (float(v.get("x")), float(v.get("y")))
+            for ts in ET.parse(path).getroot().iter("timestep")
+            for v in ts.iter("vehicle")
+            if v.get("id") == "ego"
+        }
+
+    run, again = ego(folder / "fcd.xml"), ego(folder / "check.xml")
+    assert len(run) > 100 and set(run) == set(again)
+    assert max(np.hypot(run[t][0] - again[t][0], run[t][1] - again[t][1]) for t in run) < 0.01
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):  # never open a GUI
+        res = cosim("replay", str(folder))
+        assert res.returncode == 2 and "no display for sumo-gui" in res.stderr
+    res = cosim("replay", str(tmp_path / "nothing"))
+    assert res.returncode == 2 and "cannot be replayed" in res.stderr
