@@ -74,6 +74,7 @@ def _build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="print only the output folder")
     run.add_argument("-v", "--verbose", action="store_true", help="log what the run does")
+    run.add_argument("--animate", action="store_true", help="also write run.mp4 (cosim animate)")
 
     batch = sub.add_parser(
         "batch", help="run scenarios x planners x grid x seeds on worker processes (resumable)"
@@ -118,6 +119,10 @@ def _build_parser() -> argparse.ArgumentParser:
         "--at", type=float, metavar="SECONDS",
         help="planning time of the step figures (default: 1 s before the merge)",
     )  # fmt: skip
+
+    anim = sub.add_parser("animate", help="an MP4 (or GIF) of a run folder, about real time")
+    anim.add_argument("folder", type=Path, help="a cosim run --out folder")
+    anim.add_argument("--out", type=Path, help="video file, .mp4 or .gif (default: in the run)")
 
     rep = sub.add_parser("replay", help="replay a run folder in sumo-gui (its fcd.xml)")
     rep.add_argument("folder", type=Path, help="a cosim run --out folder")
@@ -183,6 +188,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary = run_to_dir(config, args.out, progress=not args.quiet)
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
+    if args.animate:
+        from cosim.animate import animate
+
+        animate(args.out)
     if args.quiet:
         print(args.out)
     else:
@@ -316,6 +325,13 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from cosim.animate import animate
+
+    print(animate(args.folder, args.out))
+    return 0
+
+
 def _cmd_replay(args: argparse.Namespace) -> int:
     from cosim.replay import replay
 
@@ -374,6 +390,7 @@ def main(argv: list[str] | None = None) -> int:
         "report": _cmd_report,
         "figures": _cmd_figures,
         "replay": _cmd_replay,
+        "animate": _cmd_animate,
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
     }

@@ -533,6 +533,7 @@ class Simulation:
             "heading_true": self.z_true[2], "speed_true": self.z_true[3],
             "lane_index": int(st.lane[i]),
             "yielding_drivers": len(self.coop.yielding()),
+            "yielding_ids": ",".join(sorted(self.coop.yielding())),
             "plan_ms": self.planner.last_step_ms if self._replanned else np.nan,
         }  # fmt: skip
         if self._replanned and self.plan_out is not None:

@@ -112,3 +112,17 @@ def test_the_run_folder_replays_in_sumo_as_it_happened(run_dir, tmp_path):
         assert res.returncode == 2 and "no display for sumo-gui" in res.stderr
     res = cosim("replay", str(tmp_path / "nothing"))
     assert res.returncode == 2 and "cannot be replayed" in res.stderr
+
+
+def test_animate_writes_a_video_of_the_run(tmp_path):
+    out = tmp_path / "short"
+    res = cosim("run", "--scenario", "coop-sparse", "--seed", "1", "--out", str(out), "--animate",
+                "--set", "planner.predictor=cv", "--set", "sim.time_limit=4")  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    video = out / "run.mp4"
+    assert video.stat().st_size > 10_000
+    res = cosim("animate", str(out), "--out", str(tmp_path / "clip.gif"))
+    assert res.returncode == 0 and (tmp_path / "clip.gif").read_bytes()[:3] == b"GIF"
+    res = cosim("animate", str(out), "--out", str(tmp_path / "clip.avi"))
+    assert res.returncode == 2 and "the video is an .mp4 or a .gif" in res.stderr
+    assert not (tmp_path / "clip.avi").exists()

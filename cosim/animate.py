@@ -1,0 +1,135 @@
+"""``cosim animate RUN_DIR [--out FILE]``: a video of a run, about real time.
+
+From the run folder (``trajectories.parquet``, ``ego.parquet``, ``road.json``, ``summary.json``
+and, for planners that have one, ``plans.parquet``): the road and its lanes, every vehicle as
+its box (the ego green, the broken car black, traffic blue, drivers yielding to the ego gold),
+the ego's applied plan and its intention, and the time, in a window that follows the ego.  MP4
+through matplotlib's ffmpeg writer with the binary of the ``imageio-ffmpeg`` package; a GIF
+(Pillow) where no encoder is found or the file name asks for one.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib import animation  # noqa: E402
+from matplotlib.patches import Patch, Polygon  # noqa: E402
+
+from cosim.plot import OUTCOME_COLOURS, draw_road  # noqa: E402
+from cosim.runner import road_from_json  # noqa: E402
+from nnmpc.geometry import box_corners  # noqa: E402
+
+FPS = 10  # frames per simulated second: real time at the default 0.05 s step, every 2nd step
+HALF_WINDOW = 30.0  # [m] shown ahead of and behind the ego
+NEEDED = ("summary.json", "trajectories.parquet", "ego.parquet", "road.json")
+
+
+def _ffmpeg() -> str | None:
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return None
+
+
+def animate(folder: Path, out: Path | None = None, fps: int = FPS) -> Path:
+    """Write the video of run ``folder`` to ``out`` (default ``folder / "run.mp4"``, or
+    ``run.gif`` without an encoder) and return its path; ``ValueError`` for a folder that is
+    not a run or an output name that is neither .mp4 nor .gif."""
+    folder = Path(folder)
+    missing = [n for n in NEEDED if not (folder / n).is_file()]
+    if not folder.is_dir() or missing:
+        raise ValueError(f"{str(folder)!r} is not a cosim run folder: no {', '.join(missing)}")
+    ffmpeg = _ffmpeg()
+    if out is None:
+        out = folder / ("run.mp4" if ffmpeg else "run.gif")
+    out = Path(out)
+    if out.suffix not in (".mp4", ".gif"):
+        raise ValueError(f"--out {str(out)!r}: the video is an .mp4 or a .gif")
+    if out.suffix == ".mp4" and not ffmpeg:
+        raise ValueError("no ffmpeg for an .mp4 (install imageio-ffmpeg); ask for a .gif")
+    summary = json.loads((folder / "summary.json").read_text())
+    traj = pd.read_parquet(folder / "trajectories.parquet")
+    ego_log = pd.read_parquet(folder / "ego.parquet")
+    road = road_from_json(json.loads((folder / "road.json").read_text()))
+    applied = None
+    if (folder / "plans.parquet").is_file():
+        plans = pd.read_parquet(folder / "plans.parquet")
+        applied = plans[(plans["kind"] == "ego") & plans["applied"]] if len(plans) else None
+    times = np.sort(traj["t"].unique())
+    dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
+    frames = times[:: max(1, int(round(1.0 / (fps * dt))))]  # about real time
+    by_t = dict(tuple(traj.groupby("t")))
+    yielding = dict(zip(ego_log["t"].round(6), ego_log.get("yielding_ids", ""), strict=False))
+
+    fig, ax = plt.subplots(figsize=(10, 3.6), dpi=100)
+    draw_road(ax, road)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.plot(*road.goal, marker="*", ms=12, color="gold", mec="k", zorder=6)
+    ax.legend(handles=[
+        Patch(facecolor="tab:green", label="ego"), Patch(facecolor="tab:blue", label="traffic"),
+        Patch(facecolor="gold", label="yielding to the ego"),
+        Patch(facecolor="black", label="broken car"),
+    ], loc="upper left", fontsize=7, ncol=4)  # fmt: skip
+    (plan_line,) = ax.plot([], [], "--", color="tab:green", lw=1.5, zorder=7)
+    label = ax.text(0.99, 0.04, "", transform=ax.transAxes, ha="right", fontsize=9)
+    boxes: list[Polygon] = []
+    ys = np.concatenate([lane.points[:, 1] for lane in road.lanes])
+    y_mid, y_half = (ys.min() + ys.max()) / 2, (ys.max() - ys.min()) / 2 + road.lane_width + 2
+
+    def draw(t: float):
+        for patch in boxes:
+            patch.remove()
+        boxes.clear()
+        now = by_t[t]
+        corners = box_corners(now["x"], now["y"], now["heading"], now["length"], now["width"])
+        gold = set(filter(None, str(yielding.get(round(t, 6), "") or "").split(",")))
+        for vid, poly in zip(now["vehicle_id"], corners, strict=True):
+            colour = ("tab:green" if vid == "ego" else "black" if vid == "broken"
+                      else "gold" if vid in gold else "tab:blue")  # fmt: skip
+            boxes.append(ax.add_patch(Polygon(poly, closed=True, facecolor=colour, zorder=5)))
+        me = now[now["is_ego"]]
+        intention = ""
+        if applied is not None:
+            past = applied[applied["t"] <= t + 1e-9]
+            if len(past):
+                plan = past[past["t"] == past["t"].max()].sort_values("step")
+                plan_line.set_data(plan["x"], plan["y"])
+                intention = f", {plan['candidate'].iloc[0]}"
+        if len(me):
+            x0 = float(me["x"].iloc[0])
+            ax.set_xlim(x0 - HALF_WINDOW, x0 + HALF_WINDOW)
+            ax.set_ylim(y_mid - max(y_half, HALF_WINDOW / 4), y_mid + max(y_half, HALF_WINDOW / 4))
+        label.set_text(f"t = {t:5.1f} s{intention}")
+        return [*boxes, plan_line, label]
+
+    outcome = summary.get("outcome", "?")
+    ax.set_title(
+        f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}: "
+        f"{outcome}", color=OUTCOME_COLOURS.get(outcome, "black"),
+    )  # fmt: skip
+    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    if out.suffix == ".mp4":
+        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
+        writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
+    else:
+        writer = animation.PillowWriter(fps=fps)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    try:
+        anim.save(tmp, writer=writer)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+    return out
