@@ -205,14 +205,10 @@ def _fmt(x, digits: int = 1) -> str:
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    """A GitHub table padded to equal column widths (readable as plain text too)."""
-    widths = [max([len(h), *(len(r[i]) for r in rows)]) for i, h in enumerate(header)]
-
-    def line(cells: list[str]) -> str:
-        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
-
-    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
-    return "\n".join([line(header), sep, *(line(r) for r in rows)])
+    """A GitHub table padded to equal column widths, readable as plain text too (pandas'
+    ``to_markdown``, through tabulate)."""
+    table = pd.DataFrame(rows, columns=header, dtype=str)
+    return table.to_markdown(index=False, tablefmt="github", disable_numparse=True)
 
 
 def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str, str]:
