@@ -36,16 +36,21 @@ class UserError(Exception):
     """Bad input from the user: reported in one line, exit status 2."""
 
 
+class _Version(argparse.Action):
+    """``--version``: the versions are looked up (git included) only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        v = versions()
+        print(f"cosim {v['package']} ({v['git_commit'] or 'no git checkout'}; "
+              f"SUMO {v['sumo']}, torch {v['torch']})")  # fmt: skip
+        parser.exit()
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="cosim", description="Co-simulate an ego planner with SUMO traffic."
     )
-    v = versions()
-    parser.add_argument(
-        "--version", action="version",
-        version=f"cosim {v['package']} ({v['git_commit'] or 'no git checkout'}; "
-        f"SUMO {v['sumo']}, torch {v['torch']})",
-    )  # fmt: skip
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the versions and exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     run = sub.add_parser("run", help="run one scenario headless and write its outputs")

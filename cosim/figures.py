@@ -68,15 +68,6 @@ class Run:
             )
         self.plan_times = np.sort(self.plans["t"].unique())
 
-    def road_frame(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(s, d) [m] of points (n, 2): along the source lane from its dead end, and the offset
-        from its centre, positive towards the target lane."""
-        src = self.road.source_line
-        s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
-        s_dead = src.project(self.road.dead_end[None])[0][0]
-        side = np.sign(src.project(self.road.goal[None])[1][0]) or 1.0
-        return s - s_dead, side * d
-
     def step_at(self, at: float | None) -> float:
         """The planning time nearest ``at`` [s], or the default (module docstring)."""
         if at is None:
@@ -227,15 +218,14 @@ def planned_vs_executed_figure(run: Run, path: Path, every: int = 5) -> None:
     t_end = max(float(run.plan_times[-1]), 1e-9)
     for t in times:
         g = applied[applied["t"] == t].sort_values("step")
-        s, d = run.road_frame(g[["x", "y"]].to_numpy())
+        s, d = run.road.road_frame(g[["x", "y"]].to_numpy())
         colour = cmap(t / t_end)
         ax.plot(s, d, color=colour, lw=0.9, alpha=0.8)
         ax2.plot(t + g["step"] * g["step_dt"], g["speed"], color=colour, lw=0.9, alpha=0.8)
-    s, d = run.road_frame(run.ego[["x_true", "y_true"]].to_numpy())
+    s, d = run.road.road_frame(run.ego[["x_true", "y_true"]].to_numpy())
     ax.plot(s, d, "k", lw=2, label="driven (true)")
     half = run.road.lane_width / 2
-    mid = run.road.target_line.points[[len(run.road.target_line.points) // 2]]
-    offset = run.road_frame(mid)[1][0]  # the target lane's centre
+    offset = run.road.target_offset()
     for y in (-half, half, offset - half, offset + half):
         ax.axhline(y, color="grey", lw=0.6, ls="--")
     ax.axvline(0.0, color="k", lw=0.8, ls=":")

@@ -36,15 +36,6 @@ def draw_road(ax, road: RoadContext) -> None:
         ax.add_patch(Polygon(outline, closed=True, facecolor=colour, edgecolor="grey", lw=0.6))
 
 
-def _road_frame(road: RoadContext, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(s, d) [m]: along the source lane from the dead end, offset towards the target lane."""
-    src = road.source_line
-    s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
-    s_dead = src.project(road.dead_end[None])[0][0]
-    side = np.sign(src.project(road.goal[None])[1][0]) or 1.0
-    return s - s_dead, side * d
-
-
 def plot_run(
     traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path,
     ego: pd.DataFrame | None = None,
@@ -99,11 +90,10 @@ def plot_run(
     ax_v = fig.add_subplot(grid[1])
     ax_d = fig.add_subplot(grid[2], sharex=ax_v)
     ax_v.plot(me["t"], me["speed"], color="tab:green", label="ego speed (true)")
-    s, d = _road_frame(road, me[["x", "y"]].to_numpy())
+    _, d = road.road_frame(me[["x", "y"]].to_numpy())
     ax_d.plot(me["t"], d, color="tab:green", label="ego lateral offset (true)")
-    target_d = _road_frame(road, road.target_line.points[[len(road.target_line.points) // 2]])[1]
     half_w = road.lane_width / 2.0
-    for y, label in ((half_w, "lane boundary"), (float(target_d[0]), "target lane centre")):
+    for y, label in ((half_w, "lane boundary"), (road.target_offset(), "target lane centre")):
         ax_d.axhline(y, color="grey", ls="--" if label == "lane boundary" else ":", lw=0.8,
                      label=label)  # fmt: skip
     if ego is not None and "yielding_drivers" in ego:

@@ -704,8 +704,5 @@ class Simulation:
         keep = np.r_[True, np.diff(np.floor((t - t[0]) / every_s + 1e-9)) > 0]
         keep[-1] = True
         xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
-        src = self.context.lanes[self.source]
-        s, d = src.project(xy)
-        s_dead = src.project(self.context.dead_end[None])[0][0]
-        side = np.sign(src.project(self.context.goal[None])[1][0]) or 1.0
-        return pd.DataFrame({"t": t[keep], "s": s - s_dead, "d": side * d})
+        s, d = self.context.road_frame(xy)
+        return pd.DataFrame({"t": t[keep], "s": s, "d": d})

@@ -65,6 +65,21 @@ class RoadContext:
     def target_line(self) -> Polyline:
         return self.lanes[self.target]
 
+    def road_frame(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points ``xy`` (n, 2) in the road frame -> ``s`` (n,) [m] along the source lane, 0 at
+        the dead end (negative before it), ``d`` (n,) [m] the offset from its centre, positive
+        towards the target lane: comparable across seeds and road shapes."""
+        src = self.source_line
+        s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
+        s_dead = src.project(self.dead_end[None])[0][0]
+        side = np.sign(src.project(self.goal[None])[1][0]) or 1.0
+        return s - s_dead, side * d
+
+    def target_offset(self) -> float:
+        """``d`` [m] of the target lane's centre (at its middle point) in the road frame."""
+        pts = self.target_line.points
+        return float(self.road_frame(pts[[len(pts) // 2]])[1][0])
+
 
 @dataclass(frozen=True)
 class PlannerInput:

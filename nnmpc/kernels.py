@@ -6,10 +6,10 @@ each, some 30 per horizon step), not by arithmetic.  These kernels run the same 
 scalar loops, compiled once (``cache=True``: to ``__pycache__``, or numba's user cache where the
 package is not writable).
 
-Arithmetic: the same operations in the same order as the numpy forms they replaced (kept as
-references in the tests), so that sums and products agree bit for bit; the transcendental
-functions (tan, arctan, arcsin) come from the C library here and may differ from numpy's
-vectorised ones in the last bit.
+Arithmetic: the same operations in the same order as the numpy forms they replaced, so that
+sums and products agree bit for bit (the projection is tested against its numpy reference to
+the bit); the transcendental functions (tan, arctan, arcsin) come from the C library here and
+may differ from numpy's vectorised ones in the last bit.
 """
 
 from __future__ import annotations
