@@ -6,7 +6,8 @@ Public Python API (imported on first use, so that ``import cosim`` stays light):
 - :class:`cosim.RunResult` — ``summary``, ``outcome``, ``trajectories``, ``ego``, ``plans``;
 - :func:`cosim.resolve_config` — the :class:`cosim.config.RunConfig` such a run uses.
 
-The command line is ``cosim`` (``cosim --help``).
+The Gymnasium environment ``cosim/LaneChange-v0`` is registered by ``import cosim.env``
+(:mod:`cosim.env`).  The command line is ``cosim`` (``cosim --help``).
 """
 
 from __future__ import annotations

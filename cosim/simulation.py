@@ -378,10 +378,28 @@ class Simulation:
             self._next_plan_t += self.planner.replan_period
             self._replanned = True
 
-    def track(self) -> None:
+    def track(self, command: np.ndarray | None = None, emergency: bool | None = None) -> None:
+        """The trackers' command for the current plan through the actuators; or ``command``
+        (a [m/s^2], delta [rad]) from outside instead (the Gymnasium environment,
+        ``cosim.env``): clipped to the bicycle's bounds, the emergency brake's faster build-up
+        engaged when ``emergency`` says so, or (None) when it asks for more than the service
+        brake (a < ``a_min``)."""
         self._enter(Phase.TRACK)
         if not self.planner.drives_ego:
             return
+        if command is None:
+            cmd, emergency = self.tracked_command()
+        else:
+            cmd = clip_input(np.asarray(command, dtype=float), self.vehicle, emergency=True)
+            if emergency is None:
+                emergency = bool(cmd[0] < self.vehicle.a_min)
+        standing = self.z_true[3] <= 0.0  # the wheel-speed sensor knows this exactly
+        self.u = self.actuators.apply(cmd, self.dt, emergency=emergency, standing=standing)
+
+    def tracked_command(self) -> tuple[np.ndarray, bool]:
+        """The trackers' (a, delta) (2,) for the current plan, clipped (the emergency brake
+        admitted), and whether it is an emergency (the planner found nothing safe: "brake").
+        Once per tick, after ``plan``: the trackers keep state from call to call."""
         # A new plan is tracked from where it starts; between plans the tracker dead-reckons.
         if self._replanned:
             ego = self._plan_input.ego
@@ -392,9 +410,7 @@ class Simulation:
             self.state.t, ego, self.plan_out, self.plan_t, self.dt, applied=self.u
         )
         cmd = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
-        emergency = self.plan_out.intention == "brake"  # the planner found nothing safe
-        standing = self.z_true[3] <= 0.0  # the wheel-speed sensor knows this exactly
-        self.u = self.actuators.apply(cmd, self.dt, emergency=emergency, standing=standing)
+        return cmd, self.plan_out.intention == "brake"
 
     def integrate(self) -> None:
         self._enter(Phase.INTEGRATE)
