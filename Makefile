@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-slow lint format clean sgan-model studies studies-baselines \
+.PHONY: install demo test test-quick test-slow lint format clean sgan-model studies studies-baselines \
 	ablation table1 table1-lane table3 ride scaling figures
 
 $(STAMP): pyproject.toml
@@ -26,6 +26,14 @@ test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/pytest -q -n 2 || [ $$? -eq 5 ]
+
+# The inner loop (about 40 s on 2 cores): units, geometry, the planner's parts, one run per API;
+# `make test` runs everything (about 4 minutes).
+QUICK_TESTS := api bad_input baselines env geometry nnmpc profiles scenarios sgan_rollout \
+	simulation tracking units
+test-quick: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/pytest -q -n 2 $(QUICK_TESTS:%=tests/test_%.py)
 
 test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow -n 2 || [ $$? -eq 5 ]

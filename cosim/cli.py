@@ -194,7 +194,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
     if args.animate:
-        from cosim.animate import animate
+        from cosim.views.animate import animate
 
         animate(args.out)
     if args.quiet:
@@ -227,17 +227,16 @@ RESERVED_KEYS = {
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from cosim.batch import (
+    from cosim.planners import planner_factory
+    from cosim.studies.batch import (
         DEFAULT_RUN_TIMEOUT,
         EXECUTORS,
         BatchLocked,
         BatchWriteError,
-        expand,
-        parse_grid,
         run_batch,
         summarize,
     )
-    from cosim.planners import planner_factory
+    from cosim.studies.runs import expand, parse_grid
 
     scenarios = [x for x in args.scenarios.split(",") if x]
     planners = [x for x in args.planners.split(",") if x]
@@ -314,7 +313,7 @@ def check_batch(specs) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from cosim.report import write_report
+    from cosim.studies.report import write_report
 
     path = write_report(args.folder)
     print(path.read_text().split("\n## Table III")[0].split("![success]")[0].rstrip())
@@ -323,7 +322,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
-    from cosim.figures import write_figures
+    from cosim.views.figures import write_figures
 
     for path in write_figures(args.folder, args.out, args.at):
         print(path)
@@ -331,21 +330,21 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from cosim.animate import animate
+    from cosim.views.animate import animate
 
     print(animate(args.folder, args.out))
     return 0
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from cosim.replay import replay
+    from cosim.views.replay import replay
 
     replay(args.folder, gui=not args.headless)
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from cosim.bench import format_bench, run_bench
+    from cosim.studies.bench import format_bench, run_bench
 
     res = run_bench(quick=args.quick)
     print(json.dumps(res, indent=1) if args.json else format_bench(res))

@@ -22,10 +22,10 @@ from tqdm import tqdm
 
 from cosim.config import RunConfig
 from cosim.planners import make_planner
-from cosim.plot import plot_run
-from cosim.replay import write_replay_files
 from cosim.simulation import Simulation
 from cosim.usage import check_writable
+from cosim.views.plot import plot_run
+from cosim.views.replay import write_replay_files
 from nnmpc.geometry import Polyline
 from nnmpc.interface import RoadContext
 from sumo_scenarios import build
@@ -95,7 +95,7 @@ def atomic_dir(out: Path, marker: str = "summary.json") -> Iterator[Path]:
 
 def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
     """Run ``config``; write summary.json, trajectories.parquet, ego.parquet, plans.parquet,
-    road.json, fcd.xml with what sumo-gui needs to replay it (``cosim.replay``), plot.png.
+    road.json, fcd.xml with what sumo-gui needs to replay it (``cosim.views.replay``), plot.png.
     ``progress``: a progress line of the simulated time on
     stderr."""
     sim = prepare(config)

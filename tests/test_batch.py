@@ -18,8 +18,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from cosim.batch import RunSpec, expand, run_batch
-from cosim.worker import WorkerSlot
+from cosim.studies.batch import run_batch
+from cosim.studies.runs import RunSpec, expand
+from cosim.studies.worker import WorkerSlot
 from sumo_scenarios import build
 
 # Columns that depend on the machine's load, not on the run.
@@ -280,7 +281,7 @@ def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path
 
 
 def test_table_three_needs_the_other_noise_at_one():
-    from cosim.report import table_three
+    from cosim.studies.report import table_three
 
     df = pd.DataFrame(
         {"planner": "nnmpc", "scenario": "agg-dense", "outcome": ["success", "timeout"],
@@ -295,7 +296,7 @@ def test_table_three_needs_the_other_noise_at_one():
 
 
 def test_the_ablation_table_labels_each_added_extension():
-    from cosim.report import ablation_table
+    from cosim.studies.report import ablation_table
 
     rows = []
     for add, outcomes in (("", ["timeout", "collision"]), ("variants", ["success", "timeout"]),

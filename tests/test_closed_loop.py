@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from cosim.batch import expand, run_batch, summarize
 from cosim.planners import make_planner
 from cosim.simulation import Simulation
+from cosim.studies.batch import run_batch, summarize
+from cosim.studies.runs import expand
 from sumo_scenarios import PRESETS
 from tests.helpers import config
 

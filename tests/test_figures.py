@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim.figures import FIGURES, Run, one_step_errors
+from cosim.views.figures import FIGURES, Run, one_step_errors
 from tests.test_cli import cosim
 
 

@@ -18,9 +18,9 @@ import pandas as pd
 import pytest
 import torch
 
-from cosim.batch import RunSpec
 from cosim.cli import main as cosim_main
-from cosim.worker import WorkerSlot
+from cosim.studies.runs import RunSpec
+from cosim.studies.worker import WorkerSlot
 from training.cli import main as training_main
 
 

@@ -22,8 +22,8 @@ import pandas as pd  # noqa: E402
 from matplotlib import animation  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
 
-from cosim.plot import OUTCOME_COLOURS, draw_road  # noqa: E402
 from cosim.runner import road_from_json  # noqa: E402
+from cosim.views.plot import OUTCOME_COLOURS, draw_road  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
 
 FPS = 10  # frames per simulated second: real time at the default 0.05 s step, every 2nd step

@@ -2,7 +2,7 @@
 
 A batch expands into :class:`RunSpec` s with deterministic seeds (``seed + k`` for the k-th run of
 every scenario, planner and grid point, so the same seeds meet every planner and every grid
-value).  Each spec runs in a worker process (:mod:`cosim.worker`) on one of two executors:
+value).  Each spec runs in a worker process (:mod:`cosim.studies.worker`) on one of two executors:
 
 - ``process``: ``workers`` local child processes;
 - ``dask``: the workers of a ``distributed`` cluster (``scheduler`` address), or of a local
@@ -14,7 +14,7 @@ Every finished run's row (its spec columns and its ``summary.json`` fields, the 
 configuration left out) goes into ``results.parquet`` by writing the whole table to a temporary
 file and renaming it over the old one, so a batch killed at any moment leaves a readable table;
 in a long batch the table is rewritten every few seconds rather than after every run
-(:meth:`ResultStore.flush`), and a killed batch reruns the runs of those last seconds.
+(:meth:`cosim.studies.store.ResultStore.flush`), and a killed batch reruns the runs of those last seconds.
 Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
 resolved configuration), so rerunning a command runs only the specs without a row, and two specs
 that resolve to the same configuration (``sensors.localization_scale=1`` and the default, say)
@@ -24,236 +24,29 @@ run once.  ``paths.parquet`` holds each run's ego path in the road frame (for th
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import fcntl
-import functools
-import hashlib
-import itertools
 import json
 import logging
-import math
-import os
 import queue
 import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 from tqdm import tqdm
 
-from cosim.config import RunConfig, apply_overrides
 from cosim.runner import check_out_dir
-from sumo_scenarios import get_scenario
+from cosim.studies.runs import RunSpec, error_row
+from cosim.studies.store import HISTORY, LOCK, LOG, RESULTS, BatchWriteError, ResultStore
 
-RESULTS = "results.parquet"
-PATHS = "paths.parquet"
-LOG = "batch.log"
-LOCK = ".batch.lock"
-HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
 log = logging.getLogger("cosim.batch")
-WRITE_SHARE = 10.0  # the tables are rewritten at most once per this many times a write's cost
 EXECUTORS = ("process", "dask")
 DEFAULT_RUN_TIMEOUT = 600.0  # [s] wall clock per run; a normal run takes 2-20 s here
 
 
 class BatchLocked(RuntimeError):
     """Another batch is writing into the same folder."""
-
-
-class BatchWriteError(RuntimeError):
-    """The batch folder stopped accepting writes (the rows stored before are intact)."""
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: a preset, a planner, a scenario seed and ``--set`` assignments."""
-
-    scenario: str
-    planner: str
-    seed: int
-    overrides: tuple[str, ...] = ()
-
-    def config(self) -> RunConfig:
-        cfg = RunConfig(scenario=get_scenario(self.scenario, self.seed))
-        cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, name=self.planner))
-        return apply_overrides(cfg, list(self.overrides))
-
-    @functools.cached_property
-    def key(self) -> str:
-        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal.
-
-        Cached: resolving the configuration is the costly part, and a batch asks often."""
-        text = json.dumps(self.config().to_dict(), sort_keys=True, default=str)
-        digest = hashlib.sha1(text.encode()).hexdigest()[:10]
-        return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
-
-    def columns(self) -> dict:
-        """The spec's columns in a result row: names, seed, the overrides and the noise scales.
-
-        Each ``--set`` / ``--grid`` key also gets a column of its own (``traffic.mean_gap``...),
-        so a report can group by it.
-        """
-        row = {
-            "run_key": self.key,
-            "scenario": self.scenario,
-            "planner": self.planner,
-            "seed": self.seed,
-            "overrides": ";".join(self.overrides),
-        }
-        sensors = self.config().sensors
-        row["localization_scale"] = sensors.localization_scale
-        row["perception_scale"] = sensors.perception_scale
-        for item in self.overrides:
-            key, _, value = item.partition("=")
-            row[key.strip()] = value.strip()
-        return row
-
-
-def parse_grid(items: list[str]) -> list[tuple[str, list[str]]]:
-    """``["sensors.localization_scale=1,2,5"]`` -> ``[("sensors.localization_scale", [...])]``."""
-    grid = []
-    for item in items:
-        key, sep, values = item.partition("=")
-        vals = [v.strip() for v in values.split(",") if v.strip()]
-        if not sep or not key.strip() or not vals:
-            raise ValueError(f"--grid expects key=v1,v2,..., got {item!r}")
-        if key.strip() in [k for k, _ in grid]:
-            raise ValueError(f"--grid key {key.strip()!r} given twice")
-        grid.append((key.strip(), vals))
-    return grid
-
-
-def expand(
-    scenarios: list[str],
-    planners: list[str],
-    runs: int,
-    seed: int,
-    overrides: list[str] | tuple[str, ...] = (),
-    grid: list[tuple[str, list[str]]] = (),
-) -> list[RunSpec]:
-    """Every scenario x planner x grid point x run; run k has seed ``seed + k`` everywhere.
-
-    ``grid`` values multiply (two keys of three values each make nine points); a grid value
-    is applied after ``overrides``.
-    """
-    points = list(itertools.product(*[[f"{k}={v}" for v in vals] for k, vals in grid]))
-    return [
-        RunSpec(sc, pl, seed + k, (*overrides, *point))
-        for sc in scenarios
-        for pl in planners
-        for point in points
-        for k in range(runs)
-    ]
-
-
-def _flat(summary: dict) -> dict:
-    summary = dict(summary)
-    summary.pop("config", None)
-    for key in ("collided_with", "collisions", "sumo_collisions"):
-        summary[key] = str(summary.get(key))
-    return summary
-
-
-def error_row(spec: RunSpec, reason: str) -> dict:
-    """The row of a run that produced no summary: outcome ``error`` and ``reason``."""
-    try:
-        cols = spec.columns()
-    except Exception:  # noqa: BLE001 - a spec that cannot even be resolved
-        cols = {"scenario": spec.scenario, "planner": spec.planner, "seed": spec.seed}
-        cols["run_key"] = f"{spec.scenario}/{spec.planner}/{spec.seed}/unresolved"
-    return {**cols, "outcome": "error", "detail": reason}
-
-
-def run_one(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
-    """Run ``spec`` in this process: its result row and the ego's road-frame path."""
-    from cosim.planners import make_planner
-    from cosim.simulation import Simulation
-
-    try:
-        cfg = spec.config()
-        sim = Simulation(cfg, make_planner(cfg))
-        summary = sim.summary(sim.run_captured())
-    except Exception as exc:  # the spec itself is bad, or SUMO refused the scenario
-        return error_row(spec, f"{type(exc).__name__}: {exc}"), None
-    return {**_flat(summary), **spec.columns()}, sim.ego_path()
-
-
-class ResultStore:
-    """``results.parquet`` and ``paths.parquet`` of a batch folder, one row per ``run_key``."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-        for tmp in out.glob(".*.tmp-*"):  # left by a batch killed while writing
-            tmp.unlink(missing_ok=True)
-        self.rows: dict[str, dict] = {}
-        self.paths: dict[str, pd.DataFrame] = {}
-        if (out / RESULTS).is_file():
-            old = read_results(out)
-            self.rows = {r["run_key"]: r for r in old.to_dict("records")}
-        if (out / PATHS).is_file():
-            old_paths = pd.read_parquet(out / PATHS)
-            self.paths = {k: g.drop(columns="run_key") for k, g in old_paths.groupby("run_key")}
-        self._unwritten, self._paths_changed = 0, False
-        self._written_at, self._write_s = -math.inf, 0.0
-
-    def done(self, retry_errors: bool = False) -> set[str]:
-        return {k for k, r in self.rows.items() if not (retry_errors and r["outcome"] == "error")}
-
-    def add(self, row: dict, path: pd.DataFrame | None) -> None:
-        """Record one run, and write the tables when they are due (:meth:`flush`)."""
-        key = row["run_key"]
-        if path is not None and len(path):
-            self.paths[key] = path
-            self._paths_changed = True
-        self.rows[key] = row
-        self._unwritten += 1
-        if time.monotonic() - self._written_at >= WRITE_SHARE * self._write_s:
-            self.flush()
-
-    def flush(self) -> None:
-        """Write what :meth:`add` recorded: the paths first, so that every row's path is
-        already on disk.  Rewriting both tables costs time that grows with the batch (0.2 s at
-        800 runs), in the process that also feeds the workers; so ``add`` writes at most once
-        per ``WRITE_SHARE`` times the last write's duration: every run while the tables are
-        small, every few seconds in a long batch (a killed batch then reruns those runs)."""
-        if not self._unwritten:
-            return
-        t0 = time.monotonic()
-        if self._paths_changed:
-            frames = [p.assign(run_key=k) for k, p in self.paths.items()]
-            _write_atomic(pd.concat(frames, ignore_index=True), self.out / PATHS)
-            self._paths_changed = False
-        _write_atomic(pd.DataFrame(list(self.rows.values())), self.out / RESULTS)
-        self._unwritten = 0
-        self._written_at = time.monotonic()
-        self._write_s = self._written_at - t0
-
-
-def _write_atomic(df: pd.DataFrame, path: Path) -> None:
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    df.to_parquet(tmp, index=False)
-    tmp.replace(path)
-
-
-def read_results(folder: Path) -> pd.DataFrame:
-    """``folder / results.parquet``, or ``ValueError`` naming what is wrong with it."""
-    path = Path(folder) / RESULTS
-    if not path.is_file():
-        raise ValueError(f"{str(path)!r} does not exist (run cosim batch --out {folder} first)")
-    try:
-        df = pd.read_parquet(path)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to fix
-        raise ValueError(f"{str(path)!r} is not a readable parquet file: {exc}") from None
-    if len(df) == 0:
-        raise ValueError(f"{str(path)!r} holds no runs")
-    missing = {"run_key", "scenario", "planner", "seed", "outcome"} - set(df.columns)
-    if missing:
-        raise ValueError(
-            f"{str(path)!r} is not a cosim batch table: no {', '.join(sorted(missing))}"
-        )
-    return df
 
 
 @contextlib.contextmanager
@@ -269,7 +62,7 @@ def _locked(out: Path) -> Iterator[None]:
 def _process_results(
     specs: list[RunSpec], workers: int, timeout: float, log: Path
 ) -> Iterator[tuple[RunSpec, tuple[dict, pd.DataFrame | None]]]:
-    from cosim.worker import WorkerSlot
+    from cosim.studies.worker import WorkerSlot
 
     slots = [WorkerSlot(log) for _ in range(workers)]
     free: queue.SimpleQueue = queue.SimpleQueue()
@@ -322,9 +115,8 @@ def _dask_client(workers: int, scheduler: str | None):
 def _dask_results(
     specs: list[RunSpec], timeout: float, client
 ) -> Iterator[tuple[RunSpec, tuple[dict, pd.DataFrame | None]]]:
+    from cosim.studies.worker import close_all_slots, run_in_local_slot
     from distributed import as_completed as dask_completed
-
-    from cosim.worker import close_all_slots, run_in_local_slot
 
     futures = {
         client.submit(run_in_local_slot, s, timeout, key=f"cosim-run-{s.key}", pure=False): s
@@ -435,10 +227,10 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
-    """The printed summary of a batch: the report's Table I (:func:`cosim.report.table_one`)
+    """The printed summary of a batch: the report's Table I (:func:`cosim.studies.report.table_one`)
     cut to runs, success / collision / timeout / error % and the mean times [s], indexed by
     planner, scenario and any varied parameter."""
-    from cosim.report import table_one, varied_columns  # matplotlib only when asked for
+    from cosim.studies.report import table_one, varied_columns  # matplotlib only when asked for
 
     t1 = table_one(df)
     names = {"success": "success_%", "collision": "collision_%", "timeout": "timeout_%",

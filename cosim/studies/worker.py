@@ -8,7 +8,7 @@ crash, a per-run time limit or :data:`RECYCLE_RUNS` runs.  A child that dies bef
 ready (killed while importing, say) never ran the spec: it is replaced once, and only a second
 failure makes the run an ``error`` row, naming each exit status.
 
-The child is ``python -m cosim.worker IN_FD OUT_FD``; specs and result rows travel as pickles on
+The child is ``python -m cosim.studies.worker IN_FD OUT_FD``; specs and result rows travel as pickles on
 two private pipes (stdout stays free for SUMO's own messages).  The child dies with its parent
 (``PR_SET_PDEATHSIG`` on Linux, and end-of-file on its input pipe everywhere).
 """
@@ -25,6 +25,8 @@ import threading
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
+
+from cosim.studies.runs import error_row, run_one
 
 RECYCLE_RUNS = 50  # runs per child before a fresh one (bounds any slow leak in SUMO or torch)
 STARTUP_TIMEOUT = 300.0  # [s] for a child's imports; not counted against the per-run limit
@@ -48,9 +50,9 @@ def serve(in_fd: int, out_fd: int) -> None:
     _die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     inbox, outbox = Connection(in_fd, writable=False), Connection(out_fd, readable=False)
+
     import cosim.planners  # noqa: F401 - the heavy imports happen before the first run's clock
     import nnmpc.sgan  # noqa: F401
-    from cosim.batch import run_one
 
     outbox.send(READY)
     while True:
@@ -97,7 +99,7 @@ class WorkerSlot:
             stderr = open(self.log, "ab") if self.log is not None else None  # noqa: SIM115
             try:
                 proc = subprocess.Popen(
-                    [sys.executable, "-m", "cosim.worker", str(child_in), str(child_out)],
+                    [sys.executable, "-m", "cosim.studies.worker", str(child_in), str(child_out)],
                     pass_fds=(child_in, child_out),
                     stdin=subprocess.DEVNULL,
                     stdout=subprocess.DEVNULL,
@@ -128,7 +130,6 @@ class WorkerSlot:
 
         Call it from one thread at a time; :meth:`stop` may be called from any thread.
         """
-        from cosim.batch import error_row
 
         if self._stopped:
             return error_row(spec, "batch stopped before this run"), None

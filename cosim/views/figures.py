@@ -33,8 +33,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from cosim.plot import draw_road  # noqa: E402
 from cosim.runner import road_from_json  # noqa: E402
+from cosim.views.plot import draw_road  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
 from nnmpc.interface import RoadContext  # noqa: E402
 
