@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -402,6 +403,9 @@ def main(argv: list[str] | None = None) -> int:
         return handlers[args.command](args)
     except (UserError, ValueError, ScenarioError) as exc:
         return report_usage_error("cosim", exc)
+    except BrokenPipeError:  # `cosim scenarios | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

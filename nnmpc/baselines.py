@@ -38,7 +38,7 @@ behind the ego (speed below ``standing_speed``) is taken to yield.  Decision rul
 - otherwise: wait in the lane, edging towards the boundary (nudge candidates) so that the driver
   notices.
 
-Where the papers are silent, the values here are our choices; the README lists them.
+Where the papers are silent, the values here are our choices; docs/design.md lists them.
 """
 
 from __future__ import annotations

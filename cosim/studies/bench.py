@@ -225,7 +225,7 @@ def sim_scaling(sizes: tuple[int, ...], ticks: int) -> list[dict]:
 
 
 def run_bench(quick: bool = False) -> dict:
-    """Every measurement of the module docstring, as the JSON object the README documents."""
+    """Every measurement of the module docstring, as the JSON object docs/results.md documents."""
     cpu = pin_to_one_core()
     time_limit = 15.0 if quick else 60.0
     latency, loop = planner_latency(time_limit)
