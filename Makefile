@@ -16,11 +16,11 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/cosim run --scenario agg-dense --planner nnmpc --seed 1 --out runs/demo
+	$(BIN)/cosim run --scenario agg-dense --planner nnmpc --seed 1 --out runs/demo --animate
 	$(BIN)/cosim figures runs/demo > /dev/null
 	@echo "demo (the NNMPC with the Social-GAN, agg-dense seed 1): $(CURDIR)/runs/demo"
-	@echo "  plot: runs/demo/plot.png; the paper's figures: runs/demo/prediction_error.png,"
-	@echo "  predictions.png, planned_vs_executed.png, candidates.png"
+	@echo "  plot: runs/demo/plot.png; animation: runs/demo/run.mp4; the paper's figures:"
+	@echo "  runs/demo/prediction_error.png, predictions.png, planned_vs_executed.png, candidates.png"
 
 test: $(STAMP)
 	$(BIN)/ruff check .
@@ -118,10 +118,12 @@ table3: $(STAMP)
 
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
 # Social-GAN, a merge after 13 s of waiting for a gap; cosim figures picks the planning step 1 s
-# before the merge.
+# before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 12 s) beside.
 figures: $(STAMP)
 	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
 	$(BIN)/cosim figures runs/figures --out docs/figures
+	cp runs/figures/plot.png docs/figures/plot.png
+	$(BIN)/cosim animate runs/figures --out docs/figures/animation_frame.png --at 12
 
 # The ride and the predictors in closed loop: 20 seeds x 4 presets, Social-GAN and constant
 # velocity; the report's ride table has the steering-rate reversals, |d delta/dt| p99 and jerk.

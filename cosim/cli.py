@@ -128,7 +128,14 @@ def _build_parser() -> argparse.ArgumentParser:
 
     anim = sub.add_parser("animate", help="an MP4 (or GIF) of a run folder, about real time")
     anim.add_argument("folder", type=Path, help="a cosim run --out folder")
-    anim.add_argument("--out", type=Path, help="video file, .mp4 or .gif (default: in the run)")
+    anim.add_argument(
+        "--out", type=Path,
+        help="video file, .mp4 or .gif (default: in the run); .png: one frame (see --at)",
+    )  # fmt: skip
+    anim.add_argument(
+        "--at", type=float, metavar="SECONDS",
+        help="time of the frame a .png --out shows (default: the middle of the run)",
+    )  # fmt: skip
 
     rep = sub.add_parser("replay", help="replay a run folder in sumo-gui (its fcd.xml)")
     rep.add_argument("folder", type=Path, help="a cosim run --out folder")
@@ -333,7 +340,7 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 def _cmd_animate(args: argparse.Namespace) -> int:
     from cosim.views.animate import animate
 
-    print(animate(args.folder, args.out))
+    print(animate(args.folder, args.out, at=args.at))
     return 0
 
 

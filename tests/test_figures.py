@@ -123,6 +123,8 @@ def test_animate_writes_a_video_of_the_run(tmp_path):
     assert video.stat().st_size > 10_000
     res = cosim("animate", str(out), "--out", str(tmp_path / "clip.gif"))
     assert res.returncode == 0 and (tmp_path / "clip.gif").read_bytes()[:3] == b"GIF"
+    res = cosim("animate", str(out), "--out", str(tmp_path / "frame.png"), "--at", "2")
+    assert res.returncode == 0 and (tmp_path / "frame.png").read_bytes()[1:4] == b"PNG"
     res = cosim("animate", str(out), "--out", str(tmp_path / "clip.avi"))
     assert res.returncode == 2 and "the video is an .mp4 or a .gif" in res.stderr
     assert not (tmp_path / "clip.avi").exists()

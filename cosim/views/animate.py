@@ -40,10 +40,11 @@ def _ffmpeg() -> str | None:
         return None
 
 
-def animate(folder: Path, out: Path | None = None, fps: int = FPS) -> Path:
+def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | None = None) -> Path:
     """Write the video of run ``folder`` to ``out`` (default ``folder / "run.mp4"``, or
-    ``run.gif`` without an encoder) and return its path; ``ValueError`` for a folder that is
-    not a run or an output name that is neither .mp4 nor .gif."""
+    ``run.gif`` without an encoder) and return its path; an ``out`` ending in .png gets the
+    one frame nearest ``at`` [s] (default: the middle of the run).  ``ValueError`` for a folder
+    that is not a run or an output name that is not .mp4, .gif or .png."""
     folder = Path(folder)
     missing = [n for n in NEEDED if not (folder / n).is_file()]
     if not folder.is_dir() or missing:
@@ -52,8 +53,8 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS) -> Path:
     if out is None:
         out = folder / ("run.mp4" if ffmpeg else "run.gif")
     out = Path(out)
-    if out.suffix not in (".mp4", ".gif"):
-        raise ValueError(f"--out {str(out)!r}: the video is an .mp4 or a .gif")
+    if out.suffix not in (".mp4", ".gif", ".png"):
+        raise ValueError(f"--out {str(out)!r}: the video is an .mp4 or a .gif (a frame: .png)")
     if out.suffix == ".mp4" and not ffmpeg:
         raise ValueError("no ffmpeg for an .mp4 (install imageio-ffmpeg); ask for a .gif")
     summary = json.loads((folder / "summary.json").read_text())
@@ -118,14 +119,24 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS) -> Path:
         f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}: "
         f"{outcome}", color=OUTCOME_COLOURS.get(outcome, "black"),
     )  # fmt: skip
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    if out.suffix == ".png":
+        when = times[len(times) // 2] if at is None else at
+        draw(times[np.argmin(np.abs(times - when))])
+        try:
+            fig.savefig(tmp, bbox_inches="tight")
+            tmp.replace(out)
+        finally:
+            tmp.unlink(missing_ok=True)
+            plt.close(fig)
+        return out
     anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
     if out.suffix == ".mp4":
         matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
         writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
     else:
         writer = animation.PillowWriter(fps=fps)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
     try:
         anim.save(tmp, writer=writer)
         tmp.replace(out)
