@@ -2,8 +2,11 @@
 
 ``build(spec)`` returns a :class:`ScenarioFiles`.  A generated road is written as plain node and
 edge XML and converted with ``netconvert``; a brought network is used as it is.  Either way the
-*layout* is derived from the network the same way: the chain of lanes that carries the source
-lane through the route's edges, the parallel chains of the other lanes, and SUMO positions
+*layout* is derived from the network the same way: one chain of lanes per lane of the closed
+lane's edge that our cars may use (SUMO's ``allow`` / ``disallow`` for class ``passenger``),
+each followed through the network's connections lane by lane, so that a chain is one physical
+lane whatever its index on each edge (a lane added by an on-ramp, or dropped, starts or ends
+its own chain; a lane whose connections all turn ends it); and SUMO positions
 ``(lane_id, pos)`` of the ego, the broken car and the goal.  Results are cached under a hash of
 the spec (``LANECHANGE_CACHE`` or ``~/.cache/lanechange/scenarios``), written to a temporary
 folder and renamed into place so that concurrent builds never see half-written files.
@@ -39,8 +42,10 @@ INFLOW_DURATION = 150.0  # [s] upstream traffic keeps coming this long
 EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
 MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
 SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
-LAYOUT_VERSION = 5  # bump when the layout or the routes change meaning
+LAYOUT_VERSION = 6  # bump when the layout or the routes change meaning
 POS_EPS = 0.01  # [m] kept between a position and its lane's end
+VCLASS = "passenger"  # the class of every vehicle we generate (SUMO's default for a vType)
+CONTINUING = "sLR"  # connection directions that go on along the road: straight, partly L / R
 
 
 class ScenarioError(ValueError):
@@ -217,43 +222,108 @@ def _read_net(path: Path) -> sumolib.net.Net:
 # -- layout ------------------------------------------------------------------------------------
 
 
-def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
-    """The lane that continues ``lane`` (straight preferred) and the junction length between."""
-    conns = [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
-    if not conns:
+def admits(lane) -> bool:
+    """Whether our vehicles (SUMO's default class, ``passenger``) may use ``lane``."""
+    return lane.allows(VCLASS)
+
+
+def permissions(lane) -> str:
+    """The classes ``lane`` admits, for a message: "bus, taxi" (at most 6 named)."""
+    allowed = sorted(lane.getPermissions())
+    if not allowed:
+        return "no vehicle class"
+    more = f" and {len(allowed) - 6} more" if len(allowed) > 6 else ""
+    return ", ".join(allowed[:6]) + more
+
+
+def _offset(before, after) -> float:
+    """Lateral distance [m] of ``after``'s start from the line through ``before``'s end, in the
+    direction ``before`` ends with: 0 for a lane that goes straight on."""
+    shape = before.getShape()
+    (x0, y0), (x1, y1) = shape[-2], shape[-1]
+    norm = math.hypot(x1 - x0, y1 - y0) or 1.0
+    qx, qy = after.getShape()[0]
+    return abs(((x1 - x0) * (qy - y1) - (y1 - y0) * (qx - x1)) / norm)
+
+
+def _links(net, lane, forward: bool, turns: bool) -> list[tuple[object, float]]:
+    """(lane, junction length) of the connections out of (``forward``) or into ``lane`` from or
+    to lanes our vehicles may use: those that go on along the road (no turn) if there are any;
+    else, with ``turns``, the turning ones (a ramp that joins at an angle)."""
+    conns = lane.getOutgoing() if forward else lane.getIncomingConnections()
+    straight, turning = [], []
+    for c in conns:
+        other = c.getToLane() if forward else c.getFromLane()
+        if other.getEdge().getFunction() == "internal" or not admits(other):
+            continue
+        via = c.getViaLaneID()
+        link = (other, net.getLane(via).getLength() if via else 0.0)
+        (straight if c.getDirection() in CONTINUING else turning).append(link)
+    return straight or (turning if turns else [])
+
+
+def _nearest(net, lane, forward: bool, turns: bool) -> tuple[object, float] | None:
+    """The connected lane best aligned with ``lane`` (least lateral offset, then id)."""
+    links = _links(net, lane, forward, turns)
+    if not links:
         return None
-    conns.sort(key=lambda c: (c.getDirection() != "s", c.getToLane().getID()))
-    conn = conns[0]
-    via = conn.getViaLaneID()
-    gap = net.getLane(via).getLength() if via else 0.0
-    return conn.getToLane(), gap
+    return min(
+        links,
+        key=lambda lg: (
+            _offset(lane, lg[0]) if forward else _offset(lg[0], lane),
+            lg[0].getID(),
+        ),
+    )
+
+
+def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
+    """The lane that physically continues ``lane``, and the junction length between; None where
+    ``lane`` ends.  The continuation is the best aligned lane it connects to without turning
+    (a lane whose connections all turn ends the chain: a turn lane), and ``lane`` must in turn
+    be the best aligned of that lane's own predecessors: where two lanes flow into one (a lane
+    drop, the end of an acceleration lane), the one that goes straight on continues and the
+    other ends."""
+    nxt = _nearest(net, lane, forward=True, turns=False)
+    if nxt is None:
+        return None
+    back = _nearest(net, nxt[0], forward=False, turns=True)
+    return nxt if back is not None and back[0] is lane else None
 
 
 def _prev_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
-    """The lane that ``lane`` continues (straight preferred) and the junction length between."""
-    cands = []
-    for edge in lane.getEdge().getIncoming():
-        if edge.getFunction() == "internal":
-            continue
-        for from_lane in edge.getLanes():
-            for conn in from_lane.getOutgoing():
-                if conn.getToLane() is lane:
-                    via = conn.getViaLaneID()
-                    gap = net.getLane(via).getLength() if via else 0.0
-                    cands.append((conn.getDirection() != "s", from_lane.getID(), from_lane, gap))
-    if not cands:
+    """The lane that ``lane`` physically continues (see :func:`_next_lane`; upstream a turn
+    counts, as where a ramp joins at an angle); None where it starts (a lane added along the
+    road)."""
+    prev = _nearest(net, lane, forward=False, turns=True)
+    if prev is None:
         return None
-    cands.sort(key=lambda c: c[:2])
-    return cands[0][2], cands[0][3]
+    ahead = _nearest(net, prev[0], forward=True, turns=True)
+    return prev if ahead is not None and ahead[0] is lane else None
 
 
-def _source_route(net, closed_lane, upstream: float, downstream: float) -> tuple[list, list]:
-    """Lanes of the source chain around ``closed_lane``: ``upstream`` m back, ``downstream`` on.
+def _why_it_ends(net, lane) -> str:
+    """Why the chain of lanes ends with ``lane``: for a message."""
+    conns = [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
+    if not conns:
+        return "it has no connection onward"
+    turns = sorted({c.getDirection() for c in conns} - set(CONTINUING))
+    onward = _nearest(net, lane, forward=True, turns=False)
+    if onward is None and turns:
+        names = {"l": "left", "r": "right", "t": "round", "L": "left", "R": "right"}
+        return "its connections all turn " + " or ".join(sorted({names.get(d, d) for d in turns}))
+    if onward is None:
+        return "it connects only to lanes passenger cars may not use"
+    return f"it merges into lane {onward[0].getID()!r}, which continues another lane"
+
+
+def _follow(net, lane, upstream: float, downstream: float) -> tuple[list, list]:
+    """The chain of lanes through ``lane``: ``upstream`` m back, ``downstream`` m on, each
+    lane the physical continuation of the one before (:func:`_next_lane`).
 
     Returns the lanes in driving order and the junction lengths between consecutive lanes.
     """
-    lanes, gaps = [closed_lane], []
-    seen = {closed_lane.getEdge().getID()}
+    lanes, gaps = [lane], []
+    seen = {lane.getEdge().getID()}
     back = 0.0
     while back < upstream:
         prev = _prev_lane(net, lanes[0])
@@ -285,7 +355,39 @@ def _chain(lanes: list, gaps: list[float]) -> dict:
         "offsets": offsets,
         "length": offsets[-1] + lanes[-1].getLength(),
         "lengths": [lane.getLength() for lane in lanes],
+        "edges": [lane.getEdge().getID() for lane in lanes],
     }
+
+
+def _routes(net, chains: list[dict]) -> None:
+    """Each chain's ``route``: its edges, then where the chain ends before the road does, what a
+    driver on it does next: where its last lane connects to the edge another chain goes on
+    along (a lane drop), or has no connection at all, that chain's edges from there (the
+    driver changes lanes before the end); where it only connects elsewhere (a turn lane), that
+    connection's edge (the driver turns off)."""
+    routes = [list(c["edges"]) for c in chains]
+    for _ in range(len(chains)):  # a chain may go on along one that itself goes on
+        for i in range(len(chains)):
+            last = routes[i][-1]
+            onward = [
+                c.getToLane().getEdge().getID()
+                for c in net.getLane(chains[i]["lanes"][-1]).getOutgoing()
+                if admits(c.getToLane()) and c.getToLane().getEdge().getFunction() != "internal"
+            ]
+            if len(routes[i]) > len(chains[i]["edges"]):
+                continue  # already extended
+            for j in sorted(range(len(chains)), key=lambda j: (abs(j - i), j)):
+                if j == i or last not in routes[j][:-1]:
+                    continue
+                nxt = routes[j][routes[j].index(last) + 1]
+                if not onward or nxt in onward:
+                    routes[i] += routes[j][routes[j].index(last) + 1 :]
+                    break
+            else:
+                if onward:
+                    routes[i].append(onward[0])
+    for chain, route in zip(chains, routes, strict=True):
+        chain["route"] = route
 
 
 def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
@@ -307,12 +409,19 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     if not spec.net_file:
         closure_local = _walk(net, closed, closure_local)
         closed, closure_local = closure_local
-    src_lanes, gaps = _source_route(net, closed, upstream, downstream)
-    edges = [ln.getEdge() for ln in src_lanes]
-    src_index = closed.getIndex()
-    n_common = min(e.getLaneNumber() for e in edges)
-    if src_index >= n_common:
-        raise ScenarioError(f"lane {lane_id!r} does not continue along the route at the same index")
+    if not admits(closed):
+        raise ScenarioError(
+            f"closed lane {closed.getID()!r} does not admit passenger cars (it admits "
+            f"{permissions(closed)}): close a lane our cars may use"
+        )
+    # The parallel lanes: those next to the closed lane, on its edge, that our cars may use.
+    road = closed.getEdge().getLanes()
+    lo = hi = closed.getIndex()
+    while lo > 0 and admits(road[lo - 1]):
+        lo -= 1
+    while hi < len(road) - 1 and admits(road[hi + 1]):
+        hi += 1
+    src_index = closed.getIndex() - lo
     if spec.net_file:
         if spec.target_lane_id:
             target = _lane(net, spec.target_lane_id, net_path)
@@ -320,16 +429,30 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
                 raise ScenarioError(
                     f"target lane {spec.target_lane_id!r} is not on the edge of {lane_id!r}"
                 )
-            tgt_index = target.getIndex()
+            if not admits(target):
+                raise ScenarioError(
+                    f"target lane {target.getID()!r} does not admit passenger cars (it admits "
+                    f"{permissions(target)})"
+                )
+            tgt_index = target.getIndex() - lo
         else:
             tgt_index = src_index + 1
     else:
-        tgt_index = spec.resolved_target_lane
-    if not 0 <= tgt_index < n_common or abs(tgt_index - src_index) != 1:
-        raise ScenarioError(
-            f"lane {lane_id!r} has no neighbouring target lane at index {tgt_index}"
+        tgt_index = spec.resolved_target_lane - lo
+    if not 0 <= tgt_index <= hi - lo or abs(tgt_index - src_index) != 1:
+        beside = closed.getIndex() + (tgt_index - src_index)
+        why = (
+            f": lane {road[beside].getID()!r} admits {permissions(road[beside])}"
+            if 0 <= beside < len(road) and not admits(road[beside])
+            else ""
         )
-    chains = [_chain([e.getLane(i) for e in edges], gaps) for i in range(n_common)]
+        raise ScenarioError(
+            f"lane {lane_id!r} has no neighbouring target lane at index "
+            f"{closed.getIndex() + (tgt_index - src_index)}{why}"
+        )
+    # Every lane followed through its own connections: one chain per physical lane.
+    chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
+    _routes(net, chains)
     src = chains[src_index]
     closure_s = src["offsets"][src["lanes"].index(closed.getID())] + closure_local
     ego_s = closure_s - spec.ego_gap
@@ -340,24 +463,45 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         )
     tgt = chains[tgt_index]
     ego_xy = _xy_on_chain(net, src, ego_s)
-    goal_s = _project_on_chain(net, tgt, ego_xy) + spec.goal_offset
-    goal_xy = _xy_on_chain(net, tgt, goal_s)
+
+    def goal_on(chain: dict) -> float:
+        return _project_on_chain(net, chain, ego_xy) + spec.goal_offset
+
+    goal_s = goal_on(tgt)
     if goal_s > tgt["length"] - 1.0:
-        raise ScenarioError(
-            f"the goal ({spec.goal_offset} m ahead of the ego) lies past the end of the target lane"
-        )
+        other = 2 * src_index - tgt_index  # the neighbour on the other side
+        better = None
+        if spec.net_file and 0 <= other < len(chains):
+            if goal_on(chains[other]) <= chains[other]["length"] - 1.0:
+                better = road[lo + other].getID()
+        raise ScenarioError(_short_target_message(net, spec, tgt, better))
+    goal_xy = _xy_on_chain(net, tgt, goal_s)
     return {
         "net_file": str(net_path.resolve()),
-        "route_edges": [e.getID() for e in edges],
+        "route_edges": src["route"],
         "chains": chains,
         "source_index": src_index,
         "target_index": tgt_index,
-        "lane_width": float(np.mean([e.getLane(src_index).getWidth() for e in edges])),
+        "lane_width": float(np.mean([net.getLane(ln).getWidth() for ln in src["lanes"]])),
         "ego_s": ego_s,
         "broken_s": closure_s,
+        "closure_lane": closed.getID(),
         "goal_s": goal_s,
         "goal_xy": [float(goal_xy[0]), float(goal_xy[1])],
     }
+
+
+def _short_target_message(net, spec: ScenarioSpec, chain: dict, better: str | None) -> str:
+    """Why the goal is out of reach of the target lane's ``chain``, and what would do."""
+    last = net.getLane(chain["lanes"][-1])
+    text = (
+        f"the goal ({spec.goal_offset} m ahead of the ego) lies past the end of the target "
+        f"lane: its chain of lanes ends on edge {last.getEdge().getID()!r}, where lane "
+        f"{last.getID()!r} does not continue the road ({_why_it_ends(net, last)})"
+    )
+    if better:
+        return text + f"; lane {better!r}, on the other side, reaches it (--target-lane {better})"
+    return text + "; shorten scenario.goal_offset or close another lane"
 
 
 def _walk(net, lane, pos: float) -> tuple[object, float]:
@@ -433,10 +577,22 @@ def _driver_params(spec: ScenarioSpec, rng: np.random.Generator) -> dict[str, fl
     }
 
 
-def _route_edges(layout: dict, lane_id: str) -> str:
-    edge = lane_id.rsplit("_", 1)[0]
-    edges = layout["route_edges"]
-    return " ".join(edges[edges.index(edge) :])
+def _route_edges(chain: dict, lane_id: str) -> str:
+    """The route of a vehicle that departs on ``lane_id`` of ``chain``: the chain's route from
+    that lane's edge on."""
+    edges = chain["route"]
+    return " ".join(edges[chain["lanes"].index(lane_id) :])
+
+
+def _ego_route(layout: dict, lane_id: str) -> str:
+    """The ego's route: along the source chain from ``lane_id`` to the closure's edge, then on
+    along the target chain to its end (where the goal is, whatever the closed lane does)."""
+    src = layout["chains"][layout["source_index"]]
+    tgt = layout["chains"][layout["target_index"]]
+    closure_edge = src["edges"][src["lanes"].index(layout["closure_lane"])]
+    start = src["lanes"].index(lane_id)
+    head = src["route"][start : src["route"].index(closure_edge) + 1]
+    return " ".join(head + tgt["route"][tgt["route"].index(closure_edge) + 1 :])
 
 
 def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
@@ -471,7 +627,7 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
                 depart,
                 f'  <vehicle id="{vid}" type="{vid}_t" depart="{depart:.2f}" '
                 f'departLane="{lane_id.rsplit("_", 1)[1]}" departPos="{pos}" {extra}>\n'
-                f'    <route edges="{_route_edges(layout, lane_id)}"/>\n'
+                f'    <route edges="{_route_edges(layout["chains"][lane_idx], lane_id)}"/>\n'
                 f'    <param key="eta_c" value="{p["eta_c"]:.4f}"/>\n'
                 f'    <param key="eta_p" value="{p["eta_p"]:.4f}"/>\n'
                 "  </vehicle>",
@@ -511,7 +667,7 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             f'  <vehicle id="{BROKEN_ID}" type="broken_t" depart="0.00" '
             f'departLane="{br_lane.rsplit("_", 1)[1]}" departPos="{br_pos:.3f}" departSpeed="0" '
             'insertionChecks="none">\n'
-            f'    <route edges="{_route_edges(layout, br_lane)}"/>\n'
+            f'    <route edges="{_route_edges(layout["chains"][src], br_lane)}"/>\n'
             f'    <stop lane="{br_lane}" endPos="{br_pos:.3f}" duration="1000000"/>\n'
             "  </vehicle>",
         )
@@ -522,7 +678,7 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             f'  <vehicle id="{EGO_ID}" type="ego_t" depart="0.00" '
             f'departLane="{ego_lane.rsplit("_", 1)[1]}" departPos="{ego_pos:.3f}" '
             f'departSpeed="{ego_speed:.4f}" insertionChecks="none">\n'
-            f'    <route edges="{_route_edges(layout, ego_lane)}"/>\n'
+            f'    <route edges="{_ego_route(layout, ego_lane)}"/>\n'
             "  </vehicle>",
         )
     )
