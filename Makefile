@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model studies studies-baselines \
-	ablation table1 table1-lane table3 ride scaling figures
+	ablation table1 table1-lane table3 ride scaling figures onramp
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -124,6 +124,13 @@ figures: $(STAMP)
 	$(BIN)/cosim figures runs/figures --out docs/figures
 	cp runs/figures/plot.png docs/figures/plot.png
 	$(BIN)/cosim animate runs/figures --out docs/figures/animation_frame.png --at 12
+
+# The on-ramp merge (scenario.kind=onramp): the ego on a ramp whose acceleration lane ends
+# road.accel_length (100 m) after it joins; 20 seeds x 4 presets, the NNMPC and both baselines.
+onramp: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+		--runs 20 --seed 0 --workers 2 --set scenario.kind=onramp --out studies/onramp
+	$(BIN)/cosim report studies/onramp
 
 # The ride and the predictors in closed loop: 20 seeds x 4 presets, Social-GAN and constant
 # velocity; the report's ride table has the steering-rate reversals, |d delta/dt| p99 and jerk.

@@ -148,7 +148,97 @@ def reference_line(spec: ScenarioSpec, s: np.ndarray) -> np.ndarray:
     )
 
 
+def _netconvert(folder: Path, connections: str = "") -> Path:
+    """``road.net.xml`` from the ``road.nod.xml`` / ``road.edg.xml`` (and ``connections``) in
+    ``folder``."""
+    net = folder / "road.net.xml"
+    cmd = [
+        sumo_binary("netconvert"),
+        "--node-files", str(folder / "road.nod.xml"),
+        "--edge-files", str(folder / "road.edg.xml"),
+        "--output-file", str(net),
+        "--no-turnarounds", "true",
+        "--offset.disable-normalization", "true",
+        "--geometry.remove", "false",
+        "--junctions.corner-detail", "0",
+        "--no-warnings", "true",
+    ]  # fmt: skip
+    if connections:
+        (folder / "road.con.xml").write_text(
+            '<?xml version="1.0" encoding="UTF-8"?>\n<connections>\n' + connections
+            + "\n</connections>\n"
+        )  # fmt: skip
+        cmd += ["--connection-files", str(folder / "road.con.xml")]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise ScenarioError(f"netconvert failed: {res.stderr.strip().splitlines()[-1:]}")
+    return net
+
+
+def _write_xml(folder: Path, nodes: list[str], edges: list[str]) -> None:
+    (folder / "road.nod.xml").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<nodes>\n' + "\n".join(nodes) + "\n</nodes>\n"
+    )
+    (folder / "road.edg.xml").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n<edges>\n' + "\n".join(edges) + "\n</edges>\n"
+    )
+
+
+RAMP_ANGLE = math.radians(6.0)  # the on-ramp's angle to the road
+RAMP_PARALLEL = 12.0  # [m] of the ramp, before it joins, run parallel to the road
+RAMP_UPSTREAM = 40.0  # [m] of ramp behind the ego's start
+ONRAMP_END_GAP = 0.5  # [m] between the car marking the acceleration lane's end and the end
+
+
+def _write_onramp(spec: ScenarioSpec, folder: Path) -> Path:
+    """The on-ramp network: ``up`` (``lanes`` lanes, from the road's start to the merge point
+    ``ego_start``), ``acc`` (one lane more: the acceleration lane 0, ``accel_length`` long),
+    ``down`` (to the road's end), and the one-lane ``ramp`` joining ``acc``'s lane 0.  The
+    road's edges lay their lanes to the right of the reference line (``spreadType="right"``),
+    so the through lanes stay in line where the acceleration lane is added and dropped."""
+    road, n, w = spec.road, spec.road.lanes, spec.road.lane_width
+    s_merge, s_end = spec.ego_start, spec.ego_start + road.accel_length
+    theta = math.radians(road.heading_deg)
+    c, si = math.cos(theta), math.sin(theta)
+
+    def xy(u: float, v: float) -> tuple[float, float]:  # road frame -> world
+        return u * c - v * si, u * si + v * c
+
+    v_acc = -(n + 0.5) * w  # centre of the acceleration lane
+    ramp_len = spec.ego_gap + RAMP_UPSTREAM
+    drop = (ramp_len - RAMP_PARALLEL) * math.tan(RAMP_ANGLE)
+    ramp_pts = [
+        xy(s_merge - ramp_len, v_acc - drop), xy(s_merge - RAMP_PARALLEL, v_acc),
+        xy(s_merge, v_acc),
+    ]  # fmt: skip
+    nodes = [
+        f'  <node id="{nid}" x="{x:.3f}" y="{y:.3f}" type="priority"/>'
+        for nid, (x, y) in (
+            ("n0", xy(0.0, 0.0)), ("nm", xy(s_merge, 0.0)), ("ne", xy(s_end, 0.0)),
+            ("nz", xy(road.length, 0.0)), ("nr", ramp_pts[0]),
+        )
+    ]  # fmt: skip
+    main = f'speed="{road.speed_limit}" width="{w}" spreadType="right" priority="3"'
+    edges = [
+        f'  <edge id="up" from="n0" to="nm" numLanes="{n}" {main}/>',
+        f'  <edge id="acc" from="nm" to="ne" numLanes="{n + 1}" {main}/>',
+        f'  <edge id="down" from="ne" to="nz" numLanes="{n}" {main}/>',
+        f'  <edge id="ramp" from="nr" to="nm" numLanes="1" speed="{road.speed_limit}" '
+        f'width="{w}" spreadType="center" priority="1" shape="'
+        + " ".join(f"{x:.3f},{y:.3f}" for x, y in ramp_pts) + '"/>',
+    ]  # fmt: skip
+    cons = [f'  <connection from="up" to="acc" fromLane="{i}" toLane="{i + 1}"/>' for i in range(n)]
+    cons += [
+        f'  <connection from="acc" to="down" fromLane="{i + 1}" toLane="{i}"/>' for i in range(n)
+    ]
+    cons.append('  <connection from="ramp" to="acc" fromLane="0" toLane="0"/>')
+    _write_xml(folder, nodes, edges)
+    return _netconvert(folder, "\n".join(cons))
+
+
 def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
+    if spec.kind == "onramp":
+        return _write_onramp(spec, folder)
     road = spec.road
     n_seg = max(1, round(road.length / road.segment_length))
     cuts = np.linspace(0.0, road.length, n_seg + 1)
@@ -168,28 +258,8 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
             f'  <edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{road.lanes}" '
             f'speed="{road.speed_limit}" width="{road.lane_width}" spreadType="center"{shape}/>'
         )
-    (folder / "road.nod.xml").write_text(
-        '<?xml version="1.0" encoding="UTF-8"?>\n<nodes>\n' + node_xml + "\n</nodes>\n"
-    )
-    (folder / "road.edg.xml").write_text(
-        '<?xml version="1.0" encoding="UTF-8"?>\n<edges>\n' + "\n".join(edge_xml) + "\n</edges>\n"
-    )
-    net = folder / "road.net.xml"
-    cmd = [
-        sumo_binary("netconvert"),
-        "--node-files", str(folder / "road.nod.xml"),
-        "--edge-files", str(folder / "road.edg.xml"),
-        "--output-file", str(net),
-        "--no-turnarounds", "true",
-        "--offset.disable-normalization", "true",
-        "--geometry.remove", "false",
-        "--junctions.corner-detail", "0",
-        "--no-warnings", "true",
-    ]  # fmt: skip
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        raise ScenarioError(f"netconvert failed: {res.stderr.strip().splitlines()[-1:]}")
-    return net
+    _write_xml(folder, node_xml.split("\n"), edge_xml)
+    return _netconvert(folder)
 
 
 def _read_net(path: Path) -> sumolib.net.Net:
@@ -393,11 +463,16 @@ def _routes(net, chains: list[dict]) -> None:
 def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     """Chains, ego, broken car and goal of ``spec`` on the network at ``net_path``."""
     net = _read_net(net_path)
+    onramp = spec.kind == "onramp" and not spec.net_file
     if spec.net_file:
         lane_id, closure_local = spec.closed_lane_id, spec.closure_pos
+    elif onramp:  # the standing car marks the acceleration lane's end
+        lane_id, closure_local = "acc_0", spec.road.accel_length
     else:
         lane_id, closure_local = f"e0_{spec.closed_lane}", spec.ego_start + spec.ego_gap
     closed = _lane(net, lane_id, net_path)
+    if onramp:
+        closure_local = closed.getLength() - VEHICLE_LENGTH / 2 - ONRAMP_END_GAP
     if spec.net_file and closure_local > closed.getLength():
         raise ScenarioError(
             f"closure position {closure_local} m is past the end of lane {lane_id!r} "
@@ -454,18 +529,22 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
     _routes(net, chains)
     src = chains[src_index]
-    closure_s = src["offsets"][src["lanes"].index(closed.getID())] + closure_local
-    ego_s = closure_s - spec.ego_gap
+    lane_start = src["offsets"][src["lanes"].index(closed.getID())]
+    closure_s = lane_start + closure_local
+    ego_s = (lane_start if onramp else closure_s) - spec.ego_gap
     if ego_s < VEHICLE_LENGTH:
         raise ScenarioError(
             f"the ego would start {ego_s:.1f} m along the source chain: move the closure "
             f"downstream or shorten scenario.ego_gap"
         )
     tgt = chains[tgt_index]
-    ego_xy = _xy_on_chain(net, src, ego_s)
+    # The goal: goal_offset ahead of the ego's start; on a ramp, as far past the lane's end as
+    # that would be past a closure's broken car.
+    anchor = _xy_on_chain(net, src, closure_s if onramp else ego_s)
+    ahead = spec.goal_offset - spec.ego_gap if onramp else spec.goal_offset
 
     def goal_on(chain: dict) -> float:
-        return _project_on_chain(net, chain, ego_xy) + spec.goal_offset
+        return _project_on_chain(net, chain, anchor) + ahead
 
     goal_s = goal_on(tgt)
     if goal_s > tgt["length"] - 1.0:

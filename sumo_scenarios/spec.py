@@ -40,6 +40,9 @@ def _check_interval(name: str, lo: float, hi: float) -> None:
         raise ValueError(f"{name}_min ({lo}) must not exceed {name}_max ({hi})")
 
 
+KINDS = ("closure", "onramp")
+
+
 @dataclass(frozen=True)
 class RoadSpec:
     """Generated road: ``lanes`` parallel lanes of ``lane_width`` along the reference line."""
@@ -51,6 +54,7 @@ class RoadSpec:
     curvature: float = 0.0  # [1/m] constant, positive bends left
     speed_limit: float = 13.89  # [m/s] lane speed; drivers' desired speeds are below it
     segment_length: float = 100.0  # [m] the road is split into edges of about this length
+    accel_length: float = 100.0  # [m] an on-ramp's acceleration lane (scenario.kind = onramp)
 
     def __post_init__(self) -> None:
         _check_range("road.length", self.length, 100.0, 5000.0)
@@ -67,6 +71,7 @@ class RoadSpec:
             )
         _check_range("road.speed_limit", self.speed_limit, 1.0, 50.0)
         _check_range("road.segment_length", self.segment_length, 20.0, 5000.0)
+        _check_range("road.accel_length", self.accel_length, 20.0, 1000.0)
 
 
 @dataclass(frozen=True)
@@ -113,16 +118,23 @@ class TrafficSpec:
 
 @dataclass(frozen=True)
 class ScenarioSpec:
-    """One lane-closure scenario: road (generated or brought), closure, ego, goal, traffic.
+    """One forced-merge scenario: road (generated or brought), closure, ego, goal, traffic.
 
-    Generated road: the ego's centre starts ``ego_start`` metres along the source lane and the
-    broken car stands ``ego_gap`` metres ahead of it (centre to centre).  Brought network
+    ``kind`` "closure" (generated road): the ego's centre starts ``ego_start`` metres along the
+    source lane and the broken car stands ``ego_gap`` metres ahead of it (centre to centre).
+    ``kind`` "onramp" (generated): a ramp joins the ``road.lanes``-lane road ``ego_start``
+    metres along it as an acceleration lane (the source lane) that ends ``road.accel_length``
+    metres later, where a standing car marks its end; the ego starts on the ramp ``ego_gap``
+    metres before the acceleration lane begins, and the goal lies ``goal_offset - ego_gap``
+    metres past the lane's end on the lane beside it (the target), as far past the dead end as
+    for a closure.  Brought network
     (``net_file`` set): ``closed_lane_id`` is closed by a broken car ``closure_pos`` metres along
     that lane and the ego starts ``ego_gap`` metres before it.  The goal lies ``goal_offset``
     metres ahead of the ego start, on the target lane.
     """
 
     name: str = "custom"
+    kind: str = "closure"  # "closure" or "onramp" (generated road)
     road: RoadSpec = field(default_factory=RoadSpec)
     traffic: TrafficSpec = field(default_factory=TrafficSpec)
     closed_lane: int = 0  # lane index of the source lane (generated road)
@@ -144,10 +156,16 @@ class ScenarioSpec:
             _check_range("scenario.ego_speed", self.ego_speed, 0.0, 40.0)
         if not 0 <= self.seed < 2**31:  # SUMO's --seed is a 32-bit int
             raise ValueError(f"scenario.seed must be in [0, 2^31), got {self.seed!r}")
+        if self.kind not in KINDS:
+            raise ValueError(f"scenario.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.net_file:
             if not self.closed_lane_id:
                 raise ValueError("a brought network (net_file) needs closed_lane_id")
             _check_range("scenario.closure_pos", self.closure_pos, 0.0, 1e6)
+            return
+        _check_range("scenario.ego_start", self.ego_start, 10.0, 1e6)
+        if self.kind == "onramp":
+            self._check_onramp()
             return
         if not 0 <= self.closed_lane < self.road.lanes:
             raise ValueError(
@@ -160,7 +178,6 @@ class ScenarioSpec:
                 f"scenario.target_lane {target!r} must be a lane index next to the closed lane "
                 f"{self.closed_lane} on a {self.road.lanes}-lane road"
             )
-        _check_range("scenario.ego_start", self.ego_start, 10.0, 1e6)
         end = self.ego_start + max(self.ego_gap, self.goal_offset) + VEHICLE_LENGTH
         if end > self.road.length - 5.0:
             raise ValueError(
@@ -168,6 +185,28 @@ class ScenarioSpec:
                 f"{self.ego_start} m + max(scenario.ego_gap, scenario.goal_offset) "
                 f"{max(self.ego_gap, self.goal_offset)} m + {VEHICLE_LENGTH + 5.0:g} m needs "
                 f"{end + 5.0:g} m"
+            )
+
+    def _check_onramp(self) -> None:
+        if self.closed_lane != 0 or self.resolved_target_lane != 1:
+            raise ValueError(
+                "scenario.kind=onramp closes the acceleration lane (lane 0) towards lane 1: "
+                f"leave scenario.closed_lane ({self.closed_lane}) and scenario.target_lane "
+                f"({self.target_lane}) at their defaults"
+            )
+        if self.road.curvature != 0.0:
+            raise ValueError(
+                f"scenario.kind=onramp needs a straight road, got road.curvature "
+                f"{self.road.curvature}"
+            )
+        past = max(self.goal_offset - self.ego_gap, 0.0)  # the goal, past the lane's end
+        need = self.ego_start + self.road.accel_length + past + VEHICLE_LENGTH + 5.0
+        if need > self.road.length:
+            raise ValueError(
+                f"road.length {self.road.length} m is too short for the on-ramp: "
+                f"scenario.ego_start {self.ego_start} m + road.accel_length "
+                f"{self.road.accel_length} m + the goal's {past:g} m past it + "
+                f"{VEHICLE_LENGTH + 5.0:g} m needs {need:g} m"
             )
 
     @property

@@ -169,3 +169,14 @@ def test_nnmpc_merges_on_a_third_party_on_ramp(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0 and summary["outcome"] == "success", (err, summary["detail"])
     assert not summary["collided_with"]
+
+
+def test_nnmpc_merges_from_a_generated_on_ramp(tmp_path):
+    out = tmp_path / "onramp"
+    code, err = _cosim(
+        "run", "--scenario", "coop-sparse", "--set", "scenario.kind=onramp", "--seed", "2",
+        "--set", "planner.predictor=cv", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["outcome"] == "success", (err, summary["detail"])
+    assert summary["config"]["scenario"]["kind"] == "onramp" and not summary["collided_with"]

@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import shutil
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -155,3 +156,46 @@ def test_a_position_inside_a_junction_is_clamped_to_the_lane_before_it():
     assert chain.locate(50.0) == ("a_0", 50.0)
     assert chain.locate(150.0) == ("b_0", 47.0)
     assert chain.locate(-2.0) == ("a_0", 0.0)
+
+
+def test_onramp_network_the_ego_on_the_ramp_and_the_goal_past_the_lane_end(tmp_path):
+    spec = dataclasses.replace(get_scenario("coop-dense", 3), kind="onramp")
+    files = build(spec, cache=tmp_path)
+    lay = files.layout
+    chains = [c["lanes"] for c in lay["chains"]]
+    assert chains == [["ramp_0", "acc_0"], ["up_0", "acc_1", "down_0"], ["up_1", "acc_2", "down_1"]]
+    assert (lay["source_index"], lay["target_index"]) == (0, 1)
+    src = lay["chains"][0]
+    # the ego starts ego_gap before the acceleration lane begins, on the ramp
+    assert lay["ego_s"] == pytest.approx(src["offsets"][1] - spec.ego_gap)
+    # the car marking the lane's end stands at its end; the goal is 20 m past it, on lane 1
+    lane_len = src["lengths"][1]
+    assert lay["broken_s"] == pytest.approx(src["offsets"][1] + lane_len - 2.5, abs=0.01)
+    goal_x = lay["goal_xy"][0]
+    end_x = spec.ego_start + lane_len  # acc starts about at the merge point
+    assert 15.0 < goal_x - end_x + 2.5 < 25.0
+    assert lay["goal_xy"][1] == pytest.approx(-1.5 * spec.road.lane_width, abs=0.05)
+    root = ET.parse(files.route_file).getroot()
+    ego = next(v for v in root.iter("vehicle") if v.get("id") == "ego")
+    assert ego.find("route").get("edges") == "ramp acc down"
+    departures = {
+        (v.find("route").get("edges").split()[0], v.get("departLane"))
+        for v in root.iter("vehicle")
+        if v.get("id").startswith("bg")
+    }
+    assert not departures & {("ramp", "0"), ("acc", "0")} and ("acc", "1") in departures
+    assert lay["background_vehicles"] > 30  # on the through lanes only
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        ({"kind": "ramp"}, "scenario.kind"),
+        ({"kind": "onramp", "closed_lane": 1}, "closes the acceleration lane"),
+        ({"kind": "onramp", "road": RoadSpec(curvature=0.002)}, "straight road"),
+        ({"kind": "onramp", "road": RoadSpec(accel_length=200.0)}, "too short for the on-ramp"),
+    ],
+)
+def test_onramp_spec_refuses_what_it_cannot_build(change, needle):
+    with pytest.raises(ValueError, match=needle):
+        dataclasses.replace(get_scenario("agg-dense", 0), **change)
