@@ -38,24 +38,25 @@ def _nodes(xs: list[float], y: float = 0.0) -> str:
     return "\n".join(f'<node id="n{i}" x="{x}" y="{y}" type="priority"/>' for i, x in enumerate(xs))
 
 
-def bus_lane(folder: Path) -> Path:
-    """Three lanes over three edges (e0, e1, e2); lane 0 is bus-only (``allow="bus"``)."""
+def _straight(folder: Path, name: str, lanes: int, extra: str = "", inner: str = "") -> Path:
+    """``lanes`` lanes over three 100 m edges e0, e1, e2; ``extra`` attributes and ``inner``
+    elements on every edge."""
     edges = "\n".join(
-        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="3" speed="13.9" width="{W}">'
-        '<lane index="0" allow="bus"/></edge>'
+        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{lanes}" speed="13.9" '
+        f'width="{W}" {extra}>{inner}</edge>'
         for i in range(3)
     )
-    return _netconvert(folder, "bus_lane", _nodes([0, 100, 200, 300]), edges)
+    return _netconvert(folder, name, _nodes([0, 100, 200, 300]), edges)
+
+
+def bus_lane(folder: Path) -> Path:
+    """Three lanes over three edges (e0, e1, e2); lane 0 is bus-only (``allow="bus"``)."""
+    return _straight(folder, "bus_lane", 3, inner='<lane index="0" allow="bus"/>')
 
 
 def sidewalk(folder: Path) -> Path:
     """Two car lanes with a sidewalk (lane 0, pedestrians only) over three edges."""
-    edges = "\n".join(
-        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="2" speed="13.9" width="{W}" '
-        'sidewalkWidth="2.0"/>'
-        for i in range(3)
-    )
-    return _netconvert(folder, "sidewalk", _nodes([0, 100, 200, 300]), edges)
+    return _straight(folder, "sidewalk", 2, extra='sidewalkWidth="2.0"')
 
 
 def bus_only_edge(folder: Path) -> Path:
