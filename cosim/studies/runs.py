@@ -1,0 +1,132 @@
+"""The runs of a study: :class:`RunSpec` (one run of a preset, planner, seed and ``--set``
+assignments, keyed by its resolved configuration), the grid that expands into them, and
+:func:`run_one`, which runs one in this process and gives its result row.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+
+import pandas as pd
+
+from cosim.config import RunConfig, apply_overrides
+from sumo_scenarios import get_scenario
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: a preset, a planner, a scenario seed and ``--set`` assignments."""
+
+    scenario: str
+    planner: str
+    seed: int
+    overrides: tuple[str, ...] = ()
+
+    def config(self) -> RunConfig:
+        cfg = RunConfig(scenario=get_scenario(self.scenario, self.seed))
+        cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, name=self.planner))
+        return apply_overrides(cfg, list(self.overrides))
+
+    @functools.cached_property
+    def key(self) -> str:
+        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal.
+
+        Cached: resolving the configuration is the costly part, and a batch asks often."""
+        text = json.dumps(self.config().to_dict(), sort_keys=True, default=str)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:10]
+        return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
+
+    def columns(self) -> dict:
+        """The spec's columns in a result row: names, seed, the overrides and the noise scales.
+
+        Each ``--set`` / ``--grid`` key also gets a column of its own (``traffic.mean_gap``...),
+        so a report can group by it.
+        """
+        row = {
+            "run_key": self.key,
+            "scenario": self.scenario,
+            "planner": self.planner,
+            "seed": self.seed,
+            "overrides": ";".join(self.overrides),
+        }
+        sensors = self.config().sensors
+        row["localization_scale"] = sensors.localization_scale
+        row["perception_scale"] = sensors.perception_scale
+        for item in self.overrides:
+            key, _, value = item.partition("=")
+            row[key.strip()] = value.strip()
+        return row
+
+
+def parse_grid(items: list[str]) -> list[tuple[str, list[str]]]:
+    """``["sensors.localization_scale=1,2,5"]`` -> ``[("sensors.localization_scale", [...])]``."""
+    grid = []
+    for item in items:
+        key, sep, values = item.partition("=")
+        vals = [v.strip() for v in values.split(",") if v.strip()]
+        if not sep or not key.strip() or not vals:
+            raise ValueError(f"--grid expects key=v1,v2,..., got {item!r}")
+        if key.strip() in [k for k, _ in grid]:
+            raise ValueError(f"--grid key {key.strip()!r} given twice")
+        grid.append((key.strip(), vals))
+    return grid
+
+
+def expand(
+    scenarios: list[str],
+    planners: list[str],
+    runs: int,
+    seed: int,
+    overrides: list[str] | tuple[str, ...] = (),
+    grid: list[tuple[str, list[str]]] = (),
+) -> list[RunSpec]:
+    """Every scenario x planner x grid point x run; run k has seed ``seed + k`` everywhere.
+
+    ``grid`` values multiply (two keys of three values each make nine points); a grid value
+    is applied after ``overrides``.
+    """
+    points = list(itertools.product(*[[f"{k}={v}" for v in vals] for k, vals in grid]))
+    return [
+        RunSpec(sc, pl, seed + k, (*overrides, *point))
+        for sc in scenarios
+        for pl in planners
+        for point in points
+        for k in range(runs)
+    ]
+
+
+def _flat(summary: dict) -> dict:
+    summary = dict(summary)
+    summary.pop("config", None)
+    for key in ("collided_with", "collisions", "sumo_collisions"):
+        summary[key] = str(summary.get(key))
+    return summary
+
+
+def error_row(spec: RunSpec, reason: str) -> dict:
+    """The row of a run that produced no summary: outcome ``error`` and ``reason``."""
+    try:
+        cols = spec.columns()
+    except Exception:  # noqa: BLE001 - a spec that cannot even be resolved
+        cols = {"scenario": spec.scenario, "planner": spec.planner, "seed": spec.seed}
+        cols["run_key"] = f"{spec.scenario}/{spec.planner}/{spec.seed}/unresolved"
+    return {**cols, "outcome": "error", "detail": reason}
+
+
+def run_one(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
+    """Run ``spec`` in this process: its result row and the ego's road-frame path."""
+    from cosim.planners import make_planner
+    from cosim.simulation import Simulation
+
+    try:
+        cfg = spec.config()
+        sim = Simulation(cfg, make_planner(cfg))
+        summary = sim.summary(sim.run_captured())
+    except Exception as exc:  # the spec itself is bad, or SUMO refused the scenario
+        return error_row(spec, f"{type(exc).__name__}: {exc}"), None
+    return {**_flat(summary), **spec.columns()}, sim.ego_path()
