@@ -14,7 +14,8 @@ Every finished run's row (its spec columns and its ``summary.json`` fields, the 
 configuration left out) goes into ``results.parquet`` by writing the whole table to a temporary
 file and renaming it over the old one, so a batch killed at any moment leaves a readable table;
 in a long batch the table is rewritten every few seconds rather than after every run
-(:meth:`cosim.studies.store.ResultStore.flush`), and a killed batch reruns the runs of those last seconds.
+(:meth:`cosim.studies.store.ResultStore.flush`), and a killed batch reruns the runs of those
+last seconds.
 Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
 resolved configuration), so rerunning a command runs only the specs without a row, and two specs
 that resolve to the same configuration (``sensors.localization_scale=1`` and the default, say)
@@ -115,8 +116,9 @@ def _dask_client(workers: int, scheduler: str | None):
 def _dask_results(
     specs: list[RunSpec], timeout: float, client
 ) -> Iterator[tuple[RunSpec, tuple[dict, pd.DataFrame | None]]]:
-    from cosim.studies.worker import close_all_slots, run_in_local_slot
     from distributed import as_completed as dask_completed
+
+    from cosim.studies.worker import close_all_slots, run_in_local_slot
 
     futures = {
         client.submit(run_in_local_slot, s, timeout, key=f"cosim-run-{s.key}", pure=False): s

@@ -26,10 +26,11 @@ matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from cosim.studies.store import HISTORY, PATHS, read_results  # noqa: E402
-from cosim.views.plot import OUTCOME_COLOURS  # noqa: E402
 from scipy.stats import binomtest  # noqa: E402
 from scipy.stats import t as t_dist  # noqa: E402
+
+from cosim.studies.store import HISTORY, PATHS, read_results  # noqa: E402
+from cosim.views.plot import OUTCOME_COLOURS  # noqa: E402
 
 PAPER_PLANNERS = {"nnmpc": "Ours", "game-tree": "Game tree", "probabilistic": "Probabilistic"}
 COMFORT = {  # our column -> the paper's heading (its "angular" columns are the steering's)

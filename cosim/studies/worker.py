@@ -8,9 +8,9 @@ crash, a per-run time limit or :data:`RECYCLE_RUNS` runs.  A child that dies bef
 ready (killed while importing, say) never ran the spec: it is replaced once, and only a second
 failure makes the run an ``error`` row, naming each exit status.
 
-The child is ``python -m cosim.studies.worker IN_FD OUT_FD``; specs and result rows travel as pickles on
-two private pipes (stdout stays free for SUMO's own messages).  The child dies with its parent
-(``PR_SET_PDEATHSIG`` on Linux, and end-of-file on its input pipe everywhere).
+The child is ``python -m cosim.studies.worker IN_FD OUT_FD``; specs and result rows travel as
+pickles on two private pipes (stdout stays free for SUMO's own messages).  The child dies with
+its parent (``PR_SET_PDEATHSIG`` on Linux, and end-of-file on its input pipe everywhere).
 """
 
 from __future__ import annotations
