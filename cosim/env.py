@@ -20,7 +20,8 @@ One step is one SUMO step (``sim.step_length``, 0.05 s by default):
   centre from the ego [m]), then the K nearest tracked vehicles, nearest first, each
   ``VEHICLE_FEATURES`` = (present 0/1, ds [m], dd [m] relative to the ego, speed [m/s],
   heading relative to the lane [rad], length [m]); absent rows are zeros.  The broken car that
-  closes the lane is one of the tracked vehicles.  Bounds: |s|, distance to the goal <= 10 km,
+  closes the lane is one of the tracked vehicles once it is within the sensors' range
+  (``sensors.range``, 60 m).  Bounds: |s|, distance to the goal <= 10 km,
   |d| <= 100 m, headings in [-pi, pi], speeds in [0, 100] m/s, the applied inputs in the
   action's bounds, ds and dd within the sensor range (``sensors.range``), length <= 50 m;
   values beyond them are clipped.  For an agent that wants [-1, 1] actions:
@@ -28,15 +29,16 @@ One step is one SUMO step (``sim.step_length``, 0.05 s by default):
 - **reward** (``RewardWeights``), per step:
   r = w_progress ds - w_jerk (j / j_max)^2 - w_steer (delta' / delta'_max)^2
       + w_goal [success] + w_collision [collision],
-  with ds the ego's progress along the road [m], j the applied jerk [m/s^3] and delta' the
+  with ds the ego's progress along the road [m] (of its filtered estimate, as the agent sees
+  it), j the applied jerk [m/s^3] and delta' the
   steering rate [rad/s] (their comfort limits ``jerk_max`` and ``steer_rate_max``).
 - **terminated**: success (the goal reached in the target lane), a collision (a vehicle or the
   road's edge) or an error (the ego left SUMO); **truncated**: the time limit
   (``sim.time_limit``).  ``info`` holds ``t``, ``outcome`` (None while running),
   ``collided_with``, ``yielding_drivers`` and, with an ``expert``, ``expert_action``.
-- ``reset(seed=n)`` runs the traffic of ``cosim run --seed n`` (reproducible: the same seed gives
-  the same episode for the same actions); without a seed, one is drawn from the environment's
-  generator.
+- ``reset(seed=n)``, n in [0, 2^31), runs the traffic of ``cosim run --seed n`` (reproducible:
+  the same seed gives the same episode for the same actions); without a seed, one is drawn
+  from the environment's generator.
 - ``expert="nnmpc"`` (or any planner name of ``cosim run``): that planner plans every
   ``replan_period`` as in ``cosim run`` and ``info["expert_action"]`` is its trackers' command
   for the next step: a policy to imitate or to compare against.  Stepping with exactly that

@@ -376,13 +376,14 @@ def _why_it_ends(net, lane) -> str:
     conns = [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
     if not conns:
         return "it has no connection onward"
-    turns = sorted({c.getDirection() for c in conns} - set(CONTINUING))
+    usable = [c for c in conns if admits(c.getToLane())]
+    if not usable:
+        return "it connects only to lanes passenger cars may not use"
+    turns = sorted({c.getDirection() for c in usable} - set(CONTINUING))
     onward = _nearest(net, lane, forward=True, turns=False)
-    if onward is None and turns:
+    if onward is None:
         names = {"l": "left", "r": "right", "t": "round", "L": "left", "R": "right"}
         return "its connections all turn " + " or ".join(sorted({names.get(d, d) for d in turns}))
-    if onward is None:
-        return "it connects only to lanes passenger cars may not use"
     return f"it merges into lane {onward[0].getID()!r}, which continues another lane"
 
 
@@ -435,27 +436,36 @@ def _routes(net, chains: list[dict]) -> None:
     along (a lane drop), or has no connection at all, that chain's edges from there (the
     driver changes lanes before the end); where it only connects elsewhere (a turn lane), that
     connection's edge (the driver turns off)."""
-    routes = [list(c["edges"]) for c in chains]
-    for _ in range(len(chains)):  # a chain may go on along one that itself goes on
-        for i in range(len(chains)):
-            last = routes[i][-1]
-            onward = [
-                c.getToLane().getEdge().getID()
-                for c in net.getLane(chains[i]["lanes"][-1]).getOutgoing()
-                if admits(c.getToLane()) and c.getToLane().getEdge().getFunction() != "internal"
-            ]
-            if len(routes[i]) > len(chains[i]["edges"]):
-                continue  # already extended
+    base = [list(c["edges"]) for c in chains]
+    onward = [
+        [
+            c.getToLane().getEdge().getID()
+            for c in net.getLane(chain["lanes"][-1]).getOutgoing()
+            if admits(c.getToLane()) and c.getToLane().getEdge().getFunction() != "internal"
+        ]
+        for chain in chains
+    ]
+    routes = [list(b) for b in base]
+    # Each pass rebuilds every route from the others' latest ones, so a chain that goes on
+    # along one that itself goes on gets the whole way; routes only grow, so this settles.
+    for _ in range(len(chains) + 1):
+        new = []
+        for i, edges in enumerate(base):
+            route, last = list(edges), edges[-1]
             for j in sorted(range(len(chains)), key=lambda j: (abs(j - i), j)):
                 if j == i or last not in routes[j][:-1]:
                     continue
-                nxt = routes[j][routes[j].index(last) + 1]
-                if not onward or nxt in onward:
-                    routes[i] += routes[j][routes[j].index(last) + 1 :]
+                k = routes[j].index(last)
+                if not onward[i] or routes[j][k + 1] in onward[i]:
+                    route += routes[j][k + 1 :]
                     break
             else:
-                if onward:
-                    routes[i].append(onward[0])
+                if onward[i]:
+                    route.append(onward[i][0])
+            new.append(route)
+        if new == routes:
+            break
+        routes = new
     for chain, route in zip(chains, routes, strict=True):
         chain["route"] = route
 

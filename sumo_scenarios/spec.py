@@ -159,6 +159,11 @@ class ScenarioSpec:
         if self.kind not in KINDS:
             raise ValueError(f"scenario.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.net_file:
+            if self.kind != "closure":
+                raise ValueError(
+                    f"scenario.kind={self.kind} builds its own road; a brought network "
+                    "(net_file) takes the default kind, closure"
+                )
             if not self.closed_lane_id:
                 raise ValueError("a brought network (net_file) needs closed_lane_id")
             _check_range("scenario.closure_pos", self.closure_pos, 0.0, 1e6)
@@ -199,7 +204,13 @@ class ScenarioSpec:
                 f"scenario.kind=onramp needs a straight road, got road.curvature "
                 f"{self.road.curvature}"
             )
-        past = max(self.goal_offset - self.ego_gap, 0.0)  # the goal, past the lane's end
+        past = self.goal_offset - self.ego_gap  # the goal, past the lane's end
+        if past < 5.0:
+            raise ValueError(
+                f"scenario.kind=onramp puts the goal scenario.goal_offset - scenario.ego_gap "
+                f"past the acceleration lane's end: {self.goal_offset:g} - {self.ego_gap:g} = "
+                f"{past:g} m, at least 5 m needed"
+            )
         need = self.ego_start + self.road.accel_length + past + VEHICLE_LENGTH + 5.0
         if need > self.road.length:
             raise ValueError(

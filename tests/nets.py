@@ -138,3 +138,12 @@ def turn_lanes(folder: Path) -> Path:
         ]
     )
     return _netconvert(folder, "turn_lanes", nodes, edges, cons)
+
+
+def lane_drops(folder: Path) -> Path:
+    """Three lanes narrowing one lane at a time: e0 and e1 three lanes, e2 two, e3 one."""
+    edges = "\n".join(
+        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{n}" speed="13.9" width="{W}"/>'
+        for i, n in enumerate((3, 3, 2, 1))
+    )
+    return _netconvert(folder, "lane_drops", _nodes([0, 100, 200, 300, 400]), edges)

@@ -25,7 +25,14 @@ def made(tmp_path_factory):
     folder = tmp_path_factory.mktemp("nets")
     return {
         f.__name__: f(folder)
-        for f in (nets.bus_lane, nets.sidewalk, nets.bus_only_edge, nets.on_ramp, nets.turn_lanes)
+        for f in (
+            nets.bus_lane,
+            nets.sidewalk,
+            nets.bus_only_edge,
+            nets.on_ramp,
+            nets.turn_lanes,
+            nets.lane_drops,
+        )  # fmt: skip
     }
 
 
@@ -98,6 +105,16 @@ def test_chains_follow_each_physical_lane_through_an_on_ramp(made, tmp_path):
     src = files.layout["chains"][files.layout["source_index"]]
     assert src["lanes"] == ["ramp_0", "acc_0"]
     assert src["route"] == ["ramp", "acc", "down"]  # its drivers go on along the road
+
+
+def test_drivers_of_dropped_lanes_are_routed_to_the_road_end(made, tmp_path):
+    # lanes end one after another; each chain's drivers go on along the lane beside it, and
+    # along that one's continuation when it ends too
+    files = _build(tmp_path, made["lane_drops"], "e1_1", 50.0)
+    chains = files.layout["chains"]
+    ends = sorted(len(c["lanes"]) for c in chains)
+    assert ends[0] < ends[-1]  # some lanes do end
+    assert all(c["route"] == ["e0", "e1", "e2", "e3"] for c in chains), [c["route"] for c in chains]
 
 
 def test_turn_only_target_lane_is_refused_with_the_lane_to_pick(made, tmp_path):

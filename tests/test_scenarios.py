@@ -199,3 +199,10 @@ def test_onramp_network_the_ego_on_the_ramp_and_the_goal_past_the_lane_end(tmp_p
 def test_onramp_spec_refuses_what_it_cannot_build(change, needle):
     with pytest.raises(ValueError, match=needle):
         dataclasses.replace(get_scenario("agg-dense", 0), **change)
+
+
+def test_onramp_needs_its_own_road_and_a_goal_past_the_lane(tmp_path):
+    with pytest.raises(ValueError, match="builds its own road"):
+        ScenarioSpec(kind="onramp", net_file=__file__, closed_lane_id="e1_0", closure_pos=5.0)
+    with pytest.raises(ValueError, match="at least 5 m needed"):
+        dataclasses.replace(get_scenario("agg-dense", 0), kind="onramp", ego_gap=60.0)
