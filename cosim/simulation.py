@@ -133,6 +133,7 @@ class Simulation:
         self.track_bank = TrackBank(self.sensors, self.dt)
         self._ego_lane_held = False
         self._off_road = False
+        self._ego_arrived = False  # SUMO's driver took the ego to the end of its route
 
     # -- lifecycle ---------------------------------------------------------------------------
 
@@ -247,6 +248,7 @@ class Simulation:
                 vid, float(eta_c or 0.0), float(eta_p or 0.0), libsumo.vehicle.getMinGap(vid)
             )
         arrived = set(libsumo.simulation.getArrivedIDList())
+        self._ego_arrived |= EGO_ID in arrived
         for vid in arrived:
             self.coop.forget(vid)
         self._forget_tracks(arrived)
@@ -481,7 +483,13 @@ class Simulation:
         self._enter(Phase.CHECK)
         st = self.state
         if EGO_ID not in st.ids:
-            self.outcome, self.detail = "error", "the ego left the SUMO simulation"
+            if self._ego_arrived and not self.planner.drives_ego:
+                # SUMO's own driver chose lanes that never led to the goal (passing a closed
+                # lane on the other side, say): a result of the experiment, not a failure
+                self.outcome = "timeout"
+                self.detail = "SUMO's driver took the ego to the end of its route, not to the goal"
+            else:
+                self.outcome, self.detail = "error", "the ego left the SUMO simulation"
             return
         i = st.index(EGO_ID)
         ego_box = box_corners(*self.z_true[:3], self.vehicle.length, self.vehicle.width)[0]

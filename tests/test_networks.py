@@ -197,3 +197,16 @@ def test_nnmpc_merges_from_a_generated_on_ramp(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0 and summary["outcome"] == "success", (err, summary["detail"])
     assert summary["config"]["scenario"]["kind"] == "onramp" and not summary["collided_with"]
+
+
+def test_sumo_driver_that_leaves_the_road_is_a_result_not_an_error(tmp_path):
+    # a free lane right of the closed middle lane: SUMO's driver passes the broken car there,
+    # never enters the target lane, and ends its route before the time limit
+    out = tmp_path / "exit"
+    code, err = _cosim(
+        "run", "--net", str(DATA / "merge_exit_3lane.net.xml"), "--closed-lane", "E0_1",
+        "--closure-pos", "120", "--planner", "sumo", "--seed", "1", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["outcome"] == "timeout", (err, summary["detail"])
+    assert "end of its route" in summary["detail"] and summary["sim_time_s"] < 80.0
