@@ -36,6 +36,7 @@ One step is one SUMO step (``sim.step_length``, 0.05 s by default):
   road's edge) or an error (the ego left SUMO); **truncated**: the time limit
   (``sim.time_limit``).  ``info`` holds ``t``, ``outcome`` (None while running),
   ``collided_with``, ``yielding_drivers`` and, with an ``expert``, ``expert_action``.
+- ``render_mode="rgb_array"``: ``render()`` gives the scene as ``cosim animate`` draws it.
 - ``reset(seed=n)``, n in [0, 2^31), runs the traffic of ``cosim run --seed n`` (reproducible:
   the same seed gives the same episode for the same actions); without a seed, one is drawn
   from the environment's generator.
@@ -70,7 +71,7 @@ from cosim.simulation import Simulation
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
 from nnmpc.vehicle import BicycleParams
-from sumo_scenarios import ScenarioSpec, build
+from sumo_scenarios import EGO_ID, ScenarioSpec, build
 
 ENV_ID = "cosim/LaneChange-v0"
 EGO_FEATURES = ("s", "d", "heading", "speed", "accel", "steer", "to_goal", "to_target")
@@ -108,10 +109,11 @@ class LaneChangeEnv(gym.Env):
     ``scenario``: a preset name (``cosim run --scenario``) or a ``ScenarioSpec``;
     ``overrides``: ``{"section.field": value}`` as ``cosim run --set``; ``config``: a
     ``RunConfig`` or a TOML file; ``expert``: a planner name or None; ``n_vehicles``: K, the
-    tracked vehicles in the observation.
+    tracked vehicles in the observation; ``render_mode`` "rgb_array": ``render()`` returns the
+    scene around the ego (as ``cosim animate`` draws it) as an (H, W, 3) uint8 array.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
     def __init__(
         self,
@@ -122,7 +124,12 @@ class LaneChangeEnv(gym.Env):
         expert: str | None = None,
         n_vehicles: int = 6,
         reward: RewardWeights | None = None,
+        render_mode: str | None = None,
     ) -> None:
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._scene = None
         if not (isinstance(n_vehicles, int) and n_vehicles >= 0):
             raise ValueError(f"n_vehicles must be an integer >= 0, got {n_vehicles!r}")
         self._args = (scenario, overrides, config)
@@ -162,6 +169,7 @@ class LaneChangeEnv(gym.Env):
     ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self._stop()
+        self._drop_scene()  # the next episode's road may differ
         run_seed = int(seed) if seed is not None else int(self.np_random.integers(SEED_BOUND))
         scenario, overrides, config = self._args
         cfg = resolve_config(scenario, self.expert or "nnmpc", run_seed, overrides, config)
@@ -216,9 +224,39 @@ class LaneChangeEnv(gym.Env):
         terminated = outcome in ("success", "collision", "error")
         return obs, float(reward), terminated, outcome == "timeout", self._info()
 
+    def render(self) -> np.ndarray | None:
+        """The scene now as an RGB array (H, W, 3) with ``render_mode="rgb_array"``, else None:
+        the lanes, every vehicle as its box (drivers yielding to the ego gold), the expert's
+        plan, the time."""
+        sim = self.simulation
+        if self.render_mode != "rgb_array" or sim is None or not hasattr(sim, "context"):
+            return None
+        from cosim.views.animate import Scene  # matplotlib only when asked for
+
+        if self._scene is None:
+            cfg = sim.config.scenario
+            self._scene = Scene(sim.context, f"{cfg.name} / seed {cfg.seed}")
+        st = sim.state
+        poses = np.column_stack([st.xy, st.psi, st.length, st.width])
+        if EGO_ID in st.ids:  # the true pose of the ego, as the collision check sees it
+            poses[st.index(EGO_ID), :3] = sim.z_true[:3]
+        out = sim.plan_out if self.expert is not None else None
+        plan = out.waypoints[:, :2] if out is not None and len(out.waypoints) else None
+        label = f"t = {sim.t:5.1f} s" + (f", {out.intention}" if out is not None else "")
+        self._scene.draw(list(st.ids), poses, set(sim.coop.yielding()), plan, label)
+        return self._scene.image()
+
     def close(self) -> None:
         self._stop()
+        self._drop_scene()
         super().close()
+
+    def _drop_scene(self) -> None:
+        if self._scene is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._scene.fig)
+            self._scene = None
 
     # -- helpers -----------------------------------------------------------------------------
 

@@ -91,3 +91,21 @@ def test_bad_arguments_are_refused():
     with pytest.raises(ValueError, match="sim.time_limit"):
         gym.make(ENV_ID, overrides={"sim.time_limit": -1})
     assert cosim.env.LaneChangeEnv is type(gym.make(ENV_ID).unwrapped)
+
+
+def test_render_draws_the_scene_as_an_rgb_array():
+    env = gym.make(ENV_ID, scenario="coop-sparse", render_mode="rgb_array")
+    env.reset(seed=4)
+    first = env.render()
+    for _ in range(40):
+        env.step(np.array([2.0, 0.05], dtype=np.float32))
+    later = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    assert first.shape == later.shape and not np.array_equal(first, later)  # the scene moved
+    env.close()
+    quiet = gym.make(ENV_ID, scenario="coop-sparse")
+    quiet.reset(seed=4)
+    assert quiet.render() is None
+    quiet.close()
+    with pytest.raises(ValueError, match="render_mode"):
+        cosim.env.LaneChangeEnv(render_mode="ansi")

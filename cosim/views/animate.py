@@ -25,6 +25,8 @@ from matplotlib.patches import Patch, Polygon  # noqa: E402
 from cosim.runner import road_from_json  # noqa: E402
 from cosim.views.plot import OUTCOME_COLOURS, draw_road  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
+from nnmpc.interface import RoadContext  # noqa: E402
+from sumo_scenarios import BROKEN_ID, EGO_ID  # noqa: E402
 
 FPS = 10  # frames per simulated second: real time at the default 0.05 s step, every 2nd step
 HALF_WINDOW = 30.0  # [m] shown ahead of and behind the ego
@@ -38,6 +40,63 @@ def _ffmpeg() -> str | None:
         return imageio_ffmpeg.get_ffmpeg_exe()
     except (ImportError, RuntimeError):
         return None
+
+
+class Scene:
+    """A figure of the road from above, redrawn for one instant after another: every vehicle as
+    its box (the ego green, the broken car black, drivers yielding to the ego gold, traffic
+    blue), the ego's plan as a dashed line, a label, and a window of +-``HALF_WINDOW`` m that
+    follows the ego.  Used by :func:`animate` and by the Gymnasium environment's ``render``."""
+
+    def __init__(self, road: RoadContext, title: str, title_colour: str = "black") -> None:
+        self.fig, self.ax = plt.subplots(figsize=(10, 3.6), dpi=100)
+        ax = self.ax
+        draw_road(ax, road)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.plot(*road.goal, marker="*", ms=12, color="gold", mec="k", zorder=6)
+        ax.legend(handles=[
+            Patch(facecolor="tab:green", label="ego"), Patch(facecolor="tab:blue", label="traffic"),
+            Patch(facecolor="gold", label="yielding to the ego"),
+            Patch(facecolor="black", label="broken car"),
+        ], loc="upper left", fontsize=7, ncol=4)  # fmt: skip
+        ax.set_title(title, color=title_colour)
+        (self.plan_line,) = ax.plot([], [], "--", color="tab:green", lw=1.5, zorder=7)
+        self.label = ax.text(0.99, 0.04, "", transform=ax.transAxes, ha="right", fontsize=9)
+        self.boxes: list[Polygon] = []
+        ys = np.concatenate([lane.points[:, 1] for lane in road.lanes])
+        self.y_mid = (ys.min() + ys.max()) / 2
+        self.y_half = max((ys.max() - ys.min()) / 2 + road.lane_width + 2, HALF_WINDOW / 4)
+
+    def draw(
+        self, ids: list[str], poses: np.ndarray, yielding: set[str],
+        plan_xy: np.ndarray | None, label: str,
+    ) -> list:  # fmt: skip
+        """Vehicles ``ids`` with ``poses`` (n, 5): centre x, y [m], heading [rad], length,
+        width [m]; the ego's plan ``plan_xy`` (m, 2) [m] or None.  Returns the artists."""
+        for patch in self.boxes:
+            patch.remove()
+        self.boxes.clear()
+        corners = box_corners(poses[:, 0], poses[:, 1], poses[:, 2], poses[:, 3], poses[:, 4])
+        for vid, poly in zip(ids, corners, strict=True):
+            colour = ("tab:green" if vid == EGO_ID else "black" if vid == BROKEN_ID
+                      else "gold" if vid in yielding else "tab:blue")  # fmt: skip
+            patch = Polygon(poly, closed=True, facecolor=colour, zorder=5)
+            self.boxes.append(self.ax.add_patch(patch))
+        if plan_xy is not None:
+            self.plan_line.set_data(plan_xy[:, 0], plan_xy[:, 1])
+        if EGO_ID in ids:
+            x0 = float(poses[ids.index(EGO_ID), 0])
+            self.ax.set_xlim(x0 - HALF_WINDOW, x0 + HALF_WINDOW)
+            self.ax.set_ylim(self.y_mid - self.y_half, self.y_mid + self.y_half)
+        self.label.set_text(label)
+        return [*self.boxes, self.plan_line, self.label]
+
+    def image(self) -> np.ndarray:
+        """The figure as an RGB array (H, W, 3) of uint8."""
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
 
 
 def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | None = None) -> Path:
@@ -71,67 +130,41 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
     by_t = dict(tuple(traj.groupby("t")))
     yielding = dict(zip(ego_log["t"].round(6), ego_log.get("yielding_ids", ""), strict=False))
 
-    fig, ax = plt.subplots(figsize=(10, 3.6), dpi=100)
-    draw_road(ax, road)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.plot(*road.goal, marker="*", ms=12, color="gold", mec="k", zorder=6)
-    ax.legend(handles=[
-        Patch(facecolor="tab:green", label="ego"), Patch(facecolor="tab:blue", label="traffic"),
-        Patch(facecolor="gold", label="yielding to the ego"),
-        Patch(facecolor="black", label="broken car"),
-    ], loc="upper left", fontsize=7, ncol=4)  # fmt: skip
-    (plan_line,) = ax.plot([], [], "--", color="tab:green", lw=1.5, zorder=7)
-    label = ax.text(0.99, 0.04, "", transform=ax.transAxes, ha="right", fontsize=9)
-    boxes: list[Polygon] = []
-    ys = np.concatenate([lane.points[:, 1] for lane in road.lanes])
-    y_mid, y_half = (ys.min() + ys.max()) / 2, (ys.max() - ys.min()) / 2 + road.lane_width + 2
+    outcome = summary.get("outcome", "?")
+    scene = Scene(
+        road,
+        f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}: "
+        f"{outcome}",
+        OUTCOME_COLOURS.get(outcome, "black"),
+    )
 
     def draw(t: float):
-        for patch in boxes:
-            patch.remove()
-        boxes.clear()
         now = by_t[t]
-        corners = box_corners(now["x"], now["y"], now["heading"], now["length"], now["width"])
         gold = set(filter(None, str(yielding.get(round(t, 6), "") or "").split(",")))
-        for vid, poly in zip(now["vehicle_id"], corners, strict=True):
-            colour = ("tab:green" if vid == "ego" else "black" if vid == "broken"
-                      else "gold" if vid in gold else "tab:blue")  # fmt: skip
-            boxes.append(ax.add_patch(Polygon(poly, closed=True, facecolor=colour, zorder=5)))
-        me = now[now["is_ego"]]
-        intention = ""
+        plan_xy, intention = None, ""
         if applied is not None:
             past = applied[applied["t"] <= t + 1e-9]
             if len(past):
                 plan = past[past["t"] == past["t"].max()].sort_values("step")
-                plan_line.set_data(plan["x"], plan["y"])
-                intention = f", {plan['candidate'].iloc[0]}"
-        if len(me):
-            x0 = float(me["x"].iloc[0])
-            ax.set_xlim(x0 - HALF_WINDOW, x0 + HALF_WINDOW)
-            ax.set_ylim(y_mid - max(y_half, HALF_WINDOW / 4), y_mid + max(y_half, HALF_WINDOW / 4))
-        label.set_text(f"t = {t:5.1f} s{intention}")
-        return [*boxes, plan_line, label]
+                plan_xy, intention = plan[["x", "y"]].to_numpy(), plan["candidate"].iloc[0]
+        return scene.draw(
+            list(now["vehicle_id"]), now[["x", "y", "heading", "length", "width"]].to_numpy(),
+            gold, plan_xy, f"t = {t:5.1f} s" + (f", {intention}" if intention else ""),
+        )  # fmt: skip
 
-    outcome = summary.get("outcome", "?")
-    ax.set_title(
-        f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}: "
-        f"{outcome}", color=OUTCOME_COLOURS.get(outcome, "black"),
-    )  # fmt: skip
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
     if out.suffix == ".png":
         when = times[len(times) // 2] if at is None else at
         draw(times[np.argmin(np.abs(times - when))])
         try:
-            fig.savefig(tmp, bbox_inches="tight")
+            scene.fig.savefig(tmp, bbox_inches="tight")
             tmp.replace(out)
         finally:
             tmp.unlink(missing_ok=True)
-            plt.close(fig)
+            plt.close(scene.fig)
         return out
-    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    anim = animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False)
     if out.suffix == ".mp4":
         matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
         writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
@@ -142,5 +175,5 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)
-        plt.close(fig)
+        plt.close(scene.fig)
     return out
