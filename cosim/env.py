@@ -182,8 +182,14 @@ class LaneChangeEnv(gym.Env):
         self._running = True
         sim.observe()
         sim.plan()
-        self._s = self._ego_frame()[0]
-        return self._observation(), self._info()
+        ctx = sim.context
+        # constant over the episode: the goal's s and the target lane's d in the road frame
+        self._goal_s = float(ctx.road_frame(ctx.goal[None])[0][0])
+        self._target_d = ctx.target_offset()
+        obs = self._observation()
+        self._s = self._ego_s
+        self._advise()
+        return obs, self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         sim = self.simulation
@@ -206,7 +212,8 @@ class LaneChangeEnv(gym.Env):
         done = outcome is not None
         if not done:
             sim.plan()
-        s = self._ego_frame()[0] if outcome != "error" else self._s
+        obs = self._observation() if outcome != "error" else self._last_obs
+        s = self._ego_s if outcome != "error" else self._s
         w, v = self.weights, self.vehicle
         jerk = (sim.u[0] - u_prev[0]) / sim.dt
         steer_rate = (sim.u[1] - u_prev[1]) / sim.dt
@@ -218,9 +225,9 @@ class LaneChangeEnv(gym.Env):
             + (w.collision if outcome == "collision" else 0.0)
         )
         self._s = s
-        obs = self._observation() if outcome != "error" else self._last_obs
         if done:  # libsumo is freed for the next episode (or a cosim.run); the logs stay
             self._stop()
+        self._advise()
         terminated = outcome in ("success", "collision", "error")
         return obs, float(reward), terminated, outcome == "timeout", self._info()
 
@@ -265,12 +272,6 @@ class LaneChangeEnv(gym.Env):
             self.simulation.close()
         self._running = False
 
-    def _ego_frame(self) -> np.ndarray:
-        """The ego's estimated (s, d, heading relative to the lane) in the road frame."""
-        sim = self.simulation
-        x, y, psi, _ = sim.ego_filter.state
-        return self._road_frame(np.array([[x, y]]), np.array([psi]))[0]
-
     def _road_frame(self, xy: np.ndarray, psi: np.ndarray) -> np.ndarray:
         """(n, 3): s [m] (0 at the dead end), d [m] (+ towards the target lane), heading
         relative to the source lane's direction there [rad], of points ``xy`` (n, 2)."""
@@ -278,20 +279,16 @@ class LaneChangeEnv(gym.Env):
         s, d = ctx.road_frame(xy)
         s_abs, _ = ctx.source_line.project(xy)
         rel = wrap_angle(psi - ctx.source_line.heading_at(s_abs))
-        side = 1.0 if self._side() > 0 else -1.0  # headings as seen with d towards the target
-        return np.column_stack([s, d, side * rel])
-
-    def _side(self) -> float:
-        ctx = self.simulation.context
-        return float(np.sign(ctx.source_line.project(ctx.goal[None])[1][0]) or 1.0)
+        return np.column_stack([s, d, ctx.side * rel])  # headings as seen with d to the target
 
     def _observation(self) -> np.ndarray:
+        """The observation now (module docstring); keeps the ego's unclipped ``s`` for the
+        reward's progress term."""
         sim = self.simulation
-        ctx = sim.context
-        s, d, rel = self._ego_frame()
-        x, y, _, v = sim.ego_filter.state
-        goal_s = ctx.road_frame(ctx.goal[None])[0][0]
-        ego = [s, d, rel, max(v, 0.0), sim.u[0], sim.u[1], goal_s - s, ctx.target_offset() - d]
+        x, y, psi, v = sim.ego_filter.state
+        s, d, rel = self._road_frame(np.array([[x, y]]), np.array([psi]))[0]
+        self._ego_s = float(s)
+        ego = [s, d, rel, max(v, 0.0), sim.u[0], sim.u[1], self._goal_s - s, self._target_d - d]
         rows = np.zeros((self.n_vehicles, len(VEHICLE_FEATURES)))
         agents = sim.planner_input().agents if self.n_vehicles else ()
         if agents:
@@ -315,12 +312,17 @@ class LaneChangeEnv(gym.Env):
             "collided_with": list(sim.collided_with),
             "yielding_drivers": len(sim.coop.yielding()),
         }
+        if self._expert is not None:
+            info["expert_action"] = self._expert[0].copy()
+        return info
+
+    def _advise(self) -> None:
+        """The expert's command for the next step, once per tick (the trackers keep state)."""
         self._expert = None
+        sim = self.simulation
         if self.expert is not None and sim.outcome is None:
             cmd, emergency = sim.tracked_command()
             self._expert = (cmd.astype(np.float32), cmd, emergency)
-            info["expert_action"] = self._expert[0].copy()
-        return info
 
 
 gym.register(id=ENV_ID, entry_point="cosim.env:LaneChangeEnv")

@@ -65,6 +65,12 @@ class RoadContext:
     def target_line(self) -> Polyline:
         return self.lanes[self.target]
 
+    @property
+    def side(self) -> float:
+        """+1 when the target lane lies left of the source lane (its goal to the left of the
+        source line), -1 when right: the sign that makes the road frame's ``d`` point to it."""
+        return float(np.sign(self.source_line.project(self.goal[None])[1][0]) or 1.0)
+
     def road_frame(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points ``xy`` (n, 2) in the road frame -> ``s`` (n,) [m] along the source lane, 0 at
         the dead end (negative before it), ``d`` (n,) [m] the offset from its centre, positive
@@ -72,8 +78,7 @@ class RoadContext:
         src = self.source_line
         s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
         s_dead = src.project(self.dead_end[None])[0][0]
-        side = np.sign(src.project(self.goal[None])[1][0]) or 1.0
-        return s - s_dead, side * d
+        return s - s_dead, self.side * d
 
     def target_offset(self) -> float:
         """``d`` [m] of the target lane's centre (at its middle point) in the road frame."""

@@ -306,6 +306,20 @@ def permissions(lane) -> str:
     return ", ".join(allowed[:6]) + more
 
 
+def _outgoing(lane) -> list:
+    """``lane``'s connections to lanes of normal edges (not a junction's internal lanes)."""
+    return [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
+
+
+def _refuse_unusable(lane, role: str, hint: str = "") -> None:
+    """``ScenarioError`` when our cars may not use ``lane`` (the ``role`` it was given for)."""
+    if not admits(lane):
+        raise ScenarioError(
+            f"{role} lane {lane.getID()!r} does not admit passenger cars (it admits "
+            f"{permissions(lane)}){hint}"
+        )
+
+
 def _offset(before, after) -> float:
     """Lateral distance [m] of ``after``'s start from the line through ``before``'s end, in the
     direction ``before`` ends with: 0 for a lane that goes straight on."""
@@ -373,7 +387,7 @@ def _prev_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
 
 def _why_it_ends(net, lane) -> str:
     """Why the chain of lanes ends with ``lane``: for a message."""
-    conns = [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
+    conns = _outgoing(lane)
     if not conns:
         return "it has no connection onward"
     usable = [c for c in conns if admits(c.getToLane())]
@@ -440,8 +454,8 @@ def _routes(net, chains: list[dict]) -> None:
     onward = [
         [
             c.getToLane().getEdge().getID()
-            for c in net.getLane(chain["lanes"][-1]).getOutgoing()
-            if admits(c.getToLane()) and c.getToLane().getEdge().getFunction() != "internal"
+            for c in _outgoing(net.getLane(chain["lanes"][-1]))
+            if admits(c.getToLane())
         ]
         for chain in chains
     ]
@@ -494,11 +508,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     if not spec.net_file:
         closure_local = _walk(net, closed, closure_local)
         closed, closure_local = closure_local
-    if not admits(closed):
-        raise ScenarioError(
-            f"closed lane {closed.getID()!r} does not admit passenger cars (it admits "
-            f"{permissions(closed)}): close a lane our cars may use"
-        )
+    _refuse_unusable(closed, "closed", ": close a lane our cars may use")
     # The parallel lanes: those next to the closed lane, on its edge, that our cars may use.
     road = closed.getEdge().getLanes()
     lo = hi = closed.getIndex()
@@ -514,11 +524,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
                 raise ScenarioError(
                     f"target lane {spec.target_lane_id!r} is not on the edge of {lane_id!r}"
                 )
-            if not admits(target):
-                raise ScenarioError(
-                    f"target lane {target.getID()!r} does not admit passenger cars (it admits "
-                    f"{permissions(target)})"
-                )
+            _refuse_unusable(target, "target")
             tgt_index = target.getIndex() - lo
         else:
             tgt_index = src_index + 1
@@ -567,7 +573,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     goal_xy = _xy_on_chain(net, tgt, goal_s)
     return {
         "net_file": str(net_path.resolve()),
-        "route_edges": src["route"],
+        "route_edges": src["route"],  # the source chain's, as layout.json always had them
         "chains": chains,
         "source_index": src_index,
         "target_index": tgt_index,
