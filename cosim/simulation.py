@@ -23,9 +23,8 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import libsumo
@@ -85,6 +84,35 @@ class Phase(enum.IntEnum):
 _active_simulation: Simulation | None = None  # libsumo runs one simulation per process
 
 
+class History:
+    """The last ``maxlen`` positions (2,) [m] appended, read as one (n, 2) array, oldest first.
+
+    Each sample is written twice, at ``k`` and ``k + maxlen`` of a (2 maxlen, 2) buffer, so
+    that the last ``maxlen`` are always one contiguous slice: reading costs one copy, not one
+    conversion per sample (``np.array`` of a deque of 60 rows took most of a planning input).
+    """
+
+    def __init__(self, maxlen: int) -> None:
+        self.maxlen = maxlen
+        self._buf = np.empty((2 * maxlen, 2))
+        self._n = 0
+
+    def append(self, xy: np.ndarray) -> None:
+        k = self._n % self.maxlen
+        self._buf[k] = self._buf[k + self.maxlen] = xy
+        self._n += 1
+
+    def __len__(self) -> int:
+        return min(self._n, self.maxlen)
+
+    def array(self) -> np.ndarray:
+        """A copy of the samples held, (len(self), 2), oldest first."""
+        if self._n <= self.maxlen:
+            return self._buf[: self._n].copy()
+        k = self._n % self.maxlen
+        return self._buf[k : k + self.maxlen].copy()
+
+
 @dataclass
 class _Track:
     """What the ego knows of a perceived vehicle besides its filter (``Simulation.track_bank``)."""
@@ -92,7 +120,7 @@ class _Track:
     length: float
     width: float
     last_seen: float
-    history: deque = field(default_factory=deque)
+    history: History
 
 
 class Simulation:
@@ -229,7 +257,7 @@ class Simulation:
             self.vehicle,
             self.sensors,
         )
-        self.ego_history: deque = deque(maxlen=self.config.sensors.history)
+        self.ego_history = History(self.config.sensors.history)
         self.u = np.zeros(2)
         self.actuators = Actuators(self.vehicle)
         self.plan_out: PlannerOutput | None = None
@@ -311,7 +339,7 @@ class Simulation:
             self.ego_filter.predict(self.u, self.dt)
         self.ego_filter.update(self.sensors.ego(self.z_true))
         est = self.ego_filter.state
-        self.ego_history.append(est[:2].copy())
+        self.ego_history.append(est[:2])
         st = self.state
         i_ego = st.index(EGO_ID)
         dist = np.linalg.norm(st.xy - st.xy[i_ego], axis=1)
@@ -325,7 +353,7 @@ class Simulation:
             bank.add(vid, m)
             self.tracks[vid] = _Track(
                 float(st.length[k]), float(st.width[k]), st.t,
-                deque(maxlen=self.config.sensors.history),
+                History(self.config.sensors.history),
             )  # fmt: skip
         rows = np.array([bank.row[st.ids[k]] for k in seen[known]], dtype=int)
         bank.step(rows, meas[known])
@@ -333,7 +361,7 @@ class Simulation:
             vid = st.ids[k]
             track = self.tracks[vid]
             track.last_seen = st.t
-            track.history.append(bank.x[bank.row[vid], :2].copy())
+            track.history.append(bank.x[bank.row[vid], :2])
         self._forget_tracks(
             {v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT}
         )
@@ -347,7 +375,7 @@ class Simulation:
         )
         ego = AgentEstimate(
             EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)),
-            self.vehicle.length, self.vehicle.width, np.array(self.ego_history),
+            self.vehicle.length, self.vehicle.width, self.ego_history.array(),
         )  # fmt: skip
         now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= self.state.t]
         poses = self.track_bank.pose_speed(np.array([self.track_bank.row[v] for v in now], int))
@@ -355,7 +383,7 @@ class Simulation:
         for vid, (ax, ay, apsi, av) in zip(now, poses.tolist(), strict=True):
             tr = self.tracks[vid]
             agents.append(
-                AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, np.array(tr.history))
+                AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, tr.history.array())
             )
         return PlannerInput(
             self.state.t, ego, tuple(agents), self.context, self.dt, ego_command=self.u.copy()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nnmpc.kernels import project_many
+from nnmpc.kernels import corners, project_many
 
 
 class Polyline:
@@ -73,22 +73,18 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
 
 
 def box_corners(x, y, psi, length, width) -> np.ndarray:
-    """Corners of oriented boxes; scalar or (n,) inputs -> (n, 4, 2), counter-clockwise."""
-    x, y, psi, length, width = np.broadcast_arrays(
-        *(np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, psi, length, width))
+    """Corners of oriented boxes; scalar or (n,) inputs -> (n, 4, 2), counter-clockwise.
+
+    Corner (sx l / 2, sy w / 2) of the box's frame, signs (+-), (++), (-+), (--), lies at
+    (x + cos(psi) lx - sin(psi) ly, y + sin(psi) lx + cos(psi) ly) [m].
+    """
+    x, y, psi, length, width = (
+        np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, psi, length, width)
     )
-    c, s = np.cos(psi), np.sin(psi)
-    hl, hw = length / 2.0, width / 2.0
-    local = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # (4, 2)
-    lx = local[None, :, 0] * hl[:, None]
-    ly = local[None, :, 1] * hw[:, None]
-    return np.stack(
-        [
-            x[:, None] + c[:, None] * lx - s[:, None] * ly,
-            y[:, None] + s[:, None] * lx + c[:, None] * ly,
-        ],
-        axis=2,
-    )
+    sizes = {len(x), len(y), len(psi), len(length), len(width)} - {1}
+    if len(sizes) > 1:
+        raise ValueError(f"box_corners: inputs of lengths {sorted(sizes)} do not broadcast")
+    return corners(x, y, np.cos(psi), np.sin(psi), length, width)
 
 
 def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:

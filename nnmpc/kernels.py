@@ -223,3 +223,25 @@ def circle_gaps(
             phi[m, a] = axis_phi if gap >= g_circ else phi_circ
             g[m, a] = max(g_circ, gap)
     return g, phi
+
+
+@njit(T3(V, V, V, V, V, V), cache=True)
+def corners(
+    x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray, length: np.ndarray,
+    width: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """``nnmpc.geometry.box_corners`` from centres ``x``, ``y``, heading cosines ``c`` and sines
+    ``s``, ``length`` and ``width`` (each (n,) or (1,), broadcast) -> (n, 4, 2): the corners
+    (+l, -w), (+l, +w), (-l, +w), (-l, -w) at x + c lx - s ly, y + s lx + c ly."""
+    n = max(len(x), len(y), len(c), len(s), len(length), len(width))
+    out = np.empty((n, 4, 2))
+    signs = ((1.0, -1.0), (1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0))
+    for i in range(n):
+        xi, yi = x[min(i, len(x) - 1)], y[min(i, len(y) - 1)]
+        ci, si = c[min(i, len(c) - 1)], s[min(i, len(s) - 1)]
+        hl, hw = length[min(i, len(length) - 1)] / 2.0, width[min(i, len(width) - 1)] / 2.0
+        for j in range(4):
+            lx, ly = signs[j][0] * hl, signs[j][1] * hw
+            out[i, j, 0] = xi + ci * lx - si * ly
+            out[i, j, 1] = yi + si * lx + ci * ly
+    return out

@@ -50,6 +50,10 @@ from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 
 DEFAULT_MODEL = Path(__file__).with_name("models") / "sgan_default.pt"
 STILL = 1e-3  # [m] a scene whose summed displacement is shorter than this keeps its frame
+# [multiply-adds] products larger than this go to torch's GEMM, which is about 30 % faster than
+# numpy's OpenBLAS here on the paper-size pooling layer; smaller ones stay in numpy, whose call
+# costs less (and whose results the shipped model's runs were measured with)
+TORCH_GEMM = 1e7
 SHARED_ORIGIN = 50.0  # [m] candidate scenes whose origins are this close share the first's
 PLANNING_CALL_STEPS = 2  # steps per generator call at planning time (``SGANPredictor``)
 
@@ -352,6 +356,13 @@ def resolve_device(name: str) -> torch.device:
         raise ValueError(f"unknown torch device {name!r}") from None
 
 
+def _product(a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``a @ w`` for float32 matrices (n, k) @ (k, m): torch's GEMM above ``TORCH_GEMM``."""
+    if a.shape[0] * w.shape[0] * w.shape[1] < TORCH_GEMM:
+        return a @ w
+    return torch.from_numpy(np.ascontiguousarray(a)).mm(torch.from_numpy(w)).numpy()
+
+
 class PlanningGenerator:
     """The generator's forward pass at planning time (z = 0), in numpy.
 
@@ -362,8 +373,8 @@ class PlanningGenerator:
     (about 10 us; 0.6 ms for the encoder's LSTM alone) is most of the time.  On one core a call
     of 18 scenes of 7 agents with nothing shared takes about 0.8 ms here against 1.4 ms in torch,
     and less where scenes or histories are shared.  Rows ``first:`` of a scene are the agents
-    whose prediction is asked for (the ego, row 0, only conditions the others), and a batch of
-    identical scenes is computed once.
+    whose prediction is asked for (the ego, row 0, only conditions the others), and each
+    distinct scene of a batch is computed once.
     """
 
     def __init__(self, generator: Generator) -> None:
@@ -468,7 +479,7 @@ class PlanningGenerator:
             # (..., J, P) sources and (..., I, P) rows -> (..., I, bottleneck), max over J
             pair = src_j[..., None, :, :] - pos_i[..., :, None, :] + self.pool_b
             np.maximum(pair, 0.0, out=pair)
-            out = pair.reshape(-1, p_dim) @ self.pool_out_w
+            out = _product(pair.reshape(-1, p_dim), self.pool_out_w)
             return out.reshape(*pair.shape[:-1], -1).max(axis=-2)
 
         if not alike[first:].any():
@@ -492,9 +503,15 @@ class PlanningGenerator:
         """Centres (B, A - first, steps, 2) [m] predicted for scenes ``obs`` (B, A, t_obs, 2) [m],
         turned into the road's frame ``heading`` [rad] (the flow's frame when None)."""
         obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[0] > 1 and (obs == obs[:1]).all():
-            one = self(obs[:1], heading, steps, first)
-            return np.broadcast_to(one, (obs.shape[0], *one.shape[1:])).copy()
+        if obs.shape[0] > 1:
+            # Candidates whose plans agree so far make equal scenes (a quarter of them in a
+            # closed-loop run): each distinct scene once, the first of each kept in order so
+            # that the shared origin (scene 0's) and every other input stay as they were.
+            scene_of: dict[bytes, int] = {}
+            inverse = [scene_of.setdefault(scene.tobytes(), len(scene_of)) for scene in obs]
+            if len(scene_of) < len(obs):
+                firsts = np.unique(inverse, return_index=True)[1]
+                return self(obs[firsts], heading, steps, first)[inverse]
         b, a, t, _ = obs.shape
         if heading is None:
             total = (obs[:, :, -1] - obs[:, :, 0]).sum(axis=1)
@@ -520,7 +537,7 @@ class PlanningGenerator:
         n = b * (a - first)
         z = z.reshape(n, -1)
         for k, (wk, bk) in enumerate(self.ctx):
-            z = z @ wk + bk
+            z = _product(z, wk) + bk
             if k < len(self.ctx) - 1:
                 z = np.maximum(z, 0.0)
         w_x, w_hh, b_x = self.dec

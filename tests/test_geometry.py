@@ -35,6 +35,21 @@ def _numpy_project(line: Polyline, p: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return line.s_knots[k] + tc[i, k], ux[k] * oy[i, k] - uy[k] * ox[i, k]
 
 
+def test_box_corners_are_the_rotated_half_sizes_to_the_bit():
+    """The compiled corners against the numpy formula they replaced, broadcast scalars too."""
+    rng = np.random.default_rng(1)
+    x, y, psi, length, width = (rng.normal(size=9) * k for k in (80.0, 80.0, 3.0, 5.0, 2.0))
+    for args in ((x, y, psi, length, width), (x, y, psi, 4.5, 1.8), (x[0], y[0], psi[0], 4.5, 1.8)):
+        xb, yb, pb, lb, wb = np.broadcast_arrays(*(np.atleast_1d(v) for v in args))
+        c, s = np.cos(pb)[:, None], np.sin(pb)[:, None]
+        lx = np.array([1.0, 1.0, -1.0, -1.0]) * (lb / 2.0)[:, None]
+        ly = np.array([-1.0, 1.0, 1.0, -1.0]) * (wb / 2.0)[:, None]
+        ref = np.stack([xb[:, None] + c * lx - s * ly, yb[:, None] + s * lx + c * ly], axis=2)
+        np.testing.assert_array_equal(box_corners(*args), ref)
+    with pytest.raises(ValueError, match="do not broadcast"):
+        box_corners(x, y[:3], psi, 4.5, 1.8)
+
+
 @pytest.mark.parametrize("n_points", [2, 3, 40])
 def test_the_compiled_projection_is_the_numpy_one_to_the_bit(n_points):
     rng = np.random.default_rng(n_points)

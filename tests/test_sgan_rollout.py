@@ -194,3 +194,31 @@ def test_candidate_scenes_alike_but_for_the_ego_match_each_scene_alone(paper_siz
     alone = np.concatenate([fast(obs[i : i + 1], 0.2, 2, first=1) for i in range(5)])
     np.testing.assert_allclose(together, alone, atol=2e-5)
     assert np.abs(together[1:] - together[:1]).max() > 2e-4  # the ego's plan matters
+
+
+def test_equal_candidate_scenes_are_computed_once_and_each_answered():
+    """Candidates whose plans agree so far give equal scenes: a batch with repeats answers each
+    as the batch of the distinct scenes does, to the bit (scene 0, the origin's, stays first)."""
+    fast = PlanningGenerator(load_generator("default")[0])
+    rng = np.random.default_rng(5)
+    obs = np.cumsum(rng.normal([1.0, 0.05], 0.3, (1, 7, T_OBS, 2)), axis=2)
+    obs = np.repeat(obs + rng.normal(0.0, 15.0, (1, 7, 1, 2)), 4, axis=0).astype(np.float32)
+    obs[:, 0, -2:] += rng.normal(0.0, 0.5, (4, 2, 2)).astype(np.float32)
+    order = [0, 1, 1, 2, 0, 3, 3]
+    np.testing.assert_array_equal(
+        fast(obs[order], 0.2, 2, first=1), fast(obs, 0.2, 2, first=1)[order]
+    )
+
+
+def test_large_products_through_torch_agree_with_numpy():
+    """The paper-size pooling layer's product goes to torch's GEMM: float32 rounding apart,
+    the numbers numpy gives."""
+    from nnmpc.sgan import TORCH_GEMM, _product
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(300, 512)).astype(np.float32)
+    w = rng.normal(size=(512, 1024)).astype(np.float32)
+    assert a.shape[0] * w.size >= TORCH_GEMM
+    np.testing.assert_allclose(_product(a, w), a @ w, rtol=1e-4, atol=1e-3)
+    small = a[:2, :8] @ w[:8, :8]
+    np.testing.assert_array_equal(_product(a[:2, :8].copy(), w[:8, :8].copy()), small)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cosim.planners import make_planner
-from cosim.simulation import Simulation
+from cosim.simulation import History, Simulation
 from nnmpc.keep_lane import KeepLanePlanner
 from sumo_scenarios import BROKEN_ID, EGO_ID, RoadSpec
 from tests.helpers import OffsetPlanner, config, follower_behind
@@ -57,6 +57,19 @@ def test_lane_shapes_place_ego_broken_car_and_goal(road):
         i = sim.state.index(EGO_ID)
         assert np.linalg.norm(sim.state.xy[i] - sim.z_true[:2]) < 1e-3
         assert sim.state.lane[i] == sim.source
+
+
+def test_history_keeps_the_last_samples_oldest_first():
+    hist = History(3)
+    assert hist.array().shape == (0, 2)
+    for k in range(7):
+        hist.append(np.array([k, -k], dtype=float))
+        expect = np.array([[j, -j] for j in range(max(0, k - 2), k + 1)], dtype=float)
+        np.testing.assert_array_equal(hist.array(), expect)
+        assert len(hist) == len(expect)
+    out = hist.array()
+    out[:] = 0.0  # a copy: the planner may keep it
+    assert hist.array()[-1, 0] == 6.0
 
 
 def test_phases_called_out_of_order_raise():
