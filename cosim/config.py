@@ -54,6 +54,9 @@ class SensorConfig:
     range: float = 60.0  # [m] other vehicles farther than this are not perceived
     history: int = 60  # samples of each track's history handed to the planner (3 s at 20 Hz)
     ego_filter: str = "ekf"  # "ekf" or "none" (see above)
+    # [rad] the ego starts aligned with its lane to within this (1 sigma): the EKF fuses its
+    # first heading fix with the lane's heading (inf: from the fix alone, as the paper does)
+    heading_prior_std: float = 0.05
 
     def __post_init__(self) -> None:
         if self.ego_filter not in EGO_FILTERS:
@@ -78,6 +81,9 @@ class SensorConfig:
             "range",
             "history",
         )
+        prior = self.heading_prior_std
+        if not (isinstance(prior, int | float) and prior > 0):  # inf: no prior
+            raise ValueError(f"sensors.heading_prior_std must be > 0 (or inf), got {prior!r}")
         # Beyond these the filters' covariances overflow and the runs mean nothing.
         limits = {"localization_scale": 20.0, "perception_scale": 20.0, "range": 1000.0,
                   "history": 1000}  # fmt: skip

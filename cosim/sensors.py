@@ -19,6 +19,8 @@ Headings are unwrapped against the prediction before each update.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
@@ -88,12 +90,28 @@ class NoisySensors:
 class EgoFilter:
     """Extended Kalman filter of the ego's state on the bicycle model (see module docstring)."""
 
-    def __init__(self, z0: np.ndarray, vehicle: BicycleParams, sensors: NoisySensors) -> None:
+    def __init__(
+        self,
+        z0: np.ndarray,
+        vehicle: BicycleParams,
+        sensors: NoisySensors,
+        heading_prior: tuple[float, float] | None = None,
+    ) -> None:
+        """From the first fix ``z0`` (4,); ``heading_prior`` (psi [rad], std [rad]), the lane's
+        heading at the start, is fused with that fix's heading:
+        psi_0 = (psi_fix / s_fix^2 + psi_lane / s_lane^2) / (1 / s_fix^2 + 1 / s_lane^2), of
+        variance 1 / (1 / s_fix^2 + 1 / s_lane^2)."""
         self.vehicle = vehicle
         self.kf = KalmanFilter(dim_x=4, dim_z=4)
         self.kf.x = np.asarray(z0, dtype=float).copy()
         std = sensors.loc_std
-        self.kf.P = np.diag([std[0] ** 2 + 0.01, std[0] ** 2 + 0.01, std[2] ** 2 + 1e-4, 0.04])
+        var_psi = std[2] ** 2 + 1e-4
+        if heading_prior is not None and math.isfinite(heading_prior[1]):
+            lane_psi, var_lane = heading_prior[0], heading_prior[1] ** 2
+            gain = var_lane / (var_lane + var_psi)  # the fix's weight
+            self.kf.x[2] = lane_psi + gain * wrap_angle(self.kf.x[2] - lane_psi)
+            var_psi = gain * var_psi
+        self.kf.P = np.diag([std[0] ** 2 + 0.01, std[0] ** 2 + 0.01, var_psi, 0.04])
         self.kf.Q = np.diag(EGO_PROCESS_STD**2)
         self.kf.H = np.eye(4)
         self._std = std
@@ -149,11 +167,16 @@ class RawEgo:
 
 
 def make_ego_estimator(
-    kind: str, z0: np.ndarray, vehicle: BicycleParams, sensors: NoisySensors
+    kind: str,
+    z0: np.ndarray,
+    vehicle: BicycleParams,
+    sensors: NoisySensors,
+    heading_prior: tuple[float, float] | None = None,
 ) -> EgoFilter | RawEgo:
-    """The ego estimator of ``sensors.ego_filter`` (``ekf`` or ``none``), from a first fix."""
+    """The ego estimator of ``sensors.ego_filter`` (``ekf`` or ``none``), from a first fix
+    (the EKF with the lane's ``heading_prior``, see :class:`EgoFilter`)."""
     if kind == "ekf":
-        return EgoFilter(z0, vehicle, sensors)
+        return EgoFilter(z0, vehicle, sensors, heading_prior)
     if kind == "none":
         return RawEgo(z0)
     raise ValueError(f"unknown ego filter {kind!r}")

@@ -251,11 +251,15 @@ class Simulation:
             libsumo.vehicle.setMaxSpeed(EGO_ID, self.config.planner.v_ref)
         i = self.state.index(EGO_ID)
         self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
+        first_fix = self.sensors.ego(self.z_true)
+        src_line = lanes[src]
+        lane_psi = float(src_line.heading_at(src_line.project(first_fix[None, :2])[0])[0])
         self.ego_filter = make_ego_estimator(
             self.config.sensors.ego_filter,
-            self.sensors.ego(self.z_true),
+            first_fix,
             self.vehicle,
             self.sensors,
+            (lane_psi, self.config.sensors.heading_prior_std),
         )
         self.ego_history = History(self.config.sensors.history)
         self.u = np.zeros(2)

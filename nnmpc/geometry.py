@@ -78,8 +78,9 @@ def box_corners(x, y, psi, length, width) -> np.ndarray:
     Corner (sx l / 2, sy w / 2) of the box's frame, signs (+-), (++), (-+), (--), lies at
     (x + cos(psi) lx - sin(psi) ly, y + sin(psi) lx + cos(psi) ly) [m].
     """
+    # writable copies: the kernel's signature takes no read-only views (pandas' columns)
     x, y, psi, length, width = (
-        np.atleast_1d(np.asarray(v, dtype=float)) for v in (x, y, psi, length, width)
+        np.array(v, dtype=float, ndmin=1) for v in (x, y, psi, length, width)
     )
     sizes = {len(x), len(y), len(psi), len(length), len(width)} - {1}
     if len(sizes) > 1:

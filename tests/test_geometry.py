@@ -46,6 +46,11 @@ def test_box_corners_are_the_rotated_half_sizes_to_the_bit():
         ly = np.array([-1.0, 1.0, 1.0, -1.0]) * (wb / 2.0)[:, None]
         ref = np.stack([xb[:, None] + c * lx - s * ly, yb[:, None] + s * lx + c * ly], axis=2)
         np.testing.assert_array_equal(box_corners(*args), ref)
+    frozen = x.copy()
+    frozen.flags.writeable = False  # a pandas column, say
+    np.testing.assert_array_equal(
+        box_corners(frozen, y, psi, 4.5, 1.8), box_corners(x, y, psi, 4.5, 1.8)
+    )
     with pytest.raises(ValueError, match="do not broadcast"):
         box_corners(x, y[:3], psi, 4.5, 1.8)
 
