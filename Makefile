@@ -84,7 +84,9 @@ studies: $(STAMP)
 # The paper's Table I at its run counts: per preset 100 NNMPC runs (seeds 0-99) and 50 of each
 # baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the paper's method as a
 # row of its own (planner.profile=paper, 20 runs per preset, seeds 0-19: most of its runs time
-# out, 80 s each) and the report; resumable (rerun the same target after an interruption).
+# out, 80 s each), the NNMPC with constant velocity instead of the Social-GAN (100 runs per
+# preset, the same seeds) and the report; resumable (rerun the same target after an
+# interruption).
 # docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
@@ -93,6 +95,8 @@ table1: $(STAMP)
 		--runs 50 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=paper \
 		--runs 20 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.predictor=cv \
+		--runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 
 # Table I with zone A as the driver's whole lane corridor instead of its own path (the first

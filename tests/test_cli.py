@@ -155,6 +155,7 @@ def test_bring_your_own_network(tmp_path):
             ["--scenario", "agg-dense", "--set", "sensors.localization_scale=-1"],
             "localization_scale",
         ),
+        (["--scenario", "agg-dense", "--set", "sensors.heading_prior_std=0"], "heading_prior_std"),
         (["--scenario", "agg-dense", "--seed", "-3"], "-3"),
         (["--scenario", "agg-dense", "--seed", "99999999999"], "99999999999"),
         (["--scenario", "agg-dense", "--set", "sim.zone_b_base=nan"], "zone_b_base"),

@@ -1,5 +1,7 @@
 """Vehicle model, filters and metrics, without SUMO."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -50,6 +52,24 @@ def test_ego_filter_beats_raw_localisation():
         raw_err.append(np.linalg.norm(meas[:2] - z[:2]))
         est_err.append(np.linalg.norm(filt.state[:2] - z[:2]))
     assert np.mean(est_err[50:]) < 0.6 * np.mean(raw_err[50:])
+
+
+def test_lane_heading_prior_is_fused_with_the_first_fix():
+    """Precision-weighted: at 5x localisation noise (0.4 rad per heading fix) the start heading is
+    the lane's within a few mrad; without a prior (inf) it is the fix, as the paper starts."""
+    sensors = NoisySensors(SensorConfig(localization_scale=5.0), np.random.default_rng(2))
+    fix = np.array([1.0, 2.0, 0.3 + 0.35, 3.0])  # the lane heads 0.3 rad; the fix is 0.35 off
+    fused = EgoFilter(fix, P, sensors, heading_prior=(0.3, 0.05))
+    var_fix = 0.4**2 + 1e-4
+    w = 0.05**2 / (0.05**2 + var_fix)
+    assert fused.state[2] == pytest.approx(0.3 + w * 0.35)
+    assert fused.kf.P[2, 2] == pytest.approx(w * var_fix)
+    assert abs(fused.state[2] - 0.3) < 0.01
+    np.testing.assert_array_equal(EgoFilter(fix, P, sensors, (0.3, math.inf)).state, fix)
+    np.testing.assert_array_equal(EgoFilter(fix, P, sensors).state, fix)
+    # across the +-pi seam: the short way round
+    seam = EgoFilter(np.array([0.0, 0.0, -3.1, 1.0]), P, sensors, heading_prior=(3.1, 0.05))
+    assert abs(wrap_angle(seam.state[2] - 3.1)) < 0.01
 
 
 def test_track_bank_estimates_speed_and_heading():
