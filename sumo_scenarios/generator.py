@@ -243,10 +243,10 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
     n_seg = max(1, round(road.length / road.segment_length))
     cuts = np.linspace(0.0, road.length, n_seg + 1)
     nodes = reference_line(spec, cuts)
-    node_xml = "\n".join(
+    node_xml = [
         f'  <node id="n{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>'
         for i, (x, y) in enumerate(nodes)
-    )
+    ]
     edge_xml = []
     for i in range(n_seg):
         shape = ""
@@ -258,7 +258,7 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
             f'  <edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{road.lanes}" '
             f'speed="{road.speed_limit}" width="{road.lane_width}" spreadType="center"{shape}/>'
         )
-    _write_xml(folder, node_xml.split("\n"), edge_xml)
+    _write_xml(folder, node_xml, edge_xml)
     return _netconvert(folder)
 
 
@@ -306,9 +306,15 @@ def permissions(lane) -> str:
     return ", ".join(allowed[:6]) + more
 
 
-def _outgoing(lane) -> list:
-    """``lane``'s connections to lanes of normal edges (not a junction's internal lanes)."""
-    return [c for c in lane.getOutgoing() if c.getToLane().getEdge().getFunction() != "internal"]
+def _outgoing(lane, usable: bool = False) -> list:
+    """``lane``'s connections to lanes of normal edges (not a junction's internal lanes); with
+    ``usable``, only to those our cars may use."""
+    return [
+        c
+        for c in lane.getOutgoing()
+        if c.getToLane().getEdge().getFunction() != "internal"
+        and (not usable or admits(c.getToLane()))
+    ]
 
 
 def _refuse_unusable(lane, role: str, hint: str = "") -> None:
@@ -390,14 +396,14 @@ def _why_it_ends(net, lane) -> str:
     conns = _outgoing(lane)
     if not conns:
         return "it has no connection onward"
-    usable = [c for c in conns if admits(c.getToLane())]
+    usable = _outgoing(lane, usable=True)
     if not usable:
         return "it connects only to lanes passenger cars may not use"
-    turns = sorted({c.getDirection() for c in usable} - set(CONTINUING))
     onward = _nearest(net, lane, forward=True, turns=False)
     if onward is None:
-        names = {"l": "left", "r": "right", "t": "round", "L": "left", "R": "right"}
-        return "its connections all turn " + " or ".join(sorted({names.get(d, d) for d in turns}))
+        names = {"l": "left", "r": "right", "t": "round"}
+        turns = {names.get(c.getDirection(), c.getDirection()) for c in usable}
+        return "its connections all turn " + " or ".join(sorted(turns))
     return f"it merges into lane {onward[0].getID()!r}, which continues another lane"
 
 
@@ -450,13 +456,9 @@ def _routes(net, chains: list[dict]) -> None:
     along (a lane drop), or has no connection at all, that chain's edges from there (the
     driver changes lanes before the end); where it only connects elsewhere (a turn lane), that
     connection's edge (the driver turns off)."""
-    base = [list(c["edges"]) for c in chains]
+    base = [c["edges"] for c in chains]
     onward = [
-        [
-            c.getToLane().getEdge().getID()
-            for c in _outgoing(net.getLane(chain["lanes"][-1]))
-            if admits(c.getToLane())
-        ]
+        [c.getToLane().getEdge().getID() for c in _outgoing(net.getLane(chain["lanes"][-1]), True)]
         for chain in chains
     ]
     routes = [list(b) for b in base]
@@ -487,15 +489,15 @@ def _routes(net, chains: list[dict]) -> None:
 def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     """Chains, ego, broken car and goal of ``spec`` on the network at ``net_path``."""
     net = _read_net(net_path)
-    onramp = spec.kind == "onramp" and not spec.net_file
+    onramp = spec.kind == "onramp"  # generated only: a brought network is a closure
     if spec.net_file:
         lane_id, closure_local = spec.closed_lane_id, spec.closure_pos
-    elif onramp:  # the standing car marks the acceleration lane's end
-        lane_id, closure_local = "acc_0", spec.road.accel_length
+    elif onramp:
+        lane_id = "acc_0"
     else:
         lane_id, closure_local = f"e0_{spec.closed_lane}", spec.ego_start + spec.ego_gap
     closed = _lane(net, lane_id, net_path)
-    if onramp:
+    if onramp:  # the standing car marks the acceleration lane's end
         closure_local = closed.getLength() - VEHICLE_LENGTH / 2 - ONRAMP_END_GAP
     if spec.net_file and closure_local > closed.getLength():
         raise ScenarioError(
@@ -538,8 +540,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
             else ""
         )
         raise ScenarioError(
-            f"lane {lane_id!r} has no neighbouring target lane at index "
-            f"{closed.getIndex() + (tgt_index - src_index)}{why}"
+            f"lane {lane_id!r} has no neighbouring target lane at index {beside}{why}"
         )
     # Every lane followed through its own connections: one chain per physical lane.
     chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
