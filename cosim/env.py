@@ -290,15 +290,14 @@ class LaneChangeEnv(gym.Env):
         self._ego_s = float(s)
         ego = [s, d, rel, max(v, 0.0), sim.u[0], sim.u[1], self._goal_s - s, self._target_d - d]
         rows = np.zeros((self.n_vehicles, len(VEHICLE_FEATURES)))
-        agents = sim.planner_input().agents if self.n_vehicles else ()
-        if agents:
-            xy = np.array([[a.x, a.y] for a in agents])
+        ids, poses = sim.current_tracks() if self.n_vehicles else ([], None)
+        if ids:
+            xy = poses[:, :2]
             near = np.argsort(np.hypot(xy[:, 0] - x, xy[:, 1] - y), kind="stable")
             near = near[: self.n_vehicles]
-            frame = self._road_frame(xy[near], np.array([agents[k].psi for k in near]))
+            frame = self._road_frame(xy[near], poses[near, 2])
             for r, (k, (sa, da, ra)) in enumerate(zip(near, frame, strict=True)):
-                a = agents[k]
-                rows[r] = (1.0, sa - s, da - d, a.v, ra, a.length)
+                rows[r] = (1.0, sa - s, da - d, poses[k, 3], ra, sim.tracks[ids[k]].length)
         obs = np.clip(np.concatenate([ego, rows.ravel()]), self._low, self._high)
         obs = obs.astype(np.float32)
         self._last_obs = obs

@@ -370,6 +370,11 @@ class Simulation:
             {v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT}
         )
 
+    def current_tracks(self) -> tuple[list[str], np.ndarray]:
+        """The vehicles perceived at this tick: their ids and filtered (x, y, psi, v) (n, 4)."""
+        now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= self.state.t]
+        return now, self.track_bank.pose_speed(np.array([self.track_bank.row[v] for v in now], int))
+
     def planner_input(self) -> PlannerInput:
         """What the planner sees now: filtered estimates only."""
         x, y, psi, v = (
@@ -381,8 +386,7 @@ class Simulation:
             EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)),
             self.vehicle.length, self.vehicle.width, self.ego_history.array(),
         )  # fmt: skip
-        now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= self.state.t]
-        poses = self.track_bank.pose_speed(np.array([self.track_bank.row[v] for v in now], int))
+        now, poses = self.current_tracks()
         agents = []
         for vid, (ax, ay, apsi, av) in zip(now, poses.tolist(), strict=True):
             tr = self.tracks[vid]

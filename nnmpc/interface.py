@@ -7,6 +7,7 @@ that every planner reports its latency the same way.
 
 from __future__ import annotations
 
+import functools
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
@@ -65,20 +66,23 @@ class RoadContext:
     def target_line(self) -> Polyline:
         return self.lanes[self.target]
 
-    @property
+    @functools.cached_property
     def side(self) -> float:
         """+1 when the target lane lies left of the source lane (its goal to the left of the
         source line), -1 when right: the sign that makes the road frame's ``d`` point to it."""
         return float(np.sign(self.source_line.project(self.goal[None])[1][0]) or 1.0)
 
+    @functools.cached_property
+    def dead_end_s(self) -> float:
+        """Arc length [m] of the dead end along the source lane's centre line."""
+        return float(self.source_line.project(self.dead_end[None])[0][0])
+
     def road_frame(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points ``xy`` (n, 2) in the road frame -> ``s`` (n,) [m] along the source lane, 0 at
         the dead end (negative before it), ``d`` (n,) [m] the offset from its centre, positive
         towards the target lane: comparable across seeds and road shapes."""
-        src = self.source_line
-        s, d = src.project(np.asarray(xy, dtype=float).reshape(-1, 2))
-        s_dead = src.project(self.dead_end[None])[0][0]
-        return s - s_dead, self.side * d
+        s, d = self.source_line.project(np.asarray(xy, dtype=float).reshape(-1, 2))
+        return s - self.dead_end_s, self.side * d
 
     def target_offset(self) -> float:
         """``d`` [m] of the target lane's centre (at its middle point) in the road frame."""

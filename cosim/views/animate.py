@@ -126,7 +126,6 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
         applied = plans[(plans["kind"] == "ego") & plans["applied"]] if len(plans) else None
     times = np.sort(traj["t"].unique())
     dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
-    frames = times[:: max(1, int(round(1.0 / (fps * dt))))]  # about real time
     by_t = dict(tuple(traj.groupby("t")))
     yielding = dict(zip(ego_log["t"].round(6), ego_log.get("yielding_ids", ""), strict=False))
 
@@ -154,24 +153,21 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
-    if out.suffix == ".png":
-        when = times[len(times) // 2] if at is None else at
-        draw(times[np.argmin(np.abs(times - when))])
-        try:
-            scene.fig.savefig(tmp, bbox_inches="tight")
-            tmp.replace(out)
-        finally:
-            tmp.unlink(missing_ok=True)
-            plt.close(scene.fig)
-        return out
-    anim = animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False)
-    if out.suffix == ".mp4":
-        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
-        writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
-    else:
-        writer = animation.PillowWriter(fps=fps)
     try:
-        anim.save(tmp, writer=writer)
+        if out.suffix == ".png":
+            when = times[len(times) // 2] if at is None else at
+            draw(times[np.argmin(np.abs(times - when))])
+            scene.fig.savefig(tmp, bbox_inches="tight")
+        else:
+            if out.suffix == ".mp4":
+                matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
+                writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
+            else:
+                writer = animation.PillowWriter(fps=fps)
+            frames = times[:: max(1, int(round(1.0 / (fps * dt))))]  # about real time
+            animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False).save(
+                tmp, writer=writer
+            )
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)
