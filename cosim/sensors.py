@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 
 from cosim.config import SensorConfig
 from nnmpc.geometry import wrap_angle
@@ -88,7 +87,14 @@ class NoisySensors:
 
 
 class EgoFilter:
-    """Extended Kalman filter of the ego's state on the bicycle model (see module docstring)."""
+    """Extended Kalman filter of the ego's state on the bicycle model (see module docstring).
+
+    The measurement is the whole state (H = I), so the update is, with innovation
+    y = z - x, S = P + R, K = P S^-1:  x+ = x + K y,  P+ = (I - K) P (I - K)^T + K R K^T
+    (Joseph form); the prediction is P+ = F P F^T + Q with F = df/dz at the applied command.
+    The same products, in the same order, as filterpy's ``KalmanFilter`` with H = I (its
+    products by H are exact), without its per-call bookkeeping (a third of the ego filter's
+    time)."""
 
     def __init__(
         self,
@@ -102,39 +108,44 @@ class EgoFilter:
         psi_0 = (psi_fix / s_fix^2 + psi_lane / s_lane^2) / (1 / s_fix^2 + 1 / s_lane^2), of
         variance 1 / (1 / s_fix^2 + 1 / s_lane^2)."""
         self.vehicle = vehicle
-        self.kf = KalmanFilter(dim_x=4, dim_z=4)
-        self.kf.x = np.asarray(z0, dtype=float).copy()
+        self.x = np.asarray(z0, dtype=float).copy()
         std = sensors.loc_std
         var_psi = std[2] ** 2 + 1e-4
         if heading_prior is not None and math.isfinite(heading_prior[1]):
             lane_psi, var_lane = heading_prior[0], heading_prior[1] ** 2
             gain = var_lane / (var_lane + var_psi)  # the fix's weight
-            self.kf.x[2] = lane_psi + gain * wrap_angle(self.kf.x[2] - lane_psi)
+            self.x[2] = lane_psi + gain * wrap_angle(self.x[2] - lane_psi)
             var_psi = gain * var_psi
-        self.kf.P = np.diag([std[0] ** 2 + 0.01, std[0] ** 2 + 0.01, var_psi, 0.04])
-        self.kf.Q = np.diag(EGO_PROCESS_STD**2)
-        self.kf.H = np.eye(4)
+        self.P = np.diag([std[0] ** 2 + 0.01, std[0] ** 2 + 0.01, var_psi, 0.04])
+        self.Q = np.diag(EGO_PROCESS_STD**2)
+        self._eye = np.eye(4)
         self._std = std
         self._std_v = sensors.config.odometry_std_speed
 
     def predict(self, u: np.ndarray, dt: float) -> None:
-        z = self.kf.x
-        jac = self._jacobian(z, u, dt)
-        self.kf.predict(F=jac)  # covariance: F P F^T + Q
-        self.kf.x = bicycle_step(z, u, dt, self.vehicle)  # mean: the nonlinear model
+        """Propagate by the command ``u`` = [a, delta] over ``dt`` [s]: the mean through the
+        nonlinear model, the covariance through its Jacobian at the prior mean."""
+        jac = self._jacobian(self.x, u, dt)
+        self.P = np.dot(np.dot(jac, self.P), jac.T) + self.Q
+        self.x = bicycle_step(self.x, u, dt, self.vehicle)
 
     def update(self, meas: np.ndarray) -> None:
+        """Correct with a fix [x, y, psi, v]; its heading is unwrapped against the estimate's."""
+        x = self.x
         meas = np.asarray(meas, dtype=float).copy()
-        meas[2] = self.kf.x[2] + wrap_angle(meas[2] - self.kf.x[2])
+        meas[2] = x[2] + wrap_angle(meas[2] - x[2])
         r = np.zeros((4, 4))
-        r[:2, :2] = position_cov(self.kf.x[2], max(self._std[0], 1e-3), max(self._std[1], 1e-3))
+        r[:2, :2] = position_cov(x[2], max(self._std[0], 1e-3), max(self._std[1], 1e-3))
         r[2, 2] = max(self._std[2], 1e-3) ** 2
         r[3, 3] = self._std_v**2
-        self.kf.update(meas, R=r)
+        k_gain = np.dot(self.P, np.linalg.inv(self.P + r))
+        self.x = x + np.dot(k_gain, meas - x)
+        i_kh = self._eye - k_gain
+        self.P = np.dot(np.dot(i_kh, self.P), i_kh.T) + np.dot(np.dot(k_gain, r), k_gain.T)
 
     @property
     def state(self) -> np.ndarray:
-        return self.kf.x.copy()
+        return self.x.copy()
 
     def _jacobian(self, z: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         p = self.vehicle

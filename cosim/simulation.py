@@ -296,13 +296,14 @@ class Simulation:
     def _snapshot(self) -> TrafficState:
         res = libsumo.vehicle.getAllSubscriptionResults()
         ids = sorted(res)
-        n = len(ids)
-        arr = np.empty((n, 5))
-        for k, vid in enumerate(ids):
+        pos_var, angle_var, speed_var, length_var, width_var = _VARS
+        rows = []
+        for vid in ids:
             r = res[vid]
-            pos = r[_VARS[0]]
-            arr[k] = (pos[0], pos[1], r[_VARS[1]], r[_VARS[2]], r[_VARS[3]])
-        width = np.array([res[vid][_VARS[4]] for vid in ids])
+            pos = r[pos_var]
+            rows.append((pos[0], pos[1], r[angle_var], r[speed_var], r[length_var], r[width_var]))
+        arr = np.array(rows, dtype=float).reshape(-1, 6)
+        width = arr[:, 5]
         psi = frames.nav_deg_to_heading(arr[:, 2])
         cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
         return TrafficState.build(

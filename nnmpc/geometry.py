@@ -33,6 +33,7 @@ class Polyline:
         self._seg_dir = seg / self._seg_len[:, None]
         self.s_knots = np.r_[0.0, np.cumsum(self._seg_len)]
         self.length = float(self.s_knots[-1])
+        self._seg_psi = np.arctan2(self._seg_dir[:, 1], self._seg_dir[:, 0])
 
     @property
     def arrays(self) -> tuple[np.ndarray, ...]:
@@ -49,17 +50,20 @@ class Polyline:
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=float)))
         return project_many(*self.arrays, p)
 
+    def _segment(self, s: np.ndarray) -> np.ndarray:
+        """Index (n,) of the segment holding each arc length ``s`` (n,), the end ones extended."""
+        k = np.searchsorted(self.s_knots, s, side="right") - 1
+        return np.minimum(np.maximum(k, 0), len(self._seg_len) - 1)
+
     def point_at(self, s: np.ndarray) -> np.ndarray:
         """Points at arc lengths ``s`` (n,) -> (n, 2); extrapolates linearly past the ends."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        k = np.clip(np.searchsorted(self.s_knots, s, side="right") - 1, 0, len(self._seg_len) - 1)
+        k = self._segment(s)
         return self.points[k] + (s - self.s_knots[k])[:, None] * self._seg_dir[k]
 
     def heading_at(self, s: np.ndarray) -> np.ndarray:
         """Tangent angle [rad] at arc lengths ``s`` (n,) -> (n,)."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        k = np.clip(np.searchsorted(self.s_knots, s, side="right") - 1, 0, len(self._seg_len) - 1)
-        return np.arctan2(self._seg_dir[k, 1], self._seg_dir[k, 0])
+        return self._seg_psi[self._segment(np.atleast_1d(np.asarray(s, dtype=float)))]
 
     def resample(self, step: float) -> np.ndarray:
         """Points every ``step`` metres along the line (always including both ends) -> (n, 2)."""
@@ -94,13 +98,12 @@ def boxes_overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``a``: corners (4, 2); ``b``: corners (n, 4, 2) -> (n,) bool.  Touching counts as overlap.
     """
     b = np.asarray(b, dtype=float).reshape(-1, 4, 2)
-    edges_a = np.roll(a, -1, axis=0) - a  # (4, 2)
-    edges_b = np.roll(b, -1, axis=1) - b  # (n, 4, 2)
-    # Two independent edge directions per rectangle are enough.
-    axes = np.concatenate(
-        [np.broadcast_to(edges_a[None, :2], (len(b), 2, 2)), edges_b[:, :2]], axis=1
-    )  # (n, 4, 2)
-    axes = np.stack([-axes[..., 1], axes[..., 0]], axis=-1)
+    # Two independent edge directions per rectangle are enough: edges 0-1 and 1-2, whose
+    # normals (-e_y, e_x) are the axes (n, 4, 2), a's two then b's two.
+    edges_a, edges_b = a[1:3] - a[:2], b[:, 1:3] - b[:, :2]
+    axes = np.empty((len(b), 4, 2))
+    axes[:, :2, 0], axes[:, :2, 1] = -edges_a[:, 1], edges_a[:, 0]
+    axes[:, 2:, 0], axes[:, 2:, 1] = -edges_b[..., 1], edges_b[..., 0]
     proj_a = np.einsum("nak,ck->nac", axes, a)  # (n, 4 axes, 4 corners)
     proj_b = np.einsum("nak,nck->nac", axes, b)
     separated = (proj_a.max(axis=2) < proj_b.min(axis=2)) | (

@@ -329,7 +329,7 @@ class NNMPCPlanner(Planner):
         sols: dict[str, object] = dict.fromkeys(ends)
         if not names:
             return sols
-        p0 = float(np.clip(steer_to_curvature(self._u_prev[1], self.vehicle), -0.4, 0.4))
+        p0 = min(max(float(steer_to_curvature(self._u_prev[1], self.vehicle)), -0.4), 0.4)
         solved = self.spiral.solve_many(
             np.array([ends[n][0] for n in names]),
             np.full(len(names), p0),

@@ -430,7 +430,11 @@ class PlanningGenerator:
     def _turn(v: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Vectors ``v`` (B, ..., 2) rotated by minus the angle whose (cos, sin) are ``c``,
         ``s`` (B, 1, 1): into the frame of that angle (``s`` negated: back out of it)."""
-        return np.stack([c * v[..., 0] + s * v[..., 1], c * v[..., 1] - s * v[..., 0]], axis=-1)
+        out = np.empty(v.shape, dtype=np.result_type(v, c))
+        x, y = v[..., 0], v[..., 1]
+        out[..., 0] = c * x + s * y
+        out[..., 1] = c * y - s * x
+        return out
 
     def _encode(self, disp: np.ndarray) -> np.ndarray:
         """Encoder states (B, A, H) of displacement sequences ``disp`` (B, A, t - 1, 2).  An

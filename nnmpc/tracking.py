@@ -35,6 +35,7 @@ built once with CasADi and solved per step with parameters and a warm start.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -282,7 +283,7 @@ class WaypointTracker:
         knots = self._knots
         T = plan.waypoint_dt
         n = len(knots) - 1
-        k = int(np.clip(np.floor((t - plan_t) / T), 0, n))
+        k = min(max(math.floor((t - plan_t) / T), 0), n)
         tau = t - plan_t - k * T
         if k == n:  # past the last knot: the last input, held
             return bicycle_step(self._plan_states[n], knots[n], tau, self.vehicle)
@@ -303,7 +304,7 @@ class WaypointTracker:
             a_ff, delta_ff = float(self._planned(t_cmd, 0)), float(self._planned(t_cmd, 1))
             return self._plan_speed(t, plan, plan_t), a_ff, delta_ff
         tv, vv = self._waypoint_speeds(plan, plan_t)
-        k = int(np.clip(np.searchsorted(tv, t_cmd) - 1, 0, len(tv) - 2))
+        k = min(max(int(np.searchsorted(tv, t_cmd)) - 1, 0), len(tv) - 2)
         v_ref = self._plan_speed(t, plan, plan_t)
         return v_ref, float((vv[k + 1] - vv[k]) / plan.waypoint_dt), None
 
@@ -324,16 +325,14 @@ class WaypointTracker:
     ) -> float:
         p = self.params
         err = v_ref - v
-        self._integral = float(
-            np.clip(self._integral + err * dt, -p.integral_limit, p.integral_limit)
-        )
+        self._integral = min(max(self._integral + err * dt, -p.integral_limit), p.integral_limit)
         deriv = 0.0 if self._prev_error is None else (err - self._prev_error) / dt
         self._prev_error = err
         a = a_ff + p.k_p * err + p.k_i * self._integral + p.k_d * deriv
         if stand and v < 0.5:
             self._integral = 0.0
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand
-        return float(np.clip(a, self.vehicle.a_min, self.vehicle.a_max))
+        return min(max(float(a), self.vehicle.a_min), self.vehicle.a_max)
 
     def _steer_in_time(
         self,
@@ -388,4 +387,4 @@ class WaypointTracker:
 
     def _bounded(self, delta: float) -> float:
         dmax = self.vehicle.delta_max
-        return float(np.clip(delta, -dmax, dmax)) if np.isfinite(delta) else self._delta_prev
+        return min(max(float(delta), -dmax), dmax) if math.isfinite(delta) else self._delta_prev

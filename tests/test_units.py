@@ -63,7 +63,7 @@ def test_lane_heading_prior_is_fused_with_the_first_fix():
     var_fix = 0.4**2 + 1e-4
     w = 0.05**2 / (0.05**2 + var_fix)
     assert fused.state[2] == pytest.approx(0.3 + w * 0.35)
-    assert fused.kf.P[2, 2] == pytest.approx(w * var_fix)
+    assert fused.P[2, 2] == pytest.approx(w * var_fix)
     assert abs(fused.state[2] - 0.3) < 0.01
     np.testing.assert_array_equal(EgoFilter(fix, P, sensors, (0.3, math.inf)).state, fix)
     np.testing.assert_array_equal(EgoFilter(fix, P, sensors).state, fix)
@@ -127,6 +127,34 @@ def test_track_bank_is_the_kalman_filter_of_each_vehicle():
             kf.update(m, R=r)
     np.testing.assert_allclose(bank.x, [kf.x for kf in ref], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(bank.P, [kf.P for kf in ref], rtol=1e-10, atol=1e-14)
+
+
+def test_ego_filter_is_filterpys_kalman_filter_to_the_bit():
+    """The EKF's own update and covariance prediction give filterpy's numbers exactly (H = I)."""
+    from filterpy.kalman import KalmanFilter
+
+    sensors = NoisySensors(SensorConfig(localization_scale=2.0), np.random.default_rng(5))
+    z0 = np.array([3.0, -1.0, 0.2, 8.0])
+    ekf = EgoFilter(z0, P, sensors, heading_prior=(0.1, 0.05))
+    kf = KalmanFilter(dim_x=4, dim_z=4)
+    kf.x, kf.P, kf.Q, kf.H = ekf.x.copy(), ekf.P.copy(), ekf.Q, np.eye(4)
+    z_true, u, dt = z0.copy(), np.array([0.5, 0.02]), 0.05
+    for _ in range(40):
+        jac = ekf._jacobian(kf.x, u, dt)
+        kf.predict(F=jac)
+        kf.x = bicycle_step(ekf.x, u, dt, P)
+        ekf.predict(u, dt)
+        z_true = bicycle_step(z_true, u, dt, P)
+        meas = sensors.ego(z_true)
+        m = meas.copy()
+        m[2] = kf.x[2] + wrap_angle(m[2] - kf.x[2])
+        r = np.zeros((4, 4))
+        r[:2, :2] = position_cov(kf.x[2], *np.maximum(ekf._std[:2], 1e-3))
+        r[2, 2], r[3, 3] = max(ekf._std[2], 1e-3) ** 2, ekf._std_v**2
+        kf.update(m, R=r)
+        ekf.update(meas)
+        np.testing.assert_array_equal(ekf.state, kf.x)
+        np.testing.assert_array_equal(ekf.P, kf.P)
 
 
 def test_perception_draws_are_those_of_one_vehicle_at_a_time():
