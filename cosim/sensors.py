@@ -76,7 +76,7 @@ class NoisySensors:
         """Measured [x, y, psi, v] of the ego from its true state (4,)."""
         pose = self._pose(z_true[0], z_true[1], z_true[2], self.loc_std)
         v = z_true[3] + self.rng.normal(0.0, self.config.odometry_std_speed)
-        return np.r_[pose, max(v, 0.0)]
+        return np.concatenate((pose, [max(v, 0.0)]))
 
     def others(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray) -> np.ndarray:
         """Measured [x, y, psi] (K, 3) of K other vehicles at true poses ``x``, ``y``, ``psi``

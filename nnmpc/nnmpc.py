@@ -256,7 +256,8 @@ def path_family(name: str) -> str:
 
 
 def _finite(a: AgentEstimate) -> bool:
-    return bool(np.isfinite([a.x, a.y, a.psi, a.v]).all() and np.isfinite(a.history).all())
+    scalars = (a.x, a.y, a.psi, a.v)
+    return all(map(math.isfinite, scalars)) and bool(np.isfinite(a.history).all())
 
 
 class NNMPCPlanner(Planner):
@@ -457,15 +458,18 @@ class NNMPCPlanner(Planner):
         states = np.stack([c.states for c in cands])  # (C, N+1, 4)
         stride = max(1, int(round(p.dt / inp.history_dt)))
         t_obs = self.predictor.t_obs
-        ego_hist = np.broadcast_to(
-            resample_history(inp.ego.history, stride, t_obs), (n_c, t_obs, 2)
-        ).copy()
-        ego_hist[:, -1] = states[:, 0, :2]
+        # Histories and what is predicted after them, one buffer each: the predictor's input at
+        # step k is the window [k, k + t_obs) of (C, t_obs + N, 2) and (C, A, t_obs + N, 2).
+        ego_buf = np.empty((n_c, t_obs + n, 2))
+        ego_buf[:, :t_obs] = resample_history(inp.ego.history, stride, t_obs)
+        ego_buf[:, t_obs - 1 :] = states[:, :, :2]
         n_a = len(agents)
         if n_a:
             hist = np.stack([resample_history(a.history, stride, t_obs) for a in agents])
             hist[:, -1] = [a.xy for a in agents]
-            agent_hist = np.broadcast_to(hist, (n_c, n_a, t_obs, 2)).copy()
+            agent_buf = np.empty((n_c, n_a, t_obs + n, 2))
+            agent_buf[:, :, :t_obs] = hist
+            agent_hist = agent_buf[:, :, :t_obs]
             hl = np.array([a.length / 2 for a in agents])
             hw = np.array([a.width / 2 for a in agents])
             psi = np.broadcast_to(np.array([a.psi for a in agents]), (n_c, n_a)).copy()
@@ -490,8 +494,8 @@ class NNMPCPlanner(Planner):
         pred_psi = np.zeros((n_c, n, n_a))
         pred_moving = np.zeros((n_c, n, n_a), dtype=bool)
         for step in range(1, n + 1):
-            z = states[:, step]
             if n_a:
+                ego_hist = ego_buf[:, step - 1 : step - 1 + t_obs]
                 nxt = self.predictor.predict_next(agent_hist, ego_hist)
                 # A predicted vehicle turns towards its predicted motion, as far as a car can
                 # in one step; a near-standing one (a learnt model's few-cm drift) keeps its
@@ -504,10 +508,10 @@ class NNMPCPlanner(Planner):
                 )  # fmt: skip
                 if p.predicted_heading:
                     psi = np.where(moving, psi + turn, psi)
-                agent_hist = np.concatenate([agent_hist[:, :, 1:], nxt[:, :, None]], axis=2)
+                agent_buf[:, :, t_obs + step - 1] = nxt
+                agent_hist = agent_buf[:, :, step : step + t_obs]
                 pred_xy[:, step - 1], pred_psi[:, step - 1] = nxt, psi
                 pred_moving[:, step - 1] = moving
-            ego_hist = np.concatenate([ego_hist[:, 1:], z[:, None, :2]], axis=1)
         z = states[:, 1:]  # (C, N, 4)
         flat = z.reshape(-1, 4)
         on_road = np.ones((n_c, n), dtype=bool)

@@ -144,7 +144,7 @@ class LateralMPC:
         ref = np.asarray(ref, dtype=float).copy()
         ref[2] = state[2] + wrap_angle(ref[2] - state[2])  # heading error without a 2 pi jump
         dmax = 2.0 * self.vehicle.delta_max
-        par = np.r_[state, ref, preview, profile]
+        par = np.concatenate((state, ref, [preview], profile))
         # Newton from the last tick's answer, a few steps; the SQP where it does not settle, is
         # not at a minimum or leaves the bound.  Both stop at the cost's stationary point (to
         # the SQP's tolerance: corrections agree to about 1e-7 rad).
@@ -157,7 +157,8 @@ class LateralMPC:
     def predict(self, state: np.ndarray, preview: float, profile: np.ndarray) -> np.ndarray:
         """(x, y, psi) of ``state`` after ``preview`` [s] under ``profile`` in this model."""
         zeros = np.zeros(3)
-        return np.asarray(self._predict(np.r_[state, zeros, preview, profile], 0.0)).ravel()
+        par = np.concatenate((state, zeros, [preview], profile))
+        return np.asarray(self._predict(par, 0.0)).ravel()
 
 
 class WaypointTracker:
@@ -351,7 +352,7 @@ class WaypointTracker:
         profile = self._planned(mids, 1)
         on_plan = self._plan_state(t, plan, plan_t)
         speed = max(float(on_plan[3]), 0.5)
-        ref = self.lateral.predict(np.r_[on_plan[:3], speed], preview, profile)
+        ref = self.lateral.predict(np.concatenate((on_plan[:3], [speed])), preview, profile)
         state = np.array([seen[0], seen[1], seen[2], speed])
         corr = self.lateral.solve(state, ref, preview, profile)
         # Lead the plan's steering ramp (its rate over the next tick) by what the servo needs.

@@ -116,8 +116,8 @@ def clip_input(u: np.ndarray, params: BicycleParams, emergency: bool = False) ->
     """Inputs (..., 2) clipped to the bounds (the emergency brake admitted when asked)."""
     u = np.array(u, dtype=float)
     a_lo = params.a_emergency if emergency else params.a_min
-    u[..., 0] = np.clip(u[..., 0], a_lo, params.a_max)
-    u[..., 1] = np.clip(u[..., 1], -params.delta_max, params.delta_max)
+    u[..., 0] = clamp(u[..., 0], a_lo, params.a_max)
+    u[..., 1] = clamp(u[..., 1], -params.delta_max, params.delta_max)
     return u
 
 

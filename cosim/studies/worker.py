@@ -28,7 +28,9 @@ from typing import Any
 
 from cosim.studies.runs import error_row, run_one
 
-RECYCLE_RUNS = 50  # runs per child before a fresh one (bounds any slow leak in SUMO or torch)
+# Runs per child before a fresh one: bounds any slow leak in SUMO or torch (none seen: a child
+# held 574-579 MB over 120 runs), rarely enough that restarts (about 3 s each) cost little.
+RECYCLE_RUNS = 200
 STARTUP_TIMEOUT = 300.0  # [s] for a child's imports; not counted against the per-run limit
 STARTUP_ATTEMPTS = 2  # a child that dies while starting is replaced once before the run fails
 READY = "ready"
