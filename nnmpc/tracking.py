@@ -155,10 +155,25 @@ class LateralMPC:
         return self._guess
 
     def predict(self, state: np.ndarray, preview: float, profile: np.ndarray) -> np.ndarray:
-        """(x, y, psi) of ``state`` after ``preview`` [s] under ``profile`` in this model."""
-        zeros = np.zeros(3)
-        par = np.concatenate((state, zeros, [preview], profile))
-        return np.asarray(self._predict(par, 0.0)).ravel()
+        """(x, y, psi) of ``state`` after ``preview`` [s] under ``profile`` in this model.
+
+        The MPC's own rollout (``_predict``) evaluated in Python floats, operation for operation
+        (the same numbers: ``tests/test_tracking.py``), without a CasADi call's conversions:
+        with h = T_p / M and each substep's beta = atan(l_r / (l_f + l_r) tan(delta_k + 0)),
+        x += (h v) cos(psi + beta), y += (h v) sin(psi + beta), psi += (h v) / l_r sin(beta).
+        """
+        veh = self.vehicle
+        ratio = veh.l_r / (veh.l_f + veh.l_r)
+        x, y, psi, v = (float(c) for c in state)
+        hv = float(preview) / self.params.substeps * v
+        for delta in profile:
+            beta = math.atan(ratio * math.tan(float(delta) + 0.0))
+            x, y, psi = (
+                x + hv * math.cos(psi + beta),
+                y + hv * math.sin(psi + beta),
+                psi + hv / veh.l_r * math.sin(beta),
+            )
+        return np.array([x, y, psi])
 
 
 class WaypointTracker:

@@ -135,3 +135,18 @@ def test_the_lateral_mpcs_newton_steps_land_on_the_sqp_solution():
     assert abs(mpc.solve(state, far, 0.6, np.zeros(params.substeps))) == pytest.approx(
         dmax, abs=1e-6
     )
+
+
+@pytest.mark.parametrize("veh", [BicycleParams(), BicycleParams(l_f=1.1, l_r=1.7)])
+def test_the_lateral_mpcs_python_rollout_is_its_casadi_model_to_the_bit(veh):
+    """``LateralMPC.predict`` (Python floats) gives the CasADi rollout's numbers exactly."""
+    from nnmpc.tracking import LateralMPC
+
+    mpc = LateralMPC(veh, TrackerParams())
+    rng = np.random.default_rng(8)
+    for _ in range(2000):
+        state = np.r_[rng.normal(0, 300, 2), rng.uniform(-4, 4), rng.uniform(0, 35)]
+        preview, profile = rng.uniform(0.3, 3.0), rng.uniform(-0.6, 0.6, 4)
+        par = np.concatenate((state, np.zeros(3), [preview], profile))
+        model = np.asarray(mpc._predict(par, 0.0)).ravel()
+        np.testing.assert_array_equal(mpc.predict(state, preview, profile), model)

@@ -7,7 +7,7 @@ import pytest
 
 from cosim.config import SensorConfig
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
-from cosim.sensors import EgoFilter, NoisySensors, TrackBank, position_cov
+from cosim.sensors import EgoFilter, NoisySensors, TrackBank, position_cov, position_cov_many
 from nnmpc.geometry import wrap_angle
 from nnmpc.vehicle import Actuators, BicycleParams, bicycle_step, steering_for_yaw_rate
 
@@ -127,6 +127,14 @@ def test_track_bank_is_the_kalman_filter_of_each_vehicle():
             kf.update(m, R=r)
     np.testing.assert_allclose(bank.x, [kf.x for kf in ref], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(bank.P, [kf.P for kf in ref], rtol=1e-10, atol=1e-14)
+
+
+def test_one_position_covariance_is_the_stacked_ones_to_the_bit():
+    rng = np.random.default_rng(9)
+    psi = rng.uniform(-7.0, 7.0, 500)
+    many = position_cov_many(psi, 0.7, 0.2, 0.1)
+    for k in range(len(psi)):
+        np.testing.assert_array_equal(position_cov(psi[k], 0.7, 0.2), many[k, :2, :2])
 
 
 def test_ego_filter_is_filterpys_kalman_filter_to_the_bit():
