@@ -61,7 +61,7 @@ from nnmpc.interface import (
 )
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
-from nnmpc.spiral import CasadiSpiralSolver
+from nnmpc.spiral import spiral_solver
 from nnmpc.vehicle import BicycleParams, clamp
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
@@ -279,7 +279,7 @@ class NNMPCPlanner(Planner):
             raise ValueError(
                 f"predictor dt {self.predictor.dt} s differs from the planner dt {self.params.dt} s"
             )
-        self.spiral = CasadiSpiralSolver(self.vehicle.delta_max)
+        self.spiral = spiral_solver(self.vehicle.delta_max)
         self._warm: dict[str, np.ndarray] = {}
         self._u_prev = np.zeros(2)
         self._chosen: str | None = None  # the candidate chosen at the last planning step

@@ -30,12 +30,15 @@ on the same objective (numerical gradients, box bounds only), the reference for 
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
+
+from nnmpc.compiled import compiled
 
 N_SIMPSON = 16  # Simpson intervals for x(s_f), y(s_f) (even)
 N_CURV_CHECK = 12  # interior points where |K| <= K_max is enforced
@@ -256,11 +259,15 @@ class CasadiSpiralSolver:
         after = ca.Function("spiral_checks", [w, par], [f, miss, k_abs])(last, par)
         # cse: the unrolled steps repeat subexpressions; merging them evaluates each once (the
         # same operations on the same values: the same numbers, 15 % fewer instructions).
-        self._newton = ca.Function(
-            "spiral_newton_steps",
-            [w, par],
-            [last, ca.norm_inf(last - wk), f, *after],
-            {"cse": True},
+        # Compiled where a C compiler is at hand (``nnmpc.compiled``: the same numbers, about
+        # 4x faster than CasADi's virtual machine).
+        self._newton = compiled(
+            ca.Function(
+                "spiral_newton_steps",
+                [w, par],
+                [last, ca.norm_inf(last - wk), f, *after],
+                {"cse": True},
+            )
         )
         self._newton_maps: dict[int, ca.Function] = {}
 
@@ -346,6 +353,14 @@ class CasadiSpiralSolver:
             if out[k] is None:
                 out[k] = self.solve(ends[k], p0[k], p3[k], warms[k])
         return out
+
+
+@functools.cache
+def spiral_solver(k_max: float) -> CasadiSpiralSolver:
+    """The :class:`CasadiSpiralSolver` of ``k_max``, built once per process: it holds no state
+    between calls but its functions, and building them (about 0.1 s) was most of the cost of
+    making a planner, once per run of a batch."""
+    return CasadiSpiralSolver(k_max)
 
 
 class ScipySpiralSolver:

@@ -1,7 +1,9 @@
 """The NNMPC's parts without SUMO: spirals, safety geometry, terminal set, planner decisions."""
 
 import math
+import shutil
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -27,6 +29,48 @@ GRID = [
 @pytest.fixture(scope="module")
 def solvers():
     return CasadiSpiralSolver(K_MAX), ScipySpiralSolver(K_MAX)
+
+
+def _newton_inputs(rng, m):
+    """Warm starts (3, m) and parameters (5, m) of ``m`` spirals, about as planning meets them."""
+    w = np.c_[rng.uniform(-0.15, 0.15, (m, 2)), rng.uniform(5, 60, m)].T
+    par = np.c_[
+        rng.uniform(5, 60, m), rng.uniform(-6, 6, m), rng.uniform(-0.5, 0.5, m),
+        rng.uniform(-0.2, 0.2, m), rng.uniform(-0.2, 0.2, m),
+    ].T  # fmt: skip
+    return w, par
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_compiled_newton_steps_are_the_virtual_machines_to_the_bit(monkeypatch):
+    from nnmpc.compiled import cache_dir
+
+    fast = CasadiSpiralSolver(K_MAX)._newton  # compiled into the cache the first time
+    assert fast.is_a("External") and list(cache_dir().glob("spiral_newton_steps-*.so"))
+    monkeypatch.setenv("NNMPC_COMPILE", "0")
+    slow = CasadiSpiralSolver(K_MAX)._newton
+    assert slow.is_a("SXFunction")
+    rng = np.random.default_rng(11)
+    for m in (1, 6):
+        fast_m, slow_m = fast.map(m), slow.map(m)
+        for _ in range(50):
+            w, par = _newton_inputs(rng, m)
+            for a, b in zip(fast_m(w, par), slow_m(w, par), strict=True):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_a_compiler_that_fails_leaves_the_virtual_machine(monkeypatch, tmp_path):
+    """No compiler, or one that fails: the function runs as it was, and no library is left."""
+    from nnmpc.compiled import compiled
+
+    monkeypatch.setenv("NNMPC_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x")
+    fn = ca.Function("square_plus_one", [x], [x * x + 1])
+    for cc in ("false", "no-such-compiler-here"):
+        monkeypatch.setenv("CC", cc)
+        got = compiled(fn)
+        assert got.is_a("SXFunction") and float(got(3.0)) == 10.0
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("end", GRID, ids=lambda e: f"L{e[0]:g}-y{e[1]:g}-h{e[2]:g}")

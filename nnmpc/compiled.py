@@ -1,0 +1,96 @@
+"""CasADi functions compiled to machine code once per machine, loaded from a cache after that.
+
+CasADi evaluates an SX function in its virtual machine, a few nanoseconds per instruction; the
+spirals' warm-start Newton function has some 16 000 instructions per spiral, a tenth of a
+planning step.  :func:`compiled` writes the function's C code (CasADi's code generator),
+compiles it with the C compiler (``cc -O2``, floating-point contraction off, so that every
+operation rounds as the virtual machine's does: the same numbers, ``tests/test_nnmpc.py``) and
+loads the library with ``casadi.external``: about 4x faster.
+
+The library is stored under the hash of its source and the compiler flags, in the package's
+``__pycache__`` (or ``$XDG_CACHE_HOME/nnmpc`` where that is not writable; ``NNMPC_CACHE_DIR``
+chooses another folder), so it is compiled once per machine (about 6 s) and a changed function
+gets a new one; processes that compile at the same time each write theirs under a temporary
+name and rename it into place.  Without a C compiler (``CC``, default ``cc``), when compiling
+fails, or with ``NNMPC_COMPILE=0``, the function runs in CasADi's virtual machine: the same
+numbers, slower.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+log = logging.getLogger("nnmpc.compiled")
+
+FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+COMPILE_TIMEOUT = 300.0  # [s]
+
+
+def cache_dir() -> Path | None:
+    """The first writable of ``NNMPC_CACHE_DIR``, the package's ``__pycache__/casadi`` and
+    ``$XDG_CACHE_HOME/nnmpc`` (``~/.cache/nnmpc``); None if none is."""
+    xdg = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    chosen = os.environ.get("NNMPC_CACHE_DIR")
+    candidates = [Path(chosen)] if chosen else []
+    candidates += [Path(__file__).parent / "__pycache__" / "casadi", xdg / "nnmpc"]
+    for folder in candidates:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return folder
+    return None
+
+
+def _build(source: str, target: Path, compiler: str) -> None:
+    """Compile ``source`` into the shared library ``target``, written under a temporary name
+    and renamed into place."""
+    fd, src = tempfile.mkstemp(suffix=".c", dir=target.parent)
+    lib = src[:-2] + ".so"
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(source)
+        subprocess.run(
+            [compiler, *FLAGS, "-o", lib, src, "-lm"],
+            check=True, capture_output=True, timeout=COMPILE_TIMEOUT,
+        )  # fmt: skip
+        os.replace(lib, target)
+    finally:
+        for path in (src, lib):
+            if os.path.exists(path):
+                os.remove(path)
+
+
+def compiled(fn: ca.Function) -> ca.Function:
+    """``fn`` as a compiled library (see the module docstring), or ``fn`` itself where it
+    cannot be compiled."""
+    if os.environ.get("NNMPC_COMPILE", "1") == "0":
+        return fn
+    compiler = shutil.which(os.environ.get("CC", "cc"))
+    folder = cache_dir()
+    if compiler is None or folder is None:
+        return fn
+    gen = ca.CodeGenerator(f"{fn.name()}.c")
+    gen.add(fn)
+    source = gen.dump()
+    key = hashlib.sha256(
+        "\n".join([source, *FLAGS, ca.__version__, compiler]).encode()
+    ).hexdigest()[:16]
+    target = folder / f"{fn.name()}-{key}.so"
+    try:
+        if not target.exists():
+            log.info("compiling %s into %s", fn.name(), target)
+            _build(source, target, compiler)
+        return ca.external(fn.name(), str(target))
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        log.warning("%s runs in CasADi's virtual machine: %s", fn.name(), exc)
+        return fn
