@@ -38,7 +38,7 @@ from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
 from cosim.sensors import NoisySensors, TrackBank, make_ego_estimator
 from cosim.traffic import RoadGeometry, TrafficState
 from cosim.versions import versions
-from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap
+from nnmpc.geometry import Polyline, box_corners, boxes_on_road, boxes_overlap, norm2
 from nnmpc.interface import (
     AgentEstimate,
     Planner,
@@ -347,7 +347,7 @@ class Simulation:
         self.ego_history.append(est[:2])
         st = self.state
         i_ego = st.index(EGO_ID)
-        dist = np.linalg.norm(st.xy - st.xy[i_ego], axis=1)
+        dist = norm2(st.xy - st.xy[i_ego])
         seen = np.flatnonzero(dist <= self.config.sensors.range)
         seen = seen[seen != i_ego]
         meas = self.sensors.others(st.xy[seen, 0], st.xy[seen, 1], st.psi[seen])
@@ -530,7 +530,7 @@ class Simulation:
             return
         i = st.index(EGO_ID)
         ego_box = box_corners(*self.z_true[:3], self.vehicle.length, self.vehicle.width)[0]
-        near = np.linalg.norm(st.xy - self.z_true[:2], axis=1) < 8.0
+        near = norm2(st.xy - self.z_true[:2]) < 8.0
         near[i] = False
         others = np.flatnonzero(near)
         if len(others):

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnmpc.geometry import norm2
 from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.nnmpc import Candidate, Evaluation, NNMPCParams, NNMPCPlanner, least_cost
 from nnmpc.prediction import ConstantVelocityPredictor, resample_history
@@ -112,7 +113,7 @@ class ResponsePredictor(ConstantVelocityPredictor):
             k = self.focus
             last = agents[:, k, -1]
             step = agents[:, k, -1] - agents[:, k, -2]
-            dist = np.linalg.norm(step, axis=-1, keepdims=True)
+            dist = norm2(step)[..., None]
             new = np.maximum(dist - self.decel * self.dt**2, 0.0)
             out[:, k] = last + np.where(dist > 1e-9, step / np.maximum(dist, 1e-9) * new, 0.0)
         return out

@@ -7,13 +7,13 @@ compiles it with the C compiler (``cc -O2``, floating-point contraction off, so 
 operation rounds as the virtual machine's does: the same numbers, ``tests/test_nnmpc.py``) and
 loads the library with ``casadi.external``: about 4x faster.
 
-The library is stored under the hash of its source and the compiler flags, in the package's
-``__pycache__`` (or ``$XDG_CACHE_HOME/nnmpc`` where that is not writable; ``NNMPC_CACHE_DIR``
-chooses another folder), so it is compiled once per machine (about 6 s) and a changed function
-gets a new one; processes that compile at the same time each write theirs under a temporary
-name and rename it into place.  Without a C compiler (``CC``, default ``cc``), when compiling
-fails, or with ``NNMPC_COMPILE=0``, the function runs in CasADi's virtual machine: the same
-numbers, slower.
+The library is stored under the hash of its source and the compiler flags in the cache
+(``$LANECHANGE_CACHE/casadi``, by default ``~/.cache/lanechange/casadi``), so it is compiled
+once per machine (about 6 s) and a changed function gets a new one; processes that compile at
+the same time each write theirs under a temporary name and rename it into place.  Without a C
+compiler (``CC``, default ``cc``), when compiling fails, where the cache is not writable, or
+with ``LANECHANGE_COMPILE=0``, the function runs in CasADi's virtual machine: the same numbers,
+slower.
 """
 
 from __future__ import annotations
@@ -35,20 +35,15 @@ COMPILE_TIMEOUT = 300.0  # [s]
 
 
 def cache_dir() -> Path | None:
-    """The first writable of ``NNMPC_CACHE_DIR``, the package's ``__pycache__/casadi`` and
-    ``$XDG_CACHE_HOME/nnmpc`` (``~/.cache/nnmpc``); None if none is."""
-    xdg = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    chosen = os.environ.get("NNMPC_CACHE_DIR")
-    candidates = [Path(chosen)] if chosen else []
-    candidates += [Path(__file__).parent / "__pycache__" / "casadi", xdg / "nnmpc"]
-    for folder in candidates:
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError:
-            continue
-        if os.access(folder, os.W_OK):
-            return folder
-    return None
+    """``$LANECHANGE_CACHE/casadi`` (default ``~/.cache/lanechange/casadi``), created; None if it
+    cannot be written."""
+    root = Path(os.environ.get("LANECHANGE_CACHE", Path.home() / ".cache" / "lanechange"))
+    folder = root / "casadi"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return folder if os.access(folder, os.W_OK) else None
 
 
 def _build(source: str, target: Path, compiler: str) -> None:
@@ -73,7 +68,7 @@ def _build(source: str, target: Path, compiler: str) -> None:
 def compiled(fn: ca.Function) -> ca.Function:
     """``fn`` as a compiled library (see the module docstring), or ``fn`` itself where it
     cannot be compiled."""
-    if os.environ.get("NNMPC_COMPILE", "1") == "0":
+    if os.environ.get("LANECHANGE_COMPILE", "1") == "0":
         return fn
     compiler = shutil.which(os.environ.get("CC", "cc"))
     folder = cache_dir()

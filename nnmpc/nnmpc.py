@@ -50,7 +50,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from nnmpc import kernels
-from nnmpc.geometry import Polyline, boxes_on_road, wrap_angle
+from nnmpc.geometry import Polyline, boxes_on_road, norm2, wrap_angle
 from nnmpc.interface import (
     AgentEstimate,
     Planner,
@@ -253,6 +253,23 @@ def path_family(name: str) -> str:
     if name in ("accelerate", "decelerate"):
         return "straight"
     return name
+
+
+def _mean_abs(values: list[float]) -> float:
+    """The mean of |v| over ``values``, as ``np.abs(values).mean()`` computes it (the same
+    number): up to 7 terms summed in order, 8 as numpy's pairwise tree; more through numpy.
+    A few microseconds instead of numpy's 15 for the adaptive margin's windows of 8."""
+    n = len(values)
+    x = [abs(v) for v in values]
+    if n == 8:
+        total = ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7]))
+    elif n < 8:
+        total = 0.0
+        for v in x:
+            total += v
+    else:
+        return float(np.abs(np.asarray(values, dtype=float)).mean())
+    return total / n
 
 
 def _finite(a: AgentEstimate) -> bool:
@@ -501,7 +518,7 @@ class NNMPCPlanner(Planner):
                 # in one step; a near-standing one (a learnt model's few-cm drift) keeps its
                 # heading, else a drift sideways would swing its box into the ego.
                 moved = nxt - agent_hist[:, :, -1]
-                moving = np.linalg.norm(moved, axis=-1) > HEADING_SPEED * p.dt
+                moving = norm2(moved) > HEADING_SPEED * p.dt
                 turn = clamp(
                     wrap_angle(np.arctan2(moved[..., 1], moved[..., 0]) - psi),
                     -MAX_YAW_STEP, MAX_YAW_STEP,
@@ -521,7 +538,7 @@ class NNMPCPlanner(Planner):
                 self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
             ).reshape(n_c, n)  # fmt: skip
         d = np.abs(road.target_line.project(flat[:, :2])[1]).reshape(n_c, n)
-        to_end = np.maximum(np.linalg.norm(z[..., :2] - road.dead_end, axis=-1), 1.0)
+        to_end = np.maximum(norm2(z[..., :2] - road.dead_end), 1.0)
         w_step = p.discount ** np.arange(1, n + 1)
         cost += np.sum(
             w_step * (p.lambda_div / to_end * d + p.lambda_v * (z[..., 3] - p.v_ref) ** 2), axis=1
@@ -555,14 +572,22 @@ class NNMPCPlanner(Planner):
         # The first failing step names the reason; a collision before the road edge.
         feasible = ~(bad_step.any(axis=1) | (~on_road).any(axis=1))
         reason = [""] * n_c
-        for c in np.flatnonzero(~feasible):
-            k_bad = int(np.argmax(bad_step[c])) if bad_step[c].any() else n
-            k_off = int(np.argmax(~on_road[c])) if (~on_road[c]).any() else n
-            if k_bad <= k_off:
-                k = int(np.argmin(slack[c, k_bad]))
-                reason[c] = f"collision:{agents[k].agent_id}@{(k_bad + 1) * p.dt:.1f}s"
-            else:
-                reason[c] = f"road-edge@{(k_off + 1) * p.dt:.1f}s"
+        infeasible = np.flatnonzero(~feasible)
+        if len(infeasible):
+            off = ~on_road
+            k_bad = np.where(bad_step.any(axis=1), bad_step.argmax(axis=1), n)[infeasible]
+            k_off = np.where(off.any(axis=1), off.argmax(axis=1), n)[infeasible]
+            hit = k_bad <= k_off
+            worst = np.zeros(len(infeasible), dtype=int)  # the vehicle of least slack then
+            if hit.any():
+                worst[hit] = slack[infeasible[hit], k_bad[hit]].argmin(axis=1)
+            rows = zip(infeasible.tolist(), k_bad.tolist(), k_off.tolist(), hit.tolist(),
+                       worst.tolist(), strict=True)  # fmt: skip
+            for c, kb, ko, h, k in rows:
+                if h:
+                    reason[c] = f"collision:{agents[k].agent_id}@{(kb + 1) * p.dt:.1f}s"
+                else:
+                    reason[c] = f"road-edge@{(ko + 1) * p.dt:.1f}s"
         u_prev = np.concatenate(
             [np.broadcast_to(self._u_prev, (n_c, 1, 2)), controls[:, :-1]], axis=1
         )
@@ -640,9 +665,8 @@ class NNMPCPlanner(Planner):
         e_lng = e_lat = 0.0
         for errs in self._errors.values():
             if errs:
-                arr = np.abs(np.array(errs))
-                e_lng = max(e_lng, float(arr[:, 0].mean()))
-                e_lat = max(e_lat, float(arr[:, 1].mean()))
+                e_lng = max(e_lng, _mean_abs([float(e[0]) for e in errs]))
+                e_lat = max(e_lat, _mean_abs([float(e[1]) for e in errs]))
         self._pred_error = (e_lng, e_lat)
         self._margin = (p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap))
         return self._margin

@@ -71,6 +71,11 @@ def three_circle_distance(
     n_c, n_a = psi.shape
 
     def f8(a, shape: tuple[int, ...]) -> np.ndarray:  # what the compiled kernel takes
+        if (
+            type(a) is np.ndarray and a.shape == shape and a.dtype == np.float64
+            and a.flags.c_contiguous and a.flags.writeable
+        ):  # fmt: skip
+            return a  # as it is (np.require's own checks cost more than the kernel's work)
         return np.require(np.broadcast_to(a, shape), float, ["C", "W"])
 
     return kernels.circle_gaps(

@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from cosim import frames
-from nnmpc.geometry import Polyline, box_corners, boxes_overlap, wrap_angle
+from nnmpc.geometry import Polyline, box_corners, boxes_overlap, norm2, wrap_angle
 
 
 def test_projection_of_a_straight_line_is_exact():
@@ -153,3 +153,11 @@ def test_frames_round_trip_and_conventions():
     assert (fx, fy) == pytest.approx((1.0, 4.0))
     cx, cy = frames.front_to_centre(np.array(fx), np.array(fy), math.pi / 2, 4.0)
     assert (float(cx), float(cy)) == pytest.approx((1.0, 2.0))
+
+
+def test_norm2_is_numpys_norm_to_the_bit():
+    rng = np.random.default_rng(12)
+    for shape in [(2,), (7, 2), (18, 12, 2)]:
+        for scale in (1e-3, 1.0, 1e3):
+            v = rng.normal(0.0, scale, shape)
+            np.testing.assert_array_equal(norm2(v), np.linalg.norm(v, axis=-1))

@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
-from nnmpc.nnmpc import SLACK_TOLERANCE, NNMPCParams, NNMPCPlanner, least_cost, path_family
+from nnmpc.nnmpc import (
+    SLACK_TOLERANCE,
+    NNMPCParams,
+    NNMPCPlanner,
+    _mean_abs,
+    least_cost,
+    path_family,
+)  # fmt: skip
 from nnmpc.safety import terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver, ScipySpiralSolver
 from nnmpc.tracking import TrackerParams
@@ -47,7 +54,7 @@ def test_the_compiled_newton_steps_are_the_virtual_machines_to_the_bit(monkeypat
 
     fast = CasadiSpiralSolver(K_MAX)._newton  # compiled into the cache the first time
     assert fast.is_a("External") and list(cache_dir().glob("spiral_newton_steps-*.so"))
-    monkeypatch.setenv("NNMPC_COMPILE", "0")
+    monkeypatch.setenv("LANECHANGE_COMPILE", "0")
     slow = CasadiSpiralSolver(K_MAX)._newton
     assert slow.is_a("SXFunction")
     rng = np.random.default_rng(11)
@@ -63,14 +70,14 @@ def test_a_compiler_that_fails_leaves_the_virtual_machine(monkeypatch, tmp_path)
     """No compiler, or one that fails: the function runs as it was, and no library is left."""
     from nnmpc.compiled import compiled
 
-    monkeypatch.setenv("NNMPC_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("LANECHANGE_CACHE", str(tmp_path))
     x = ca.SX.sym("x")
     fn = ca.Function("square_plus_one", [x], [x * x + 1])
     for cc in ("false", "no-such-compiler-here"):
         monkeypatch.setenv("CC", cc)
         got = compiled(fn)
         assert got.is_a("SXFunction") and float(got(3.0)) == 10.0
-    assert list(tmp_path.iterdir()) == []
+    assert list((tmp_path / "casadi").iterdir()) == []
 
 
 @pytest.mark.parametrize("end", GRID, ids=lambda e: f"L{e[0]:g}-y{e[1]:g}-h{e[2]:g}")
@@ -398,3 +405,12 @@ def test_invalid_vehicle_and_tracker_parameters_are_rejected():
         NNMPCPlanner(vehicle=BicycleParams(delta_max=-0.1))
     with pytest.raises(ValueError, match="lambda_psi"):
         TrackerParams(lambda_psi=-1.0)
+
+
+def test_the_margins_mean_is_numpys_to_the_bit():
+    """Windows of 1 to 12 errors (the default window is 8): the same number as numpy's mean."""
+    rng = np.random.default_rng(13)
+    for n in range(1, 13):
+        for _ in range(300):
+            v = rng.normal(0.0, rng.choice([1e-3, 1.0, 100.0]), n)
+            assert _mean_abs(v.tolist()) == float(np.abs(v).mean())
