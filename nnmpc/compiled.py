@@ -3,17 +3,18 @@
 CasADi evaluates an SX function in its virtual machine, a few nanoseconds per instruction; the
 spirals' warm-start Newton function has some 16 000 instructions per spiral, a tenth of a
 planning step.  :func:`compiled` writes the function's C code (CasADi's code generator),
-compiles it with the C compiler (``cc -O2``, floating-point contraction off, so that every
-operation rounds as the virtual machine's does: the same numbers, ``tests/test_nnmpc.py``) and
-loads the library with ``casadi.external``: about 4x faster.
+compiles it with the C compiler (``cc -O2``, floating-point contraction and builtins off, so
+that every operation rounds as the virtual machine's does: the same numbers,
+``tests/test_nnmpc.py``) and loads the library with ``casadi.external``: about 4x faster.
 
-The library is stored under the hash of its source and the compiler flags in the cache
-(``$LANECHANGE_CACHE/casadi``, by default ``~/.cache/lanechange/casadi``), so it is compiled
-once per machine (about 6 s) and a changed function gets a new one; processes that compile at
-the same time each write theirs under a temporary name and rename it into place.  Without a C
-compiler (``CC``, default ``cc``), when compiling fails, where the cache is not writable, or
-with ``LANECHANGE_COMPILE=0``, the function runs in CasADi's virtual machine: the same numbers,
-slower.
+The library is stored under the hash of its source, the compiler, its flags and the machine
+type in the cache (``$LANECHANGE_CACHE/casadi``, by default ``~/.cache/lanechange/casadi``), so
+it is compiled once per machine (about 5 s) and a changed function gets a new one (old files
+stay; the folder can be emptied at any time); processes that compile at the same time each
+write theirs under a temporary name and rename it into place, and a cached library that does
+not load is compiled again.  Without a C compiler (``CC``, default ``cc``), when compiling
+fails, where the cache is not writable, or with ``LANECHANGE_COMPILE=0``, the function runs in
+CasADi's virtual machine: the same numbers, slower.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -30,25 +32,27 @@ import casadi as ca
 
 log = logging.getLogger("nnmpc.compiled")
 
-FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+# No fused multiply-adds, and every libm call as written (no sin + cos folded into sincos): the
+# same operations, rounded the same way, as the virtual machine.
+FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-builtin")
 COMPILE_TIMEOUT = 300.0  # [s]
 
 
 def cache_dir() -> Path | None:
     """``$LANECHANGE_CACHE/casadi`` (default ``~/.cache/lanechange/casadi``), created; None if it
-    cannot be written."""
-    root = Path(os.environ.get("LANECHANGE_CACHE", Path.home() / ".cache" / "lanechange"))
-    folder = root / "casadi"
+    cannot be written (or there is no home folder to put it in)."""
     try:
+        root = os.environ.get("LANECHANGE_CACHE") or Path.home() / ".cache" / "lanechange"
+        folder = Path(root) / "casadi"
         folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
+    except (OSError, RuntimeError):
         return None
     return folder if os.access(folder, os.W_OK) else None
 
 
 def _build(source: str, target: Path, compiler: str) -> None:
-    """Compile ``source`` into the shared library ``target``, written under a temporary name
-    and renamed into place."""
+    """Compile ``source`` into the shared library ``target``, written under a temporary name,
+    flushed to disk and renamed into place (a crash never leaves a truncated library there)."""
     fd, src = tempfile.mkstemp(suffix=".c", dir=target.parent)
     lib = src[:-2] + ".so"
     try:
@@ -58,6 +62,8 @@ def _build(source: str, target: Path, compiler: str) -> None:
             [compiler, *FLAGS, "-o", lib, src, "-lm"],
             check=True, capture_output=True, timeout=COMPILE_TIMEOUT,
         )  # fmt: skip
+        with open(lib, "rb") as f:
+            os.fsync(f.fileno())
         os.replace(lib, target)
     finally:
         for path in (src, lib):
@@ -67,25 +73,32 @@ def _build(source: str, target: Path, compiler: str) -> None:
 
 def compiled(fn: ca.Function) -> ca.Function:
     """``fn`` as a compiled library (see the module docstring), or ``fn`` itself where it
-    cannot be compiled."""
+    cannot be compiled or loaded.  A cached library that does not load (truncated, or from
+    another machine sharing the folder) is compiled again, once."""
     if os.environ.get("LANECHANGE_COMPILE", "1") == "0":
         return fn
-    compiler = shutil.which(os.environ.get("CC", "cc"))
-    folder = cache_dir()
-    if compiler is None or folder is None:
-        return fn
-    gen = ca.CodeGenerator(f"{fn.name()}.c")
-    gen.add(fn)
-    source = gen.dump()
-    key = hashlib.sha256(
-        "\n".join([source, *FLAGS, ca.__version__, compiler]).encode()
-    ).hexdigest()[:16]
-    target = folder / f"{fn.name()}-{key}.so"
     try:
-        if not target.exists():
-            log.info("compiling %s into %s", fn.name(), target)
-            _build(source, target, compiler)
-        return ca.external(fn.name(), str(target))
-    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        compiler = shutil.which(os.environ.get("CC", "cc"))
+        folder = cache_dir()
+        if compiler is None or folder is None:
+            return fn
+        gen = ca.CodeGenerator(f"{fn.name()}.c")
+        gen.add(fn)
+        source = gen.dump()
+        key = hashlib.sha256(
+            "\n".join([source, *FLAGS, ca.__version__, compiler, platform.machine()]).encode()
+        ).hexdigest()[:16]
+        target = folder / f"{fn.name()}-{key}.so"
+        for attempt in range(2):
+            if not target.exists():
+                log.info("compiling %s into %s", fn.name(), target)
+                _build(source, target, compiler)
+            try:
+                return ca.external(fn.name(), str(target))
+            except RuntimeError:
+                if attempt:
+                    raise
+                target.unlink(missing_ok=True)  # it does not load: build it afresh
+    except Exception as exc:  # whatever fails, the function itself still works
         log.warning("%s runs in CasADi's virtual machine: %s", fn.name(), exc)
-        return fn
+    return fn

@@ -72,9 +72,9 @@ class Polyline:
 
 
 def norm2(v: np.ndarray) -> np.ndarray:
-    """Lengths (...) of 2-vectors ``v`` (..., 2): ``np.linalg.norm(v, axis=-1)``, the same
-    numbers (sqrt(v_x^2 + v_y^2), summed as its reduction sums two terms) without its dispatch,
-    a third of its cost on the planner's small arrays."""
+    """Lengths (...) of 2-vectors ``v`` (..., 2) in float64: ``np.linalg.norm(v, axis=-1)``, the
+    same numbers (sqrt(v_x^2 + v_y^2), summed as its reduction sums two terms) without its
+    dispatch, a third of its cost on the planner's small arrays."""
     v = np.asarray(v, dtype=float)
     x, y = v[..., 0], v[..., 1]
     return np.sqrt(x * x + y * y)

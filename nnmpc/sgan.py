@@ -430,7 +430,7 @@ class PlanningGenerator:
     def _turn(v: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Vectors ``v`` (B, ..., 2) rotated by minus the angle whose (cos, sin) are ``c``,
         ``s`` (B, 1, 1): into the frame of that angle (``s`` negated: back out of it)."""
-        out = np.empty(v.shape, dtype=np.result_type(v, c))
+        out = np.empty(v.shape, dtype=np.result_type(v, c, s))
         x, y = v[..., 0], v[..., 1]
         out[..., 0] = c * x + s * y
         out[..., 1] = c * y - s * x

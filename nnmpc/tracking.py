@@ -162,6 +162,10 @@ class LateralMPC:
         with h = T_p / M and each substep's beta = atan(l_r / (l_f + l_r) tan(delta_k + 0)),
         x += (h v) cos(psi + beta), y += (h v) sin(psi + beta), psi += (h v) / l_r sin(beta).
         """
+        if len(profile) != self.params.substeps:
+            raise ValueError(
+                f"a steering profile of {self.params.substeps} substeps, got {len(profile)}"
+            )
         veh = self.vehicle
         ratio = veh.l_r / (veh.l_f + veh.l_r)
         x, y, psi, v = (float(c) for c in state)
@@ -341,14 +345,15 @@ class WaypointTracker:
     ) -> float:
         p = self.params
         err = v_ref - v
-        self._integral = min(max(self._integral + err * dt, -p.integral_limit), p.integral_limit)
+        limit = p.integral_limit
+        self._integral = float(min(max(self._integral + err * dt, -limit), limit))
         deriv = 0.0 if self._prev_error is None else (err - self._prev_error) / dt
         self._prev_error = err
         a = a_ff + p.k_p * err + p.k_i * self._integral + p.k_d * deriv
         if stand and v < 0.5:
             self._integral = 0.0
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand
-        return min(max(float(a), self.vehicle.a_min), self.vehicle.a_max)
+        return float(min(max(float(a), self.vehicle.a_min), self.vehicle.a_max))
 
     def _steer_in_time(
         self,
@@ -403,4 +408,6 @@ class WaypointTracker:
 
     def _bounded(self, delta: float) -> float:
         dmax = self.vehicle.delta_max
-        return min(max(float(delta), -dmax), dmax) if math.isfinite(delta) else self._delta_prev
+        if not math.isfinite(delta):
+            return self._delta_prev
+        return float(min(max(float(delta), -dmax), dmax))

@@ -143,7 +143,7 @@ def steer_servo_lead(rate: float, dt: float, params: BicycleParams) -> float:
     :class:`Actuators` to follow it: moving at rate r it needs the error r^2 / (2 A) + r dt / 2
     (A = steer_accel_max), the braking relation it solves for r; r is clipped to the servo's
     steer_rate_max."""
-    r = min(max(float(rate), -params.steer_rate_max), params.steer_rate_max)
+    r = float(min(max(float(rate), -params.steer_rate_max), params.steer_rate_max))
     return r * (abs(r) / (2.0 * params.steer_accel_max) + 0.5 * dt)
 
 
@@ -174,7 +174,7 @@ class Actuators:
         reach = min(p.steer_rate_max, brake_rate, abs(err) / dt)
         rate = math.copysign(reach, err)
         step = p.steer_accel_max * dt
-        self.steer_rate = min(max(rate, self.steer_rate - step), self.steer_rate + step)
+        self.steer_rate = float(min(max(rate, self.steer_rate - step), self.steer_rate + step))
         self.u = np.array([a, self.u[1] + self.steer_rate * dt])
         return self.u.copy()
 

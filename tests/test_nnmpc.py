@@ -1,6 +1,7 @@
 """The NNMPC's parts without SUMO: spirals, safety geometry, terminal set, planner decisions."""
 
 import math
+import os
 import shutil
 
 import casadi as ca
@@ -48,7 +49,13 @@ def _newton_inputs(rng, m):
     return w, par
 
 
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+NO_COMPILER = (
+    shutil.which(os.environ.get("CC", "cc")) is None
+    or os.environ.get("LANECHANGE_COMPILE", "1") == "0"
+)
+
+
+@pytest.mark.skipif(NO_COMPILER, reason="no C compiler, or compiling switched off")
 def test_the_compiled_newton_steps_are_the_virtual_machines_to_the_bit(monkeypatch):
     from nnmpc.compiled import cache_dir
 
@@ -64,6 +71,21 @@ def test_the_compiled_newton_steps_are_the_virtual_machines_to_the_bit(monkeypat
             w, par = _newton_inputs(rng, m)
             for a, b in zip(fast_m(w, par), slow_m(w, par), strict=True):
                 np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+@pytest.mark.skipif(NO_COMPILER, reason="no C compiler, or compiling switched off")
+def test_a_cached_library_that_does_not_load_is_compiled_again(monkeypatch, tmp_path):
+    from nnmpc.compiled import compiled
+
+    monkeypatch.setenv("LANECHANGE_CACHE", str(tmp_path))
+    x = ca.SX.sym("x")
+    fn = ca.Function("cube_minus_two", [x], [x * x * x - 2])
+    assert compiled(fn).is_a("External")
+    (lib,) = (tmp_path / "casadi").glob("cube_minus_two-*.so")
+    lib.write_bytes(b"truncated")  # a crash mid-write elsewhere, say
+    again = compiled(fn)
+    assert again.is_a("External") and float(again(2.0)) == 6.0
+    assert lib.stat().st_size > 1000 and sorted(p.name for p in lib.parent.iterdir()) == [lib.name]
 
 
 def test_a_compiler_that_fails_leaves_the_virtual_machine(monkeypatch, tmp_path):

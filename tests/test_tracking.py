@@ -150,3 +150,5 @@ def test_the_lateral_mpcs_python_rollout_is_its_casadi_model_to_the_bit(veh):
         par = np.concatenate((state, np.zeros(3), [preview], profile))
         model = np.asarray(mpc._predict(par, 0.0)).ravel()
         np.testing.assert_array_equal(mpc.predict(state, preview, profile), model)
+    with pytest.raises(ValueError, match="4 substeps, got 3"):
+        mpc.predict(np.zeros(4), 0.6, np.zeros(3))
