@@ -47,12 +47,8 @@ def position_cov_many(
 
 
 def position_cov(psi: float, std_lon: float, std_lat: float) -> np.ndarray:
-    """World-frame 2x2 covariance of a position noise given in the vehicle frame: one
-    :func:`position_cov_many`'s position block, the same products without its stacking."""
-    psi_1 = np.atleast_1d(np.asarray(psi, dtype=float))
-    c, s = np.cos(psi_1)[0], np.sin(psi_1)[0]
-    rot = np.array([[c, -s], [s, c]])
-    return rot @ np.diag([std_lon**2, std_lat**2]) @ rot.T
+    """World-frame 2x2 covariance of a position noise given in the vehicle frame."""
+    return position_cov_many(np.atleast_1d(psi), std_lon, std_lat, 0.0)[0, :2, :2]
 
 
 class NoisySensors:
@@ -97,8 +93,7 @@ class EgoFilter:
     y = z - x, S = P + R, K = P S^-1:  x+ = x + K y,  P+ = (I - K) P (I - K)^T + K R K^T
     (Joseph form); the prediction is P+ = F P F^T + Q with F = df/dz at the applied command.
     The same products, in the same order, as filterpy's ``KalmanFilter`` with H = I (its
-    products by H are exact), without its per-call bookkeeping (a third of the ego filter's
-    time)."""
+    products by H are exact), without its per-call bookkeeping."""
 
     def __init__(
         self,

@@ -62,7 +62,7 @@ from nnmpc.interface import (
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import spiral_solver
-from nnmpc.vehicle import BicycleParams, clamp
+from nnmpc.vehicle import BicycleParams, clamp, clamp1
 
 SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
 # standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
@@ -260,15 +260,15 @@ def _mean_abs(values: list[float]) -> float:
     number): up to 7 terms summed in order, 8 as numpy's pairwise tree; more through numpy.
     A few microseconds instead of numpy's 15 for the adaptive margin's windows of 8."""
     n = len(values)
+    if n > 8:
+        return float(np.abs(np.asarray(values, dtype=float)).mean())
     x = [abs(v) for v in values]
     if n == 8:
         total = ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7]))
-    elif n < 8:
+    else:  # in order; not sum(), which compensates its rounding from Python 3.12 on
         total = 0.0
         for v in x:
             total += v
-    else:
-        return float(np.abs(np.asarray(values, dtype=float)).mean())
     return total / n
 
 
@@ -347,7 +347,7 @@ class NNMPCPlanner(Planner):
         sols: dict[str, object] = dict.fromkeys(ends)
         if not names:
             return sols
-        p0 = min(max(float(steer_to_curvature(self._u_prev[1], self.vehicle)), -0.4), 0.4)
+        p0 = clamp1(float(steer_to_curvature(self._u_prev[1], self.vehicle)), -0.4, 0.4)
         solved = self.spiral.solve_many(
             np.array([ends[n][0] for n in names]),
             np.full(len(names), p0),

@@ -44,7 +44,7 @@ import numpy as np
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
 from nnmpc.spiral import newton_steps, quiet_sqp_options
-from nnmpc.vehicle import BicycleParams, bicycle_step, ramp_step, steer_servo_lead
+from nnmpc.vehicle import BicycleParams, bicycle_step, clamp1, ramp_step, steer_servo_lead
 
 STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
 HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
@@ -345,15 +345,14 @@ class WaypointTracker:
     ) -> float:
         p = self.params
         err = v_ref - v
-        limit = p.integral_limit
-        self._integral = float(min(max(self._integral + err * dt, -limit), limit))
+        self._integral = clamp1(self._integral + err * dt, -p.integral_limit, p.integral_limit)
         deriv = 0.0 if self._prev_error is None else (err - self._prev_error) / dt
         self._prev_error = err
         a = a_ff + p.k_p * err + p.k_i * self._integral + p.k_d * deriv
         if stand and v < 0.5:
             self._integral = 0.0
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand
-        return float(min(max(float(a), self.vehicle.a_min), self.vehicle.a_max))
+        return clamp1(float(a), self.vehicle.a_min, self.vehicle.a_max)
 
     def _steer_in_time(
         self,
@@ -410,4 +409,4 @@ class WaypointTracker:
         dmax = self.vehicle.delta_max
         if not math.isfinite(delta):
             return self._delta_prev
-        return float(min(max(float(delta), -dmax), dmax))
+        return clamp1(float(delta), -dmax, dmax)

@@ -70,6 +70,12 @@ def clamp(x, lo, hi):
     return np.minimum(np.maximum(x, lo), hi)
 
 
+def clamp1(x: float, lo: float, hi: float) -> float:
+    """``float(np.clip(x, lo, hi))`` for one number, without numpy: its call on a scalar costs
+    some microseconds, several times a tick."""
+    return float(min(max(x, lo), hi))
+
+
 def bicycle_step(z: np.ndarray, u: np.ndarray, dt: float, params: BicycleParams) -> np.ndarray:
     """One Euler step of the kinematic bicycle.
 
@@ -143,7 +149,7 @@ def steer_servo_lead(rate: float, dt: float, params: BicycleParams) -> float:
     :class:`Actuators` to follow it: moving at rate r it needs the error r^2 / (2 A) + r dt / 2
     (A = steer_accel_max), the braking relation it solves for r; r is clipped to the servo's
     steer_rate_max."""
-    r = float(min(max(float(rate), -params.steer_rate_max), params.steer_rate_max))
+    r = clamp1(float(rate), -params.steer_rate_max, params.steer_rate_max)
     return r * (abs(r) / (2.0 * params.steer_accel_max) + 0.5 * dt)
 
 
@@ -174,7 +180,7 @@ class Actuators:
         reach = min(p.steer_rate_max, brake_rate, abs(err) / dt)
         rate = math.copysign(reach, err)
         step = p.steer_accel_max * dt
-        self.steer_rate = float(min(max(rate, self.steer_rate - step), self.steer_rate + step))
+        self.steer_rate = clamp1(rate, self.steer_rate - step, self.steer_rate + step)
         self.u = np.array([a, self.u[1] + self.steer_rate * dt])
         return self.u.copy()
 

@@ -7,7 +7,7 @@ import pytest
 
 from cosim.config import SensorConfig
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
-from cosim.sensors import EgoFilter, NoisySensors, TrackBank, position_cov, position_cov_many
+from cosim.sensors import EgoFilter, NoisySensors, TrackBank, position_cov
 from nnmpc.geometry import wrap_angle
 from nnmpc.vehicle import Actuators, BicycleParams, bicycle_step, steering_for_yaw_rate
 
@@ -129,14 +129,6 @@ def test_track_bank_is_the_kalman_filter_of_each_vehicle():
     np.testing.assert_allclose(bank.P, [kf.P for kf in ref], rtol=1e-10, atol=1e-14)
 
 
-def test_one_position_covariance_is_the_stacked_ones_to_the_bit():
-    rng = np.random.default_rng(9)
-    psi = rng.uniform(-7.0, 7.0, 500)
-    many = position_cov_many(psi, 0.7, 0.2, 0.1)
-    for k in range(len(psi)):
-        np.testing.assert_array_equal(position_cov(psi[k], 0.7, 0.2), many[k, :2, :2])
-
-
 def test_ego_filter_is_filterpys_kalman_filter_to_the_bit():
     """The EKF's own update and covariance prediction give filterpy's numbers exactly (H = I)."""
     from filterpy.kalman import KalmanFilter
@@ -148,9 +140,9 @@ def test_ego_filter_is_filterpys_kalman_filter_to_the_bit():
     kf.x, kf.P, kf.Q, kf.H = ekf.x.copy(), ekf.P.copy(), ekf.Q, np.eye(4)
     z_true, u, dt = z0.copy(), np.array([0.5, 0.02]), 0.05
     for _ in range(40):
-        jac = ekf._jacobian(kf.x, u, dt)
-        kf.predict(F=jac)
-        kf.x = bicycle_step(ekf.x, u, dt, P)
+        prior = kf.x
+        kf.predict(F=ekf._jacobian(prior, u, dt))  # the covariance: F P F^T + Q
+        kf.x = bicycle_step(prior, u, dt, P)  # the mean through the nonlinear model
         ekf.predict(u, dt)
         z_true = bicycle_step(z_true, u, dt, P)
         meas = sensors.ego(z_true)
