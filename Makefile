@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model studies studies-baselines \
-	ablation table1 table1-lane table3 ride scaling figures onramp
+	ablation table1 table1-lane table3 table3-raw eps0-sweep ride scaling figures onramp
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -55,24 +55,22 @@ studies-baselines: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic,sumo \
 		--runs 20 --workers 2 --out studies/baselines
 
-# The ablation: the paper's method (planner.profile=paper), then one extension after another
-# switched on (nnmpc.profiles), up to all of them (= the default); ABLATION_RUNS seeds x 4
-# presets each, Social-GAN, into one folder; its report has the ablation table.  The committed
-# docs/ablation report was run with ABLATION_RUNS=10 (the configurations that freeze time out
-# after 80 s each, so a row of 80 runs takes up to 6 minutes).
-ABLATION_RUNS ?= 20
-ABLATION_STEPS := variants nudges stop_profile commitment terminal_line road_edge box_gap \
-	lateral_buffer margin_cap brake_reference margin_recovery hard_gap standing_buffer \
-	predicted_heading
+# The ablation: the paper's method (planner.profile=paper), the paper's method with one of our
+# extensions switched on (nnmpc.profiles), for each extension, and all of them (= the default),
+# each ABLATION_RUNS seeds x 4 presets, Social-GAN, into one folder; its report compares every
+# row with the paper's method, paired by seed.  docs/ablation was run with ABLATION_RUNS=10.
+ABLATION_RUNS ?= 10
+ABLATION_STEPS := variants nudges stop_profile commitment gentle_speed keep_planning \
+	terminal_line box_gap lateral_buffer margin_cap brake_reference margin_recovery hard_gap \
+	standing_buffer predicted_heading
+ABLATION_BATCH = $(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
+	--runs $(ABLATION_RUNS) --seed 0 --workers 2 --out studies/ablation
 ablation: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs $(ABLATION_RUNS) \
-		--seed 0 --workers 2 --set planner.profile=paper --out studies/ablation
-	add=""; for e in $(ABLATION_STEPS); do add="$${add:+$$add,}$$e"; \
-		$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs $(ABLATION_RUNS) \
-			--seed 0 \
-			--workers 2 --set planner.profile=paper --set planner.add=$$add \
-			--out studies/ablation || exit 1; \
+	$(ABLATION_BATCH) --set planner.profile=paper
+	for e in $(ABLATION_STEPS); do \
+		$(ABLATION_BATCH) --set planner.profile=paper --set planner.add=$$e || exit 1; \
 	done
+	$(ABLATION_BATCH) --set planner.profile=extended
 	$(BIN)/cosim report studies/ablation
 
 studies: $(STAMP)
@@ -81,23 +79,25 @@ studies: $(STAMP)
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \
 		--runs 20 --workers 2 --out studies/nnmpc-cv --set planner.predictor=cv
 
-# The paper's Table I at its run counts: per preset 100 NNMPC runs (seeds 0-99) and 50 of each
-# baseline (seeds 0-49, the same traffic), 800 runs in one folder, then the paper's method as a
-# row of its own (planner.profile=paper, 20 runs per preset, seeds 0-19: most of its runs time
-# out, 80 s each), the NNMPC with constant velocity instead of the Social-GAN (100 runs per
-# preset, the same seeds) and the report; resumable (rerun the same target after an
-# interruption).
-# docs/table1/ holds the committed result.
+# The paper's Table I, every planner on the same seeds: per preset 100 runs (seeds 0-99) of the
+# NNMPC and of both baselines, each with the default (extended) profile and with the paper's
+# (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the baselines on its candidates
+# and safety rules), then the NNMPC with constant velocity instead of the Social-GAN, and the
+# report with the comparisons paired by seed (Wilcoxon signed-rank).  2800 runs, resumable
+# (rerun the same target after an interruption).  docs/table1/ holds the committed result.
 table1: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
-		--runs 100 --seed 0 --workers 2 --out studies/table1
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic \
-		--runs 50 --seed 0 --workers 2 --out studies/table1
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=paper \
-		--runs 20 --seed 0 --workers 2 --out studies/table1
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.predictor=cv \
-		--runs 100 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+		--runs 100 --seed 0 --workers 2 --grid planner.profile=extended,paper --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
+		--set planner.predictor=cv --runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
+
+# The paper profile's default buffer eps_0, chosen by this sweep (docs/results.md): 10 seeds
+# per preset (100-109, none of Table I's) at eps_0 = 0.3, 0.5 and 1 m, in every direction.
+eps0-sweep: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 10 --seed 100 \
+		--workers 2 --set planner.profile=paper --grid planner.eps0=0.3,0.5,1.0 --out studies/eps0
+	$(BIN)/cosim report studies/eps0
 
 # Table I with zone A as the driver's whole lane corridor instead of its own path (the first
 # round's default; README, "Zone A").
@@ -107,17 +107,23 @@ table1-lane: $(STAMP)
 	$(BIN)/cosim report studies/table1-lane
 
 # The paper's Table III by its protocol: 1x is 0.3 m position std for both localisation and
-# perception (both axes; headings as the paper gives), scales 1x, 2x, 5x, one kind at a time,
-# NNMPC in agg-dense, with the ego's EKF and without it (the raw fix, as in the paper).
-TABLE3_STD := --set sensors.localization_std_lat=0.3 --set sensors.perception_std_lon=0.3 \
-	--set sensors.perception_std_lat=0.3
+# perception (both axes; headings as the paper gives), scales 1x, 2x, 5x, one kind at a time
+# with the other switched off (scale 0), TABLE3_RUNS runs per cell (the paper: 20), NNMPC in
+# agg-dense with the ego's EKF, for the paper's method and for the default profile.
+TABLE3_RUNS ?= 20
+TABLE3 = $(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs $(TABLE3_RUNS) --seed 0 \
+	--workers 2 --set sensors.localization_std_lat=0.3 --set sensors.perception_std_lon=0.3 \
+	--set sensors.perception_std_lat=0.3 --grid planner.profile=paper,extended --out studies/table3
 table3: $(STAMP)
-	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
-		$(TABLE3_STD) --grid sensors.ego_filter=ekf,none --grid sensors.localization_scale=1,2,5 \
-		--out studies/table3
-	$(BIN)/cosim batch --scenarios agg-dense --planners nnmpc --runs 50 --seed 0 --workers 2 \
-		$(TABLE3_STD) --grid sensors.ego_filter=ekf,none --grid sensors.perception_scale=1,2,5 \
-		--out studies/table3
+	$(TABLE3) --set sensors.perception_scale=0 --grid sensors.localization_scale=1,2,5
+	$(TABLE3) --set sensors.localization_scale=0 --grid sensors.perception_scale=1,2,5
+	$(BIN)/cosim report studies/table3
+
+# Our stress case (not the paper's setting, which filtered the ego's pose): the ego's raw fix
+# handed to planner and trackers (sensors.ego_filter=none), the localisation grid as table3's.
+table3-raw: $(STAMP)
+	$(TABLE3) --set sensors.ego_filter=none --set sensors.perception_scale=0 \
+		--grid sensors.localization_scale=1,2,5
 	$(BIN)/cosim report studies/table3
 
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the

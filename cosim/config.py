@@ -37,9 +37,9 @@ class SensorConfig:
     """Zero-mean Gaussian sensor noise; both scales multiply every std.
 
     ``ego_filter``: ``ekf`` (the ego's pose fixes and wheel speed fused with the applied command
-    by an extended Kalman filter) or ``none`` (planner and trackers see each step's raw fix and
-    wheel speed, as the paper's planner did: its localisation noise "directly perturbs the
-    safety measure").
+    by an extended Kalman filter, as the paper filters the ego's pose) or ``none`` (planner and
+    trackers see each step's raw fix and wheel speed: our stress case, not the paper's setting).
+    A scale of 0 switches that noise off (Table III's protocol varies one source at a time).
     """
 
     localization_scale: float = 1.0
@@ -94,6 +94,9 @@ class SensorConfig:
                 raise ValueError(f"sensors.{name} must be <= {hi:g}, got {getattr(self, name)!r}")
 
 
+TRACKERS = ("preview", "one-step")
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     name: str = "nnmpc"  # see ``cosim.planners.PLANNERS``
@@ -107,6 +110,13 @@ class PlannerConfig:
     add: tuple[str, ...] = ()
     drop: tuple[str, ...] = ()
     soft_collision: bool = False  # NNMPC: safety as a penalty instead of a constraint
+    # [m] NNMPC: the default buffer eps_0, in every direction without the lateral_buffer
+    # extension, front and rear with it (0: the profile's, nnmpc.profiles)
+    eps0: float = 0.0
+    max_vehicles: int = 0  # NNMPC: N_veh, the nearest vehicles considered (0: 12)
+    rollout_rate_limits: bool = True  # NNMPC: False: rollouts without the actuators' slew rates
+    # the low-level control: "preview" (ours) or "one-step" (the paper's PID and one-step MPC)
+    tracker: str = "preview"
 
     def __post_init__(self) -> None:
         if self.predictor not in PREDICTORS:
@@ -114,6 +124,14 @@ class PlannerConfig:
                 f"planner.predictor must be one of {', '.join(PREDICTORS)}, got {self.predictor!r}"
             )
         _positive("planner", self, "v_ref")
+        if not (math.isfinite(self.eps0) and 0 <= self.eps0 <= 5):
+            raise ValueError(f"planner.eps0 must be in [0, 5] m, got {self.eps0!r}")
+        if not 0 <= self.max_vehicles <= 100:
+            raise ValueError(f"planner.max_vehicles must be in [0, 100], got {self.max_vehicles!r}")
+        if self.tracker not in TRACKERS:
+            raise ValueError(
+                f"planner.tracker must be one of {', '.join(TRACKERS)}, got {self.tracker!r}"
+            )
         try:
             enabled_extensions(self.profile, self.add, self.drop)
         except ValueError as exc:

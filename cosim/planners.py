@@ -45,7 +45,17 @@ def nnmpc_params(config: RunConfig) -> NNMPCParams:
     """The NNMPC's parameters: its profile and extension switches (``nnmpc.profiles``)."""
     pc = config.planner
     enabled = enabled_extensions(pc.profile, pc.add, pc.drop)
-    return NNMPCParams(v_ref=pc.v_ref, soft_collision=pc.soft_collision, **switched_off(enabled))
+    values = switched_off(enabled)
+    if pc.eps0 > 0:
+        values["eps_lng"] = pc.eps0
+        if "lateral_buffer" not in enabled:
+            values["eps_lat"] = pc.eps0
+    if pc.max_vehicles > 0:
+        values["max_agents"] = pc.max_vehicles
+    return NNMPCParams(
+        v_ref=pc.v_ref, soft_collision=pc.soft_collision,
+        rollout_rate_limits=pc.rollout_rate_limits, **values,
+    )  # fmt: skip
 
 
 def _nnmpc(config: RunConfig) -> Planner:
@@ -56,13 +66,13 @@ def _nnmpc(config: RunConfig) -> Planner:
 def _game_tree(config: RunConfig) -> Planner:
     from nnmpc.baselines import GameTreePlanner
 
-    return GameTreePlanner(NNMPCParams(v_ref=config.planner.v_ref))
+    return GameTreePlanner(nnmpc_params(config))
 
 
 def _probabilistic(config: RunConfig) -> Planner:
     from nnmpc.baselines import ProbabilisticPlanner
 
-    return ProbabilisticPlanner(NNMPCParams(v_ref=config.planner.v_ref))
+    return ProbabilisticPlanner(nnmpc_params(config))
 
 
 PLANNERS: dict[str, Callable[[RunConfig], Planner]] = {

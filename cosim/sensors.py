@@ -9,7 +9,8 @@ z+ = f(z, u) with the applied command u = [a, delta] and Jacobian F = df/dz; mea
 [x, y, psi, v] (localisation + wheel odometry).
 
 With ``sensors.ego_filter = "none"`` the ego estimate is each step's raw measurement
-(:class:`RawEgo`), as the paper's planner saw it.
+(:class:`RawEgo`): our stress case, not the paper's setting (its Algorithm 1 filtered the
+ego's pose with a Kalman filter).
 
 Track filters (one linear Kalman filter per perceived vehicle, all stepped together as one
 :class:`TrackBank`): state [x, y, vx, vy, psi, omega] with constant-velocity and

@@ -47,7 +47,7 @@ from nnmpc.interface import (
     PlanRecord,
     RoadContext,
 )
-from nnmpc.tracking import WaypointTracker
+from nnmpc.tracking import TrackerParams, WaypointTracker
 from nnmpc.vehicle import (
     Actuators,
     BicycleParams,
@@ -140,7 +140,10 @@ class Simulation:
         self.fcd_file = fcd_file
         self.vehicle = vehicle or BicycleParams()
         self.dt = config.sim.step_length
-        self.tracker = WaypointTracker(self.vehicle)
+        paper_control = config.planner.tracker == "one-step"
+        self.tracker = WaypointTracker(
+            self.vehicle, TrackerParams.paper() if paper_control else TrackerParams()
+        )
         seed = config.scenario.seed
         self.sensors = NoisySensors(config.sensors, np.random.default_rng([seed, 1]))
         self._coop_rng = np.random.default_rng([seed, 2])

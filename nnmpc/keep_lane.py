@@ -12,11 +12,14 @@ it is the reference that shows what doing nothing costs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from nnmpc.geometry import Polyline
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
+from nnmpc.vehicle import clamp1
 
 STANDSTILL_BAND = 0.5  # [m]
 
@@ -28,8 +31,13 @@ class KeepLaneParams:
     stop_gap: float = 2.0  # [m] bumper-to-bumper distance kept to what is ahead
     horizon: float = 2.4  # [s]
     dt: float = 0.1  # [s] waypoint spacing
+    # [s] > 0: a moving leader is followed at this time gap, its rear predicted at its speed
+    # (the NNMPC's hand-over in the target lane); 0: stop behind where it is now
+    headway: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.headway < 0:
+            raise ValueError(f"KeepLaneParams.headway must be >= 0, got {self.headway!r}")
         for name in ("v_ref", "decel", "horizon", "dt"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"KeepLaneParams.{name} must be > 0, got {getattr(self, name)!r}")
@@ -45,38 +53,46 @@ class KeepLanePlanner(Planner):
         self.params = params or KeepLaneParams()
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
-        p = self.params
-        lane = inp.road.source_line
-        half_w = inp.road.lane_width / 2.0
-        s_ego = float(lane.project(inp.ego.xy)[0][0])
-        dead_end_s = float(lane.project(inp.road.dead_end)[0][0])
-        s_stop, v_lead = dead_end_s, 0.0
-        if inp.agents:
-            xy = np.array([[a.x, a.y] for a in inp.agents])
-            s, d = lane.project(xy)
-            for k, agent in enumerate(inp.agents):
-                rear = s[k] - agent.length / 2.0
-                if abs(d[k]) < half_w and s[k] > s_ego and rear < s_stop:
-                    s_stop, v_lead = rear, agent.v
-        s_stop -= p.stop_gap + inp.ego.length / 2.0
-        n = int(round(p.horizon / p.dt))
-        s_k, v_k = s_ego, inp.ego.v
-        wps = np.empty((n, 3))
-        for k in range(n):
-            # Within STANDSTILL_BAND of the stop point the target is 0, so that localisation
-            # noise cannot make the car creep forward.
-            room = s_stop - s_k - STANDSTILL_BAND
-            v_cap = np.sqrt(v_lead**2 + 2.0 * p.decel * room) if room > 0 else 0.0
-            v_target = min(p.v_ref, v_cap)
-            v_k = float(
-                np.clip(v_target, v_k - 4.0 * p.dt, v_k + 2.0 * p.dt)
-            )  # within a_min, a_max
-            s_k += v_k * p.dt
-            wps[k, :2] = lane.point_at(np.array([s_k]))[0]
-            wps[k, 2] = v_k
-        return PlannerOutput(
-            waypoints=wps,
-            waypoint_dt=p.dt,
-            intention="source",
-            diagnostics={"stop_distance_m": s_stop - s_ego},
-        )
+        return lane_keeping_plan(inp, self.params, inp.road.source_line, inp.road.dead_end_s)
+
+
+def lane_keeping_plan(
+    inp: PlannerInput, p: KeepLaneParams, lane: Polyline, s_stop: float = math.inf
+) -> PlannerOutput:
+    """Waypoints along ``lane`` at v(s) of the module docstring: the stop point the rear of the
+    nearest vehicle ahead in the lane or ``s_stop`` [m] (arc length along ``lane``; inf: none),
+    less ``stop_gap`` and half the ego's length.  With ``headway`` T > 0 the room at step k
+    (at v_k) is s_stop + v_lead k dt - s_k - T v_k: the leader moves on, and the gap to it
+    grows with speed."""
+    half_w = inp.road.lane_width / 2.0
+    s_ego = float(lane.project(inp.ego.xy)[0][0])
+    v_lead = 0.0
+    if inp.agents:
+        xy = np.array([[a.x, a.y] for a in inp.agents])
+        s, d = lane.project(xy)
+        for k, agent in enumerate(inp.agents):
+            rear = s[k] - agent.length / 2.0
+            if abs(d[k]) < half_w and s[k] > s_ego and rear < s_stop:
+                s_stop, v_lead = rear, agent.v
+    s_stop -= p.stop_gap + inp.ego.length / 2.0
+    n = int(round(p.horizon / p.dt))
+    s_k, v_k = s_ego, inp.ego.v
+    wps = np.empty((n, 3))
+    for k in range(n):
+        # Within STANDSTILL_BAND of the stop point the target is 0, so that localisation
+        # noise cannot make the car creep forward.
+        room = s_stop - s_k - STANDSTILL_BAND
+        if p.headway > 0:
+            room += v_lead * k * p.dt - p.headway * v_k
+        v_cap = math.sqrt(v_lead**2 + 2.0 * p.decel * room) if room > 0 else 0.0
+        v_target = min(p.v_ref, v_cap)
+        v_k = clamp1(v_target, v_k - 4.0 * p.dt, v_k + 2.0 * p.dt)  # within a_min, a_max
+        s_k += v_k * p.dt
+        wps[k, :2] = lane.point_at(np.array([s_k]))[0]
+        wps[k, 2] = v_k
+    return PlannerOutput(
+        waypoints=wps,
+        waypoint_dt=p.dt,
+        intention="source",
+        diagnostics={"stop_distance_m": s_stop - s_ego},
+    )

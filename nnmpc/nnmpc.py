@@ -59,6 +59,7 @@ from nnmpc.interface import (
     PlanRecord,
     RoadContext,
 )
+from nnmpc.keep_lane import KeepLaneParams, lane_keeping_plan
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.spiral import spiral_solver
@@ -69,6 +70,7 @@ SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noi
 HARD_GAP = 0.5  # [m] within this of anything, a candidate must not get any closer
 ROAD_EDGE_MARGIN = 0.1  # [m] a planned corner may overhang the outer lanes' edges this much
 STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
+HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
 HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their heading
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
@@ -98,6 +100,10 @@ class NNMPCParams:
     # [m] short / mid / long.  The 5 m path lets an ego that stands close behind the broken car
     # still turn out: (5, 8, 12) succeeded in 95 % of the 80 preset runs, (8, 12, 18) in 87.5 %.
     lane_change_lookaheads: tuple[float, ...] = (5.0, 8.0, 12.0)
+    # [m] > 0: the paper profile's one lane-change spiral ends no farther ahead than the dead
+    # end, and no nearer than this (a car standing before the dead end must turn out on a
+    # shorter path than the 12 m one, which no terminal set admits from standstill)
+    lane_change_min_lookahead: float = 0.0
     # Speed rules of the lane-change paths: change now at the current speed, move forward
     # (accelerate towards v_ref) and change, slow down and change (the paper's future work),
     # change at the acceleration applied now (no jerk: mean |jerk| 1.07 -> 0.91 m/s^3 on 80 runs).
@@ -111,6 +117,15 @@ class NNMPCParams:
     # [m] terminal line this far before the dead end: with slope delta_max, a terminal point
     # 2.5 m (centre) behind the broken car's rear needs 2 m of lateral displacement, clear of it.
     terminal_setback: float = 6.5
+    # The paper profile's reading instead: the line through the terminal point on the target
+    # lane's boundary, ``terminal_setback`` before the dead end (at least half the ego's length
+    # plus the buffer, so that a car centred there clears the broken car's rear).
+    terminal_at_boundary: bool = False
+    # [m] Algorithm 1's loop condition: once the ego's centre is within this of the target
+    # lane's centre, the NNMPC hands over to lane keeping in the target lane (0: never).
+    handover: float = 0.0
+    # False: the rollouts apply each control at once, without the actuators' slew rates.
+    rollout_rate_limits: bool = True
     switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
     # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
     path_margin: float = 0.1
@@ -160,8 +175,10 @@ class NNMPCParams:
             )
         if not 0 < self.discount <= 1:
             raise ValueError(f"NNMPCParams.discount must be in (0, 1], got {self.discount!r}")
-        if min(self.eps_lng, self.eps_lat, self.ade_cap, self.terminal_setback) < 0:
-            raise ValueError("NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback must be >= 0")
+        if min(self.eps_lng, self.eps_lat, self.ade_cap, self.terminal_setback, self.handover) < 0:
+            raise ValueError(
+                "NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback, handover must be >= 0"
+            )
         for name in ("switch_margin", "path_margin"):
             if getattr(self, name) < 0:
                 raise ValueError(f"NNMPCParams.{name} must be >= 0, got {getattr(self, name)!r}")
@@ -305,6 +322,10 @@ class NNMPCPlanner(Planner):
         self._pred_error = (0.0, 0.0)  # [m] along / across: what adaptive_margin() adds
         self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
         self._lines: dict[tuple[int, float], Polyline] = {}
+        self._handed_over = False  # Algorithm 1's loop has ended (``NNMPCParams.handover``)
+        self._keep_lane = KeepLaneParams(
+            v_ref=self.params.v_ref, horizon=self.params.horizon, headway=HANDOVER_HEADWAY
+        )
 
     # -- candidates ----------------------------------------------------------------------------
 
@@ -371,8 +392,13 @@ class NNMPCPlanner(Planner):
             self._u_prev = np.asarray(inp.ego_command, dtype=float).copy()
         self._spiral_ms = 0.0
         self._rejected_early = {}
+        looks = p.lane_change_lookaheads
+        if p.lane_change_min_lookahead > 0:
+            room = road.dead_end_s - float(road.source_line.project(ego.xy[None])[0][0])
+            looks = tuple(clamp1(room, p.lane_change_min_lookahead, look) for look in looks)
         targets = [
-            (f"target-{look:g}m", road.target_line, look) for look in p.lane_change_lookaheads
+            (f"target-{name:g}m", road.target_line, look)
+            for name, look in zip(p.lane_change_lookaheads, looks, strict=True)
         ]
         nudges = [
             (f"nudge-{offset:g}m", self._offset_line(road, offset), p.source_lookahead)
@@ -421,16 +447,27 @@ class NNMPCPlanner(Planner):
                 coef[c] = sol.coefficients()
                 sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
         rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
-        s_stop = float(src.project(inp.road.dead_end)[0][0]) - p.terminal_setback - STOP_MARGIN
+        s_stop = inp.road.dead_end_s - self._terminal_line(inp.road) - STOP_MARGIN
+        rates = (veh.jerk_max, veh.steer_rate_max, veh.jerk_emergency)
+        if not p.rollout_rate_limits:  # each control reached within its step
+            rates = (math.inf, math.inf, math.inf)
         ego_z = np.array([ego.x, ego.y, ego.psi, ego.v])
         if not np.isfinite(ego_z).all():  # no pose to plan from: brake where the last plan was
             ego_z = np.nan_to_num(ego_z, nan=0.0)
         return kernels.rollout(
             ego_z, np.asarray(self._u_prev, dtype=float), n, rule_idx, coef, sf, k_end,
             straight, src.arrays, s_stop, np.array([p.dt, p.v_ref, p.accel, p.decel]),
-            np.array([veh.l_f, veh.l_r, veh.a_min, veh.a_max, veh.jerk_max,
-                      veh.steer_rate_max, veh.delta_max, veh.jerk_emergency]),
+            np.array([veh.l_f, veh.l_r, veh.a_min, veh.a_max, *rates[:2], veh.delta_max,
+                      rates[2]]),
         )  # fmt: skip
+
+    def _terminal_line(self, road: RoadContext) -> float:
+        """How far [m] before the dead end the terminal line crosses the source lane's centre
+        (``nnmpc.safety.terminal_feasible``'s setback)."""
+        p = self.params
+        if p.terminal_at_boundary:  # through the terminal point on the lane boundary
+            return p.terminal_setback + road.lane_width / 2 / self.vehicle.delta_max
+        return p.terminal_setback
 
     def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
         """The source lane's centre line shifted ``offset`` towards the target lane (cached)."""
@@ -611,7 +648,7 @@ class NNMPCPlanner(Planner):
         side = 1.0 if road.target > road.source else -1.0
         term_ok = terminal_feasible(
             states[:, -1, :2], road.dead_end, road.road_heading, side, veh.delta_max,
-            p.terminal_setback, road.lane_width / 2 if p.terminal_cap else np.inf,
+            self._terminal_line(road), road.lane_width / 2 if p.terminal_cap else np.inf,
         )  # fmt: skip
         for c in range(n_c):
             if feasible[c] and not bounds_ok[c]:
@@ -731,6 +768,15 @@ class NNMPCPlanner(Planner):
         bad = [a.agent_id for a in (inp.ego, *inp.agents) if not _finite(a)]
         if bad:
             return self._fallback(inp, {"fallback": f"non-finite estimate of {', '.join(bad)}"})
+        if p.handover > 0:
+            d = abs(float(inp.road.target_line.project(inp.ego.xy[None])[1][0]))
+            self._handed_over = self._handed_over or d <= p.handover
+            if self._handed_over:  # the ego stays in the target lane: lane keeping there
+                out = lane_keeping_plan(inp, self._keep_lane, inp.road.target_line)
+                return PlannerOutput(
+                    out.waypoints, out.waypoint_dt, "lane-keeping",
+                    {**out.diagnostics, "chosen": "lane-keeping", "target_offset_m": d},
+                )  # fmt: skip
         self._update_errors(inp)
         agents = self._agents(inp)
         diag: dict[str, float | str] = {}

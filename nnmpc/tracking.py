@@ -31,6 +31,13 @@ delta_ff(t + dt) + lead + c, the lead what the steering servo needs to follow a 
 (``nnmpc.vehicle.steer_servo_lead``).  A plan without controls uses the point of its path a
 preview distance ahead as reference, and the steering applied now as profile.  The NLP is
 built once with CasADi and solved per step with parameters and a warm start.
+
+One step (``TrackerParams.paper()``, ``planner.tracker=one-step``): the paper's controllers as
+its §II-B writes them.  Speed: the PID alone, a = k_p e + k_i int(e) dt + k_d e' (no
+feed-forward of the plan's acceleration).  Steering: the estimate each tick (no dead
+reckoning), one Euler step of the bicycle over the tick dt, the reference the plan's state at
+t + dt, delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2 (no profile,
+no rate term).  A plan without controls is followed along its path as above.
 """
 
 from __future__ import annotations
@@ -69,6 +76,15 @@ class TrackerParams:
     # (along [m], across [m], heading [rad], speed [m/s]).
     anchor_gain: float = 0.3
     anchor_band: tuple[float, float, float, float] = (1.0, 0.5, 0.1, 0.5)
+    # The paper's low-level control instead (module docstring, "One step"); use
+    # :meth:`TrackerParams.paper` for its whole set of values.
+    one_step: bool = False
+
+    @classmethod
+    def paper(cls) -> TrackerParams:
+        """The paper's controllers: PID on speed without the plan's acceleration, and the
+        one-step MPC on the estimate at each tick, without a rate term."""
+        return cls(substeps=1, lambda_rate=0.0, dead_reckon=False, one_step=True)
 
     def __post_init__(self) -> None:
         for name in (
@@ -239,8 +255,14 @@ class WaypointTracker:
         # Told to stand: the plan still stands one of its steps from now (it starts at zero
         # speed whenever the car stands, also when it sets off).
         stand = self._plan_speed(t + plan.waypoint_dt, plan, plan_t) < STANDSTILL_SPEED
+        if self.params.one_step:
+            a_ff = 0.0
         a = self._speed_command(v_ref, a_ff, float(seen[3]), dt, stand)
-        if delta_ff is None:
+        if delta_ff is not None and self.params.one_step:  # the plan's state one tick ahead
+            ref = self._plan_state(t + dt, plan, plan_t)[:3]
+            state = np.array([seen[0], seen[1], seen[2], max(float(seen[3]), 0.5)])
+            delta = self._bounded(self.lateral.solve(state, ref, dt, np.zeros(1)))
+        elif delta_ff is None:
             delta = self._steer_along_path(seen, wp[:, :2])
         else:
             delta = self._steer_in_time(t, dt, seen, plan, plan_t, delta_ff)

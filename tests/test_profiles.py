@@ -10,7 +10,15 @@ from cosim.config import RunConfig, apply_overrides
 from cosim.planners import make_planner, nnmpc_params
 from cosim.simulation import Simulation
 from nnmpc.nnmpc import NNMPCParams
-from nnmpc.profiles import EXTENSIONS, PROFILES, enabled_extensions, switched_off
+from nnmpc.profiles import (
+    EXTENSIONS,
+    PAPER_EPS0,
+    PAPER_HANDOVER,
+    PAPER_MIN_LOOKAHEAD,
+    PROFILES,
+    enabled_extensions,
+    switched_off,
+)
 from nnmpc.safety import three_circle_distance
 from sumo_scenarios import get_scenario
 
@@ -24,13 +32,18 @@ def test_the_extended_profile_is_the_default_and_the_paper_profile_switches_ever
     assert _params("planner.profile=extended") == NNMPCParams()
     paper = _params("planner.profile=paper")
     assert paper.lane_change_lookaheads == (12.0,) and paper.lane_change_speeds == ("faster",)
+    assert paper.lane_change_min_lookahead == PAPER_MIN_LOOKAHEAD > 0
     assert paper.nudge_offsets == () and paper.source_speed == "faster"
-    assert paper.eps_lat == paper.eps_lng == 1.0 and paper.ade_cap == math.inf
-    assert paper.terminal_setback == 0.0 and not paper.terminal_cap
+    assert paper.eps_lat == paper.eps_lng == PAPER_EPS0 and paper.ade_cap == math.inf
+    # the terminal point on the target lane's boundary, at least h + eps_0 before the dead end
+    assert paper.terminal_at_boundary and paper.terminal_cap
+    assert paper.terminal_setback >= 2.0 + paper.eps_lng
+    assert paper.handover == PAPER_HANDOVER > 0 and NNMPCParams().handover == 0
     assert paper.switch_margin == paper.path_margin == 0.0
-    for flag in ("box_gap", "brake_reference", "margin_recovery", "hard_gap", "road_edge",
+    for flag in ("box_gap", "brake_reference", "margin_recovery", "hard_gap",
                  "standing_buffer", "predicted_heading"):  # fmt: skip
         assert getattr(paper, flag) is False, flag
+    assert paper.road_edge  # the one addition the paper does not make
     # Every extension switched back on, one at a time, ends at the default: the switches are
     # independent and together they are the whole difference.
     every = ",".join(EXTENSIONS)
@@ -44,7 +57,7 @@ def test_each_extension_switches_only_its_own_fields(name):
     off = _params("planner.profile=paper")
     changed = {f.name for f in dataclasses.fields(NNMPCParams)
                if getattr(on, f.name) != getattr(off, f.name)}  # fmt: skip
-    assert changed == set(EXTENSIONS[name])
+    assert changed and changed <= set(EXTENSIONS[name])  # (a paper value may be the default)
     assert _params(f"planner.drop={name}") == dataclasses.replace(NNMPCParams(), **EXTENSIONS[name])
 
 
@@ -89,3 +102,127 @@ def test_the_paper_profile_drives_a_closed_loop_run():
     names = {n for _, rec in sim.plan_records for n in rec.names}
     assert names <= {"target-12m-faster", "source", "accelerate", "decelerate", "brake"}
     assert {"target-12m-faster", "source", "accelerate", "decelerate"} <= names
+
+
+def _paper_planner(*sets: str):
+    from nnmpc.nnmpc import NNMPCPlanner
+
+    return NNMPCPlanner(_params("planner.profile=paper", *sets))
+
+
+def _road():
+    from tests.test_nnmpc import _road as road
+
+    return road()
+
+
+def _inp(ego, agents=(), command=None):
+    from nnmpc.interface import PlannerInput
+
+    road = _road()
+    return PlannerInput(0.0, ego, tuple(agents), road, 0.05, ego_command=command)
+
+
+def _agent(vid, x, y, v, psi=0.0):
+    from tests.test_nnmpc import _agent as agent
+
+    return agent(vid, x, y, v, psi)
+
+
+def test_the_paper_terminal_point_lies_on_the_target_lanes_boundary():
+    """The half-plane of slope delta_max through (xi, eta) = (-setback, w_lane / 2), capped
+    there: a car centred there has its front eps_0 or more behind the dead end."""
+    from nnmpc.safety import terminal_feasible
+
+    planner = _paper_planner()
+    p, road = planner.params, _road()
+    line = planner._terminal_line(road)  # where the line crosses the source lane's centre
+    assert line == pytest.approx(p.terminal_setback + 1.6 / planner.vehicle.delta_max)
+    dead_end, slope = road.dead_end, planner.vehicle.delta_max
+
+    def ok(xi, eta):
+        return bool(terminal_feasible(np.array([[180.0 + xi, eta]]), dead_end, 0.0, 1.0, slope,
+                                      line, 1.6)[0])  # fmt: skip
+
+    assert ok(-p.terminal_setback - 0.01, 1.6) and not ok(-p.terminal_setback + 0.5, 1.5)
+    assert ok(30.0, 1.6) and not ok(30.0, 1.5)  # capped after it: anywhere in the target lane
+    assert ok(-line - 0.01, 0.0) and not ok(-line + 0.01, 0.0)
+    # the extended profile's line through the source lane's centre, 6.5 m before the dead end
+    from nnmpc.nnmpc import NNMPCPlanner
+
+    assert NNMPCPlanner()._terminal_line(road) == 6.5
+
+
+def test_the_paper_lane_change_ends_by_the_dead_end():
+    """One spiral, 12 m ahead while there is room; nearer the dead end (at 180 m) it ends
+    there, never nearer than the minimum look-ahead."""
+    for x, look in ((150.0, 12.0), (172.0, 8.0), (176.0, PAPER_MIN_LOOKAHEAD)):
+        planner = _paper_planner("planner.predictor=cv")
+        cands = planner.candidates(_inp(_agent("ego", x, 0.0, 2.0)))
+        target = next(c for c in cands if c.intention == "target")
+        assert target.name == "target-12m-faster"
+        # its spiral's length s_f (in the warm start): at least the look-ahead, at most a
+        # little more than the chord to the target lane's centre there
+        assert look <= planner._warm["target-12m"][2] <= 1.15 * math.hypot(look, 3.2)
+
+
+def test_algorithm_1_hands_over_to_lane_keeping_in_the_target_lane():
+    planner = _paper_planner()
+    far = planner.plan(_inp(_agent("ego", 150.0, 0.0, 3.0), [_agent("broken", 182, 0.0, 0)]))
+    assert far.intention != "lane-keeping"
+    leader = _agent("bg1", 200.0, 3.2, 2.0)
+    out = planner.plan(_inp(_agent("ego", 190.0, 3.2 - PAPER_HANDOVER + 0.05, 3.0), [leader]))
+    assert out.intention == "lane-keeping"
+    assert np.abs(out.waypoints[:, 1] - 3.2).max() < 1e-9  # along the target lane's centre
+    # it follows the leader at a time gap: the plan's end stays behind the leader's rear
+    t_end = len(out.waypoints) * out.waypoint_dt
+    assert out.waypoints[-1, 0] + 2.0 < 200.0 - 2.0 + 2.0 * t_end
+    # the loop has ended: back beyond eps_min it still keeps the lane
+    assert planner.plan(_inp(_agent("ego", 191.0, 2.0, 3.0), [leader])).intention == (
+        "lane-keeping"
+    )
+    # the extended profile never hands over
+    from nnmpc.nnmpc import NNMPCPlanner
+
+    assert NNMPCPlanner().plan(_inp(_agent("ego", 190.0, 3.2, 3.0), [leader])).intention != (
+        "lane-keeping"
+    )
+
+
+def test_rollouts_without_rate_limits_reach_each_control_within_its_step():
+    from nnmpc.vehicle import BicycleParams
+
+    veh, command = BicycleParams(), np.array([-3.0, 0.3])
+    ego = _agent("ego", 150.0, 0.0, 3.0)
+    limited = _paper_planner().candidates(_inp(ego, command=command))
+    free = _paper_planner("planner.rollout_rate_limits=false").candidates(_inp(ego, command))
+    acc = next(c for c in free if c.name == "accelerate").controls
+    assert acc[0, 0] == pytest.approx(1.0) and acc[0, 1] == 0.0  # at once
+    lim = next(c for c in limited if c.name == "accelerate").controls
+    assert abs(lim[0, 0] - command[0]) <= veh.jerk_max * 0.3 + 1e-9 < 4.0
+
+
+def test_the_options_set_n_veh_eps0_and_the_paper_control():
+    from nnmpc.tracking import TrackerParams
+
+    p = _params("planner.profile=paper", "planner.eps0=0.7", "planner.max_vehicles=3")
+    assert p.eps_lng == p.eps_lat == 0.7 and p.max_agents == 3
+    ext = _params("planner.eps0=0.7")
+    assert ext.eps_lng == 0.7 and ext.eps_lat == NNMPCParams().eps_lat  # lateral_buffer on
+    cfg = apply_overrides(
+        RunConfig(scenario=get_scenario("agg-dense")), ["planner.tracker=one-step"]
+    )
+    sim = Simulation(cfg, make_planner(cfg))
+    assert sim.tracker.params == TrackerParams.paper()
+    for bad in ("planner.eps0=-1", "planner.max_vehicles=-2", "planner.tracker=pid"):
+        with pytest.raises(ValueError, match=bad.split("=")[0]):
+            apply_overrides(RunConfig(), [bad])
+
+
+def test_make_ablation_adds_every_extension():
+    from pathlib import Path
+
+    text = Path(__file__).parents[1].joinpath("Makefile").read_text()
+    block = text.split("ABLATION_STEPS :=", 1)[1].split("\n\n", 1)[0]
+    block = block.split("ABLATION_BATCH", 1)[0].replace("\\", " ")
+    assert sorted(block.split()) == sorted(EXTENSIONS)

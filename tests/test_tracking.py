@@ -86,6 +86,16 @@ def test_the_trackers_change_lanes_smoothly_where_per_tick_feedback_chatters(see
     assert smooth["jerk_mean_m_s3"] <= 1.0
 
 
+def test_the_papers_one_step_control_also_changes_lanes():
+    """PID without feed-forward and the one-step MPC on each tick's estimate (the paper's
+    Eq. 1) still follow the plan into the target lane; the wheel answers every estimate."""
+    paper = _lane_change(TrackerParams.paper(), 0)
+    assert paper["y_end"] == pytest.approx(3.2, abs=0.4)
+    assert TrackerParams.paper().substeps == 1 and not TrackerParams.paper().dead_reckon
+    ours = _lane_change(TrackerParams(), 0)
+    assert ours["steer_reversals_per_s"] < paper["steer_reversals_per_s"]
+
+
 def test_anchor_blends_towards_the_estimate_within_the_band_and_resets_outside():
     road = _road()
     planner, tracker, act = NNMPCPlanner(), WaypointTracker(VEH), Actuators(VEH)

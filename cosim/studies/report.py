@@ -11,6 +11,23 @@ Statistics, per group of runs (planner x scenario x every parameter the batch va
 - completion and merge time [s]: mean over the successful runs, +- t(0.975, n-1) s / sqrt(n)
   (the 95 % interval of the mean);
 - comfort and ride columns: the mean over runs of each run's value (cosim.metrics).
+
+Paired comparisons (NNMPC against each baseline run with the same settings, by seed): over the
+seeds both ran, the pairs are the seeds both succeeded on; per measure (completion, merge time)
+the means over the pairs, the reduction ``1 - mean_nnmpc / mean_baseline`` (the paper's "27 %
+shorter" is 1 - 42.29 / 57.88), the median of the differences ``nnmpc - baseline``, how many
+pairs NNMPC finished sooner, and the two-sided Wilcoxon signed-rank p-value of the differences
+(scipy; none below 6 pairs, where even the most extreme ranks give p > 0.05).
+
+Ablation (NNMPC configurations by ``planner.profile`` / ``add`` / ``drop``): per scenario and
+over all scenarios, success and collision %, mean merge and completion time over the successes
+and the mean jerk and steering reversals; and each configuration against the paper profile
+alone, paired by (scenario, seed) over all scenarios: the difference of the successes, and
+the median difference and Wilcoxon p of merge and completion time over the pairs both
+succeeded on.
+
+Table III: success % per noise scale with the other noise switched off (scale 0, the paper's
+protocol), or at scale 1 where the batch ran no run with it off.
 """
 
 from __future__ import annotations
@@ -26,7 +43,7 @@ matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from scipy.stats import binomtest  # noqa: E402
+from scipy.stats import binomtest, wilcoxon  # noqa: E402
 from scipy.stats import t as t_dist  # noqa: E402
 
 from cosim.studies.store import HISTORY, PATHS, read_results  # noqa: E402
@@ -141,47 +158,268 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+# Keys only NNMPC reads: its runs are paired with baselines whatever their values.
+NNMPC_ONLY = ("planner.predictor", "planner.model", "planner.add", "planner.drop")
+PAIRED_MEASURES = {"completion_time_s": "Completion time", "time_to_merge_s": "Merge time"}
+
+
+def _same(a, b) -> bool:
+    """Equal, a missing value ("default") matching only another missing value."""
+    if pd.isna(a) or pd.isna(b):
+        return bool(pd.isna(a) and pd.isna(b))
+    return bool(a == b)
+
+
+def _group_label(planner: str, conf: dict) -> str:
+    """The planner and its non-default varied values (``_label`` without the defaults)."""
+    return planner + "".join(
+        f" {c.split('.')[-1]}={f'{v:g}' if isinstance(v, float) else v}"
+        for c, v in conf.items()
+        if not pd.isna(v)
+    )
+
+
+def _wilcoxon_p(diff: np.ndarray) -> float:
+    if len(diff) < 6 or np.all(diff == 0):
+        return math.nan
+    try:
+        return float(wilcoxon(diff).pvalue)
+    except ValueError:  # scipy's refusal of a degenerate sample
+        return math.nan
+
+
+def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
+    """NNMPC against each baseline, paired by seed, per measure in ``PAIRED_MEASURES``.
+
+    Groups: planner x scenario x the varied columns.  Every NNMPC group is compared with every
+    other planner's group of its scenario whose varied columns are equal (missing = default)
+    except the ``NNMPC_ONLY`` keys.  Columns: scenario, nnmpc, baseline (labels), measure,
+    n_seeds (seeds both ran), nnmpc_successes, baseline_successes (on those seeds), n (pairs:
+    both succeeded and have the measure), nnmpc_mean, baseline_mean (over the pairs),
+    reduction, median_diff (nnmpc - baseline), sooner, p (Wilcoxon, two-sided).  None when no
+    NNMPC group has a baseline to pair with.
+    """
+    varied = varied_columns(df)
+    match = [c for c in varied if c not in NNMPC_ONLY]
+    keys = ["planner", "scenario", *varied]
+    groups = []
+    for values, g in df.groupby(keys, sort=False, dropna=False):
+        conf = dict(zip(keys, values if isinstance(values, tuple) else (values,), strict=True))
+        # one run per seed in a group; a repeated seed (a merged batch) counts once
+        groups.append((conf, g.drop_duplicates("seed").set_index("seed")))
+    rows = []
+    for nn_conf, nn in groups:
+        if nn_conf["planner"] != "nnmpc":
+            continue
+        for base_conf, base in groups:
+            if base_conf["planner"] == "nnmpc" or base_conf["scenario"] != nn_conf["scenario"]:
+                continue
+            if not all(_same(nn_conf[c], base_conf[c]) for c in match):
+                continue
+            seeds = nn.index.intersection(base.index)
+            if not len(seeds):
+                continue
+            a, b = nn.loc[seeds], base.loc[seeds]
+            ok_a, ok_b = a["outcome"] == "success", b["outcome"] == "success"
+            for col, measure in PAIRED_MEASURES.items():
+                if col not in df:
+                    continue
+                x, y = _pair_values(a[col], b[col], ok_a & ok_b)
+                diff = x - y
+                mean_x = float(x.mean()) if len(x) else math.nan
+                mean_y = float(y.mean()) if len(y) else math.nan
+                rows.append(
+                    {"scenario": nn_conf["scenario"],
+                     "nnmpc": _group_label("nnmpc", {c: nn_conf[c] for c in varied}),
+                     "baseline": _group_label(base_conf["planner"],
+                                              {c: base_conf[c] for c in varied}),
+                     "measure": measure, "n_seeds": len(seeds),
+                     "nnmpc_successes": int(ok_a.sum()), "baseline_successes": int(ok_b.sum()),
+                     "n": len(diff), "nnmpc_mean": mean_x, "baseline_mean": mean_y,
+                     "reduction": 1.0 - mean_x / mean_y if mean_y else math.nan,
+                     "median_diff": float(np.median(diff)) if len(diff) else math.nan,
+                     "sooner": int((diff < 0).sum()), "p": _wilcoxon_p(diff)}
+                )  # fmt: skip
+    return pd.DataFrame(rows) if rows else None
+
+
+def _p_fmt(p: float) -> str:
+    if not math.isfinite(p):
+        return "-"
+    return f"{p:.3f}" if p >= 0.001 else f"{p:.0e}"
+
+
+def _paired_md(pt: pd.DataFrame) -> str:
+    """One markdown table per measure."""
+    header = ["Scenario", "NNMPC", "Baseline", "Seeds", "Succ. NNMPC / baseline", "Pairs n",
+              "NNMPC [s]", "Baseline [s]", "Reduction %", "Median diff [s]", "Sooner",
+              "Wilcoxon p"]  # fmt: skip
+    blocks = []
+    for measure, g in pt.groupby("measure", sort=False):
+        rows = [
+            [r["scenario"], r["nnmpc"], r["baseline"], str(r["n_seeds"]),
+             f"{r['nnmpc_successes']} / {r['baseline_successes']}", str(r["n"]),
+             _fmt(r["nnmpc_mean"], 2), _fmt(r["baseline_mean"], 2),
+             _fmt(100.0 * r["reduction"]), _fmt(r["median_diff"], 2),
+             f"{r['sooner']} of {r['n']}", _p_fmt(r["p"])]
+            for r in g.to_dict("records")
+        ]  # fmt: skip
+        blocks.append(f"**{measure}**\n\n" + markdown_table(header, rows))
+    return "\n\n".join(blocks)
+
+
 PLANNER_SWITCHES = ("planner.profile", "planner.add", "planner.drop")  # nnmpc.profiles
+ALL_SCENARIOS = "all"  # the scenario of ablation_table's aggregate rows
+ABLATION_RIDE = ("jerk_mean_m_s3", "steer_reversals_per_s")  # RIDE columns of the ablation
 
 
-def ablation_table(df: pd.DataFrame) -> pd.DataFrame | None:
-    """One row per NNMPC configuration (``planner.profile`` and its ``add`` / ``drop``
-    switches), in the order the batch first ran them, and per scenario: runs, success and
-    collision %, mean time to merge [s] over the successful runs.  ``label``: the profile, or
-    "+ name" where a row adds exactly one extension to the row before it (a cumulative
-    ablation).  None when the batch varies none of the switches."""
+def _added(conf: dict) -> list[str]:
+    return [a for a in conf.get("planner.add", "").split(",") if a]
+
+
+def _ablation_configs(df: pd.DataFrame) -> list[tuple[dict, str, pd.DataFrame]]:
+    """The NNMPC configurations (the ``PLANNER_SWITCHES`` values, a missing one as "") in the
+    order the batch first ran them: (switches, label, runs).
+
+    Label: the profile ("extended" where unset), " + " and what it adds, " - " and what it
+    drops; but "+ name" where the row adds exactly one extension to the row before it in a
+    cumulative ablation (add=a, then add=a,b, ...): a row that extends the row before by one
+    extension, with the same profile and drop, and is two or more extensions long or extended
+    in turn by the next row (so the paper profile plus one extension, then plus another one,
+    reads "paper + a", "paper + b")."""
     keys = [c for c in PLANNER_SWITCHES if c in df]
-    if not set(keys) & set(varied_columns(df)):
-        return None
+    if not keys:
+        return []
     nn = df[df["planner"] == "nnmpc"].copy()
     for c in keys:
         nn[c] = nn[c].fillna("").astype(str)
-    rows, previous = [], None
+    confs, runs = [], []
     for values, g in nn.groupby(keys, sort=False):
-        conf = dict(zip(keys, values if isinstance(values, tuple) else (values,), strict=True))
-        added = [a for a in conf.get("planner.add", "").split(",") if a]
-        label = conf.get("planner.profile") or "extended"
-        if previous is not None and added[:-1] == previous and added:
+        values = values if isinstance(values, tuple) else (values,)
+        confs.append(dict(zip(keys, values, strict=True)))
+        runs.append(g)
+
+    def step(i: int) -> bool:  # row i adds one extension to row i - 1
+        if not 0 < i < len(confs):
+            return False
+        now, before = confs[i], confs[i - 1]
+        same = all(now.get(k) == before.get(k) for k in ("planner.profile", "planner.drop"))
+        return same and bool(_added(now)) and _added(now)[:-1] == _added(before)
+
+    out = []
+    for i, (conf, g) in enumerate(zip(confs, runs, strict=True)):
+        added = _added(conf)
+        if step(i) and (len(added) > 1 or step(i + 1)):
             label = f"+ {added[-1]}"
-        elif added:
-            label += " + " + ", ".join(added)
+        else:
+            label = (conf.get("planner.profile") or "extended") + (
+                " + " + ", ".join(added) if added else ""
+            )
         if conf.get("planner.drop"):
             label += " - " + conf["planner.drop"].replace(",", ", ")
-        previous = added
-        for scenario, h in g.groupby("scenario", sort=False):
-            ok = h["outcome"] == "success"
-            rows.append(
-                {"label": label, "scenario": scenario, "runs": len(h),
-                 "success": 100.0 * ok.mean(),
-                 "collision": 100.0 * (h["outcome"] == "collision").mean(),
-                 "merge": mean_ci(h.loc[ok, "time_to_merge_s"])[0] if ok.any() else math.nan}
-            )  # fmt: skip
+        out.append((conf, label, g))
+    return out
+
+
+def ablation_table(df: pd.DataFrame) -> pd.DataFrame | None:
+    """One row per NNMPC configuration (``_ablation_configs``: order and ``label``) and
+    scenario, and where the batch ran more than one scenario a row with scenario "all" over
+    all of the configuration's runs: runs, success and collision %, the mean time to merge
+    (``merge``) and completion time (``completion``) [s] over the successful runs, and the
+    ``ABLATION_RIDE`` means over the runs with a value.  None when the batch varies none of
+    the switches."""
+    keys = [c for c in PLANNER_SWITCHES if c in df]
+    if not set(keys) & set(varied_columns(df)):
+        return None
+
+    def stats(label: str, scenario: str, h: pd.DataFrame) -> dict:
+        ok = h["outcome"] == "success"
+        out = {"label": label, "scenario": scenario, "runs": len(h),
+               "success": 100.0 * ok.mean(),
+               "collision": 100.0 * (h["outcome"] == "collision").mean()}  # fmt: skip
+        for col, name in (("time_to_merge_s", "merge"), ("completion_time_s", "completion")):
+            out[name] = mean_ci(h.loc[ok, col])[0] if col in h and ok.any() else math.nan
+        for col in ABLATION_RIDE:
+            out[col] = mean_ci(h[col])[0] if col in h else math.nan
+        return out
+
+    several = df.loc[df["planner"] == "nnmpc", "scenario"].nunique() > 1
+    rows = []
+    for _, label, g in _ablation_configs(df):
+        rows += [stats(label, s, h) for s, h in g.groupby("scenario", sort=False)]
+        if several:
+            rows.append(stats(label, ALL_SCENARIOS, g))
     return pd.DataFrame(rows)
 
 
+def _pair_values(x: pd.Series, y: pd.Series, ok: pd.Series) -> tuple[np.ndarray, np.ndarray]:
+    """``x`` and ``y`` (one measure of two aligned sets of runs) where both runs succeeded
+    (``ok``) and have a value: the pairs of a paired comparison."""
+    x, y = pd.to_numeric(x, errors="coerce"), pd.to_numeric(y, errors="coerce")
+    both = ok & x.notna() & y.notna()
+    return x[both].to_numpy(float), y[both].to_numpy(float)
+
+
+def ablation_paired(df: pd.DataFrame) -> pd.DataFrame | None:
+    """Every NNMPC configuration (``_ablation_configs``) against the paper profile alone
+    (``planner.profile=paper``, no add or drop), paired by run over all scenarios together:
+    a pair is a (scenario, seed) both ran, with the same values of any other varied column.
+
+    Columns: label, n_seeds (the common runs), successes, paper_successes (on those),
+    success_diff (successes - paper_successes), n_pairs (both succeeded), per measure (merge:
+    ``time_to_merge_s``, completion: ``completion_time_s``) ``{measure}_diff_median`` (median
+    of configuration - paper over the pairs with a value) and ``{measure}_p`` (two-sided
+    Wilcoxon signed-rank, ``_wilcoxon_p``), and the ``ABLATION_RIDE`` means over all of the
+    configuration's runs and, as ``paper_{column}``, over all of the paper profile's.  None
+    when there is no paper-profile row or nothing else to compare with it."""
+    configs = _ablation_configs(df)
+    base = next(
+        (g for conf, _, g in configs
+         if conf.get("planner.profile") == "paper"
+         and not conf.get("planner.add") and not conf.get("planner.drop")),
+        None,
+    )  # fmt: skip
+    if base is None:
+        return None
+    on = ["scenario", "seed", *(c for c in varied_columns(df) if c not in PLANNER_SWITCHES)]
+    measures = {"merge": "time_to_merge_s", "completion": "completion_time_s"}
+    cols = [*on, "outcome", *(c for c in measures.values() if c in df)]
+    # one run per pair key; a repeated one (a merged batch) counts once
+    paper = base.drop_duplicates(on)[cols]
+    rows = []
+    for _, label, g in configs:
+        if g is base:
+            continue
+        m = g.drop_duplicates(on)[cols].merge(paper, on=on, suffixes=("", "_paper"))
+        ok, ok_paper = m["outcome"] == "success", m["outcome_paper"] == "success"
+        row = {"label": label, "n_seeds": len(m), "successes": int(ok.sum()),
+               "paper_successes": int(ok_paper.sum()),
+               "success_diff": int(ok.sum() - ok_paper.sum()),
+               "n_pairs": int((ok & ok_paper).sum())}  # fmt: skip
+        for name, col in measures.items():
+            if col in m:
+                x, y = _pair_values(m[col], m[f"{col}_paper"], ok & ok_paper)
+            else:
+                x = y = np.array([])
+            diff = x - y
+            row[f"{name}_diff_median"] = float(np.median(diff)) if len(diff) else math.nan
+            row[f"{name}_p"] = _wilcoxon_p(diff)
+        for col in ABLATION_RIDE:
+            row[col] = mean_ci(g[col])[0] if col in g else math.nan
+            row[f"paper_{col}"] = mean_ci(base[col])[0] if col in base else math.nan
+        rows.append(row)
+    return pd.DataFrame(rows) if rows else None
+
+
 def _ablation_md(ab: pd.DataFrame) -> str:
-    scenarios = list(dict.fromkeys(ab["scenario"]))
-    header = ["Configuration", *(f"{s}: succ. / coll. % / merge [s]" for s in scenarios)]
+    scenarios = [s for s in dict.fromkeys(ab["scenario"]) if s != ALL_SCENARIOS]
+    if (ab["scenario"] == ALL_SCENARIOS).any():
+        scenarios.append(ALL_SCENARIOS)  # last
+    header = ["Configuration"] + [
+        f"{'all scenarios' if s == ALL_SCENARIOS else s}: "
+        "succ. % / coll. % / merge [s] / completion [s]"
+        for s in scenarios
+    ]
     rows = []
     for label, g in ab.groupby("label", sort=False):
         cells = [label]
@@ -189,18 +427,40 @@ def _ablation_md(ab: pd.DataFrame) -> str:
             hit = g[g["scenario"] == s]
             if len(hit):
                 h = hit.iloc[0]
-                cells.append(f"{h['success']:.0f} / {h['collision']:.0f} / {_fmt(h['merge'])}")
+                cells.append(
+                    f"{h['success']:.0f} / {h['collision']:.0f} / {_fmt(h['merge'])}"
+                    f" / {_fmt(h['completion'])}"
+                )
             else:
                 cells.append("-")
         rows.append(cells)
     return markdown_table(header, rows)
 
 
-def _fmt(x, digits: int = 1) -> str:
+def _ablation_paired_md(ap: pd.DataFrame) -> str:
+    """The first row: the paper profile's ride means, for reference."""
+    header = ["Configuration", "Pairs n", "Successes (config − paper)", "Merge median diff [s]",
+              "Merge p", "Completion median diff [s]", "Completion p", "Jerk mean [m/s^3]",
+              "Steer reversals [1/s]"]  # fmt: skip
+    first = ap.iloc[0]
+    rows = [["paper (reference)", "-", "-", "-", "-", "-", "-",
+             *(_fmt(first[f"paper_{c}"], 2) for c in ABLATION_RIDE)]]  # fmt: skip
+    rows += [
+        [r["label"], str(r["n_pairs"]),
+         f"{r['success_diff']:+d} ({r['successes']} / {r['paper_successes']})",
+         _fmt(r["merge_diff_median"], 2, sign=True), _p_fmt(r["merge_p"]),
+         _fmt(r["completion_diff_median"], 2, sign=True), _p_fmt(r["completion_p"]),
+         *(_fmt(r[c], 2) for c in ABLATION_RIDE)]
+        for r in ap.to_dict("records")
+    ]  # fmt: skip
+    return markdown_table(header, rows)
+
+
+def _fmt(x, digits: int = 1, sign: bool = False) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"
     if isinstance(x, float):
-        return f"{x:.{digits}f}"
+        return f"{x:{'+' if sign else ''}.{digits}f}"
     return str(x)
 
 
@@ -251,11 +511,13 @@ def _paper_table_md() -> str:
 
 
 def table_three(df: pd.DataFrame, extra: list[str] = ()) -> pd.DataFrame | None:
-    """Success % per noise kind and scale, the other scale at 1 (the paper's Table III layout).
+    """Success % per noise kind and scale (the paper's Table III layout), the other scale at 0
+    (the paper's protocol: one noise source at a time) where the group has runs with it off,
+    else at 1.
 
     One block per planner x scenario x value of the ``extra`` (other varied) columns.  None
-    when neither noise scale varies, or no run has the other scale at 1.  Columns: group,
-    planner, scenario, noise, scale, runs, success, success_lo, success_hi, paper.
+    when neither noise scale varies, or no run has the other scale at 0 or 1.  Columns: group,
+    planner, scenario, noise, other_scale, scale, runs, success, success_lo, success_hi, paper.
     """
     if not all(k in df for k in NOISE):
         return None
@@ -270,7 +532,10 @@ def table_three(df: pd.DataFrame, extra: list[str] = ()) -> pd.DataFrame | None:
         )  # noqa: E501
         for kind in NOISE:
             other = next(k for k in NOISE if k != kind)
-            sel = g[np.isclose(g[other].astype(float), 1.0)]
+            other_scales = g[other].astype(float)
+            # batches from before the protocol had the other noise at 1 only: keep those
+            other_at = 0.0 if np.isclose(other_scales, 0.0).any() else 1.0
+            sel = g[np.isclose(other_scales, other_at)]
             for scale, h in sel.groupby(sel[kind].astype(float)):
                 k = int((h["outcome"] == "success").sum())
                 lo, hi = wilson(k, len(h))
@@ -281,7 +546,8 @@ def table_three(df: pd.DataFrame, extra: list[str] = ()) -> pd.DataFrame | None:
                 )
                 rows.append(
                     {"group": group, "planner": planner, "scenario": scenario,
-                     "noise": NOISE[kind], "scale": scale, "runs": len(h),
+                     "noise": NOISE[kind], "other_scale": other_at, "scale": scale,
+                     "runs": len(h),
                      "success": 100.0 * k / len(h), "success_lo": lo, "success_hi": hi,
                      "paper": paper}
                 )  # fmt: skip
@@ -293,8 +559,10 @@ def _table_three_md(t3: pd.DataFrame) -> str:
     for group, g in t3.groupby("group", sort=False):
         scales = sorted(g["scale"].unique())
         header = ["Noise scale"]
-        for kind in NOISE.values():
-            header += [f"W/ {kind} noise: succ. % (runs)", "95 % CI", "paper"]
+        for kind, other in zip(NOISE.values(), reversed(NOISE.values()), strict=True):
+            at = g.loc[g["noise"] == kind, "other_scale"]
+            off = f", {other} at {at.iloc[0]:g}" if len(at) else ""
+            header += [f"W/ {kind} noise{off}: succ. % (runs)", "95 % CI", "paper"]
         rows = []
         for scale in scales:
             row = [f"{scale:g}x"]
@@ -469,23 +737,71 @@ def write_report(folder: Path) -> Path:
         "![completion time](time.png)",
         "",
     ]
+    paired = paired_table(df)
+    if paired is not None:
+        lines += [
+            "## Paired comparisons",
+            "",
+            "Each NNMPC configuration against each baseline run on the same scenario with the "
+            "same settings (noise scales, profile; NNMPC's own predictor, model, add and drop "
+            "aside), paired by seed: a pair is a seed both ran and both succeeded on, so the "
+            "means can differ from Table I's. 'Succ.': the successes of each on the seeds "
+            "both ran (a planner that fails more leaves fewer pairs). Reduction % = 100 (1 - "
+            "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - "
+            "42.29 / 57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of "
+            "NNMPC - baseline per pair; p: two-sided Wilcoxon signed-rank test of those "
+            "differences ('-' under 6 pairs).",
+            "",
+            _paired_md(paired),
+            "",
+            "What the planners share: the baselines (nnmpc.baselines) are built on the NNMPC "
+            "of the same profile. They take its candidates (the intentions and their spirals), "
+            "its safety rules (distance, margins, terminal set, road edge), its trackers and "
+            "the same filtered observations; they differ only in how a candidate is chosen: "
+            "the game tree by a belief-weighted game against one driver's yield / not yield, "
+            "the probabilistic planner by a yield probability from that driver's relative "
+            "acceleration. A baseline row with planner.profile=paper runs on the paper "
+            "profile's candidates and rules, so that it compares like with like with the "
+            "paper's NNMPC.",
+            "",
+        ]
     ablation = ablation_table(df)
     if ablation is not None:
         lines += [
             "## Ablation: the paper's method and each extension",
             "",
             "NNMPC configurations (``planner.profile``, ``planner.add`` / ``planner.drop``; "
-            '"+ name": the row above with that extension switched on): success and '
-            "collision % and the mean time to merge of the successful runs, per scenario.",
+            '"paper + name": the paper profile with that one extension switched on; "+ name": '
+            "the row above with that extension switched on, a cumulative ablation): success "
+            "and collision %, and the mean time to merge and completion time of the successful "
+            "runs, per scenario and over all scenarios.",
             "",
             _ablation_md(ablation),
             "",
         ]
+        against = ablation_paired(df)
+        if against is not None:
+            lines += [
+                "**Against the paper profile, paired by seed (all presets)**",
+                "",
+                "Each configuration against the paper profile alone (``planner.profile=paper``, "
+                "no add or drop) on the same scenario and seed, all scenarios pooled: "
+                "'Successes' is the difference of the successes on the runs both made "
+                "(configuration / paper in brackets), the median differences (configuration - "
+                "paper) and the two-sided Wilcoxon signed-rank p ('-' under 6 pairs) are over "
+                "the pairs both succeeded on. Jerk and steer reversals: means over all of the "
+                "configuration's runs (first row: the paper profile's).",
+                "",
+                _ablation_paired_md(against),
+                "",
+            ]
     if t3 is not None:
         lines += [
             "## Table III: sensitivity to sensor noise",
             "",
-            "Success % per noise scale, the other noise at scale 1. Paper: NNMPC in agg-dense.",
+            "Success % per noise scale with the other noise switched off (scale 0, the "
+            "paper's protocol), or at scale 1 where the batch has no run with it off; each "
+            "column's heading says which. Paper: NNMPC in agg-dense.",
             "",
             _table_three_md(t3),
             "",
