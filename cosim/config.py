@@ -126,6 +126,8 @@ class PlannerConfig:
         _positive("planner", self, "v_ref")
         if not (math.isfinite(self.eps0) and 0 <= self.eps0 <= 5):
             raise ValueError(f"planner.eps0 must be in [0, 5] m, got {self.eps0!r}")
+        if isinstance(self.max_vehicles, bool) or not isinstance(self.max_vehicles, int):
+            raise ValueError(f"planner.max_vehicles must be an integer, got {self.max_vehicles!r}")
         if not 0 <= self.max_vehicles <= 100:
             raise ValueError(f"planner.max_vehicles must be in [0, 100], got {self.max_vehicles!r}")
         if self.tracker not in TRACKERS:

@@ -61,9 +61,10 @@ def lane_keeping_plan(
 ) -> PlannerOutput:
     """Waypoints along ``lane`` at v(s) of the module docstring: the stop point the rear of the
     nearest vehicle ahead in the lane or ``s_stop`` [m] (arc length along ``lane``; inf: none),
-    less ``stop_gap`` and half the ego's length.  With ``headway`` T > 0 the room at step k
-    (at v_k) is s_stop + v_lead k dt - s_k - T v_k: the leader moves on, and the gap to it
-    grows with speed."""
+    less ``stop_gap`` and half the ego's length.  With ``headway`` T > 0 and a moving leader
+    the room at step k (at v_k) is r_k = s_stop + v_lead k dt - s_k - T v_k (the leader moves
+    on, and the gap to it grows with speed) and v_k <= sqrt(max(0, v_lead^2 + 2 b r_k)), so that
+    following at the time gap holds the leader's speed instead of stopping at r = 0."""
     half_w = inp.road.lane_width / 2.0
     s_ego = float(lane.project(inp.ego.xy)[0][0])
     v_lead = 0.0
@@ -82,9 +83,11 @@ def lane_keeping_plan(
         # Within STANDSTILL_BAND of the stop point the target is 0, so that localisation
         # noise cannot make the car creep forward.
         room = s_stop - s_k - STANDSTILL_BAND
-        if p.headway > 0:
+        if p.headway > 0 and v_lead > 0:  # a moving leader: down to its speed at the time gap
             room += v_lead * k * p.dt - p.headway * v_k
-        v_cap = math.sqrt(v_lead**2 + 2.0 * p.decel * room) if room > 0 else 0.0
+            v_cap = math.sqrt(max(0.0, v_lead**2 + 2.0 * p.decel * room))
+        else:
+            v_cap = math.sqrt(v_lead**2 + 2.0 * p.decel * room) if room > 0 else 0.0
         v_target = min(p.v_ref, v_cap)
         v_k = clamp1(v_target, v_k - 4.0 * p.dt, v_k + 2.0 * p.dt)  # within a_min, a_max
         s_k += v_k * p.dt

@@ -201,6 +201,8 @@ class NNMPCParams:
                 f"NNMPCParams.source_speed must be one of {(*SPEED_RULES, 'stop')}, "
                 f"got {self.source_speed!r}"
             )
+        if not isinstance(self.max_agents, int) or isinstance(self.max_agents, bool):
+            raise ValueError(f"NNMPCParams.max_agents must be an int, got {self.max_agents!r}")
         if self.ade_window < 1 or self.max_agents < 1:
             raise ValueError("NNMPCParams.ade_window and max_agents must be >= 1")
 
@@ -287,6 +289,12 @@ def _mean_abs(values: list[float]) -> float:
         for v in x:
             total += v
     return total / n
+
+
+def _blocks(a: AgentEstimate, road: RoadContext) -> bool:
+    """Whether vehicle ``a`` stands at the dead end (the broken car)."""
+    gap = math.hypot(a.x - road.dead_end[0], a.y - road.dead_end[1])
+    return a.v < HEADING_SPEED and gap <= a.length / 2 + 1.0
 
 
 def _finite(a: AgentEstimate) -> bool:
@@ -449,8 +457,8 @@ class NNMPCPlanner(Planner):
         rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
         s_stop = inp.road.dead_end_s - self._terminal_line(inp.road) - STOP_MARGIN
         rates = (veh.jerk_max, veh.steer_rate_max, veh.jerk_emergency)
-        if not p.rollout_rate_limits:  # each control reached within its step
-            rates = (math.inf, math.inf, math.inf)
+        if not p.rollout_rate_limits:  # each control reached within its step (the emergency
+            rates = (math.inf, math.inf, veh.jerk_emergency)  # brake's build-up is physics)
         ego_z = np.array([ego.x, ego.y, ego.psi, ego.v])
         if not np.isfinite(ego_z).all():  # no pose to plan from: brake where the last plan was
             ego_z = np.nan_to_num(ego_z, nan=0.0)
@@ -492,7 +500,13 @@ class NNMPCPlanner(Planner):
             if np.hypot(a.x - inp.ego.x, a.y - inp.ego.y) <= p.perception_radius
         ]
         near.sort(key=lambda a: np.hypot(a.x - inp.ego.x, a.y - inp.ego.y))
-        return near[: p.max_agents]
+        kept = near[: p.max_agents]
+        # The car blocking the dead end is always considered (N_veh = 3 could leave it out
+        # beside a queue); it takes the place of the farthest one kept.
+        blocking = [a for a in near[p.max_agents :] if _blocks(a, inp.road)]
+        if blocking:
+            kept = [*kept[: p.max_agents - 1], blocking[0]]
+        return kept
 
     def evaluate(
         self, inp: PlannerInput, cands: list[Candidate], agents: list[AgentEstimate]

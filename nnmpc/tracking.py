@@ -108,6 +108,8 @@ class TrackerParams:
             )
         if not self.preview > 0 or self.substeps < 1:
             raise ValueError("TrackerParams.preview must be > 0 and substeps >= 1")
+        if self.one_step and self.substeps != 1:
+            raise ValueError("TrackerParams.one_step takes substeps = 1 (one Euler step)")
 
 
 class LateralMPC:

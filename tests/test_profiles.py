@@ -12,6 +12,7 @@ from cosim.simulation import Simulation
 from nnmpc.nnmpc import NNMPCParams
 from nnmpc.profiles import (
     EXTENSIONS,
+    PAPER_ACCEL,
     PAPER_EPS0,
     PAPER_HANDOVER,
     PAPER_MIN_LOOKAHEAD,
@@ -197,7 +198,7 @@ def test_rollouts_without_rate_limits_reach_each_control_within_its_step():
     limited = _paper_planner().candidates(_inp(ego, command=command))
     free = _paper_planner("planner.rollout_rate_limits=false").candidates(_inp(ego, command))
     acc = next(c for c in free if c.name == "accelerate").controls
-    assert acc[0, 0] == pytest.approx(1.0) and acc[0, 1] == 0.0  # at once
+    assert acc[0, 0] == pytest.approx(PAPER_ACCEL) and acc[0, 1] == 0.0  # at once
     lim = next(c for c in limited if c.name == "accelerate").controls
     assert abs(lim[0, 0] - command[0]) <= veh.jerk_max * 0.3 + 1e-9 < 4.0
 
@@ -226,3 +227,29 @@ def test_make_ablation_adds_every_extension():
     block = text.split("ABLATION_STEPS :=", 1)[1].split("\n\n", 1)[0]
     block = block.split("ABLATION_BATCH", 1)[0].replace("\\", " ")
     assert sorted(block.split()) == sorted(EXTENSIONS)
+
+
+def test_lane_keeping_follows_a_moving_leader_at_its_time_gap_without_a_sawtooth():
+    from nnmpc.keep_lane import KeepLaneParams, lane_keeping_plan
+
+    p = KeepLaneParams(headway=1.0)
+    leader = _agent("bg1", 200.0, 3.2, 3.0)
+    for gap in (5.0, 5.4, 5.5, 6.0):  # centre gaps around the 1 s time gap at 3 m/s
+        ego = _agent("ego", 200.0 - 4.0 - gap, 3.2, 3.0)
+        out = lane_keeping_plan(_inp(ego, [leader]), p, _road().target_line)
+        v = out.waypoints[:, 2]
+        assert np.diff(v).min() > -0.1, v  # no sawtooth (-0.4 m/s a step: braking at 4 m/s^2)
+        assert v.min() > 2.0  # it slows towards the leader's speed, never to a stop
+    # without a time gap (the keep-lane planner) a standing leader is a stop point
+    out = lane_keeping_plan(_inp(_agent("ego", 190.0, 3.2, 3.0), [_agent("bg1", 200.0, 3.2, 0.0)]),
+                            KeepLaneParams(), _road().target_line)  # fmt: skip
+    assert out.waypoints[-1, 2] == 0.0 and out.waypoints[-1, 0] <= 200.0 - 2.0 - 2.0 - 2.0
+
+
+def test_n_veh_always_keeps_the_car_at_the_dead_end():
+    planner = _paper_planner("planner.max_vehicles=3")
+    queue = [_agent(f"bg{k}", 172.0 + 2.5 * k, 3.2, 2.0) for k in range(4)]
+    broken = _agent("broken", 182.0, 0.0, 0.0)
+    ego = _agent("ego", 172.0, 0.0, 0.0)
+    kept = [a.agent_id for a in planner._agents(_inp(ego, [*queue, broken]))]
+    assert len(kept) == 3 and "broken" in kept and kept[:2] == ["bg0", "bg1"]

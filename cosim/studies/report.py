@@ -159,7 +159,7 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
 
 
 # Keys only NNMPC reads: its runs are paired with baselines whatever their values.
-NNMPC_ONLY = ("planner.predictor", "planner.model", "planner.add", "planner.drop")
+NNMPC_ONLY = ("planner.predictor", "planner.model")  # (add / drop switch the baselines' too)
 PAIRED_MEASURES = {"completion_time_s": "Completion time", "time_to_merge_s": "Merge time"}
 
 
@@ -536,6 +536,8 @@ def table_three(df: pd.DataFrame, extra: list[str] = ()) -> pd.DataFrame | None:
             # batches from before the protocol had the other noise at 1 only: keep those
             other_at = 0.0 if np.isclose(other_scales, 0.0).any() else 1.0
             sel = g[np.isclose(other_scales, other_at)]
+            if np.isclose(sel[kind].astype(float), 0.0).all():
+                continue  # this kind is off in every such run: no series of it here
             for scale, h in sel.groupby(sel[kind].astype(float)):
                 k = int((h["outcome"] == "success").sum())
                 lo, hi = wilson(k, len(h))
@@ -743,14 +745,14 @@ def write_report(folder: Path) -> Path:
             "## Paired comparisons",
             "",
             "Each NNMPC configuration against each baseline run on the same scenario with the "
-            "same settings (noise scales, profile; NNMPC's own predictor, model, add and drop "
-            "aside), paired by seed: a pair is a seed both ran and both succeeded on, so the "
-            "means can differ from Table I's. 'Succ.': the successes of each on the seeds "
+            "same settings (noise scales, profile and extension switches; NNMPC's own predictor "
+            "and model aside), paired by seed: a pair is a seed both ran and both succeeded on, "
+            "so the means can differ from Table I's. 'Succ.': the successes of each on the seeds "
             "both ran (a planner that fails more leaves fewer pairs). Reduction % = 100 (1 - "
-            "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - "
-            "42.29 / 57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of "
-            "NNMPC - baseline per pair; p: two-sided Wilcoxon signed-rank test of those "
-            "differences ('-' under 6 pairs).",
+            "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - 42.29 / "
+            "57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of NNMPC - "
+            "baseline per pair; p: two-sided Wilcoxon signed-rank test of those differences ('-' "
+            "under 6 pairs).",
             "",
             _paired_md(paired),
             "",
