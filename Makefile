@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model studies studies-baselines \
-	ablation table1 table1-lane table3 table3-raw eps0-sweep ride scaling figures onramp
+	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -91,6 +91,15 @@ table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
 		--set planner.predictor=cv --runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
+
+# The other reading of the test drivers' IDM time headway: Table II's U(1, 2) s for every
+# preset (traffic.headway=1.5, traffic.headway_spread=1/3) instead of U(0.8 h, 1.2 h) around
+# the preset's headway h (1.75 s sparse, 0.875 s dense); 20 seeds per preset, both profiles.
+headway-reading: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
+		--workers 2 --set traffic.headway=1.5 --set traffic.headway_spread=0.3333333333 \
+		--grid planner.profile=extended,paper --out studies/headway-reading
+	$(BIN)/cosim report studies/headway-reading
 
 # The paper profile's default buffer eps_0, chosen by this sweep (docs/results.md): 10 seeds
 # per preset (100-109, none of Table I's) at eps_0 = 0.3, 0.5 and 1 m, in every direction.
