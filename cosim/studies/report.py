@@ -695,6 +695,75 @@ def _history(folder: Path) -> list[str]:
     return out
 
 
+def _paired_section(df: pd.DataFrame) -> list[str]:
+    """The report's "Paired comparisons" lines (none without a pair)."""
+    paired = paired_table(df)
+    if paired is None:
+        return []
+    return [
+        "## Paired comparisons",
+        "",
+        "Each NNMPC configuration against each baseline run on the same scenario with the "
+        "same settings (noise scales, profile and extension switches; NNMPC's own predictor "
+        "and model aside), paired by seed: a pair is a seed both ran and both succeeded on, "
+        "so the means can differ from Table I's. 'Succ.': the successes of each on the seeds "
+        "both ran (a planner that fails more leaves fewer pairs). Reduction % = 100 (1 - "
+        "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - 42.29 / "
+        "57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of NNMPC - "
+        "baseline per pair; p: two-sided Wilcoxon signed-rank test of those differences ('-' "
+        "under 6 pairs).",
+        "",
+        _paired_md(paired),
+        "",
+        "What the planners share: the baselines (nnmpc.baselines) are built on the NNMPC "
+        "of the same profile. They take its candidates (the intentions and their spirals), "
+        "its safety rules (distance, margins, terminal set, road edge), its trackers and "
+        "the same filtered observations; they differ only in how a candidate is chosen: "
+        "the game tree by a belief-weighted game against one driver's yield / not yield, "
+        "the probabilistic planner by a yield probability from that driver's relative "
+        "acceleration. A baseline row with planner.profile=paper runs on the paper "
+        "profile's candidates and rules, so that it compares like with like with the "
+        "paper's NNMPC.",
+        "",
+    ]
+
+
+def _ablation_section(df: pd.DataFrame) -> list[str]:
+    """The report's ablation lines: the table and the comparison with the paper profile."""
+    ablation = ablation_table(df)
+    if ablation is None:
+        return []
+    lines = [
+        "## Ablation: the paper's method and each extension",
+        "",
+        "NNMPC configurations (``planner.profile``, ``planner.add`` / ``planner.drop``; "
+        '"paper + name": the paper profile with that one extension switched on; "+ name": '
+        "the row above with that extension switched on, a cumulative ablation): success "
+        "and collision %, and the mean time to merge and completion time of the successful "
+        "runs, per scenario and over all scenarios.",
+        "",
+        _ablation_md(ablation),
+        "",
+    ]
+    against = ablation_paired(df)
+    if against is not None:
+        lines += [
+            "**Against the paper profile, paired by seed (all presets)**",
+            "",
+            "Each configuration against the paper profile alone (``planner.profile=paper``, "
+            "no add or drop) on the same scenario and seed, all scenarios pooled: "
+            "'Successes' is the difference of the successes on the runs both made "
+            "(configuration / paper in brackets), the median differences (configuration - "
+            "paper) and the two-sided Wilcoxon signed-rank p ('-' under 6 pairs) are over "
+            "the pairs both succeeded on. Jerk and steer reversals: means over all of the "
+            "configuration's runs (first row: the paper profile's).",
+            "",
+            _ablation_paired_md(against),
+            "",
+        ]
+    return lines
+
+
 def write_report(folder: Path) -> Path:
     """Write ``report.md`` and its figures into ``folder``; ``ValueError`` if it holds no batch."""
     folder = Path(folder)
@@ -739,64 +808,7 @@ def write_report(folder: Path) -> Path:
         "![completion time](time.png)",
         "",
     ]
-    paired = paired_table(df)
-    if paired is not None:
-        lines += [
-            "## Paired comparisons",
-            "",
-            "Each NNMPC configuration against each baseline run on the same scenario with the "
-            "same settings (noise scales, profile and extension switches; NNMPC's own predictor "
-            "and model aside), paired by seed: a pair is a seed both ran and both succeeded on, "
-            "so the means can differ from Table I's. 'Succ.': the successes of each on the seeds "
-            "both ran (a planner that fails more leaves fewer pairs). Reduction % = 100 (1 - "
-            "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - 42.29 / "
-            "57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of NNMPC - "
-            "baseline per pair; p: two-sided Wilcoxon signed-rank test of those differences ('-' "
-            "under 6 pairs).",
-            "",
-            _paired_md(paired),
-            "",
-            "What the planners share: the baselines (nnmpc.baselines) are built on the NNMPC "
-            "of the same profile. They take its candidates (the intentions and their spirals), "
-            "its safety rules (distance, margins, terminal set, road edge), its trackers and "
-            "the same filtered observations; they differ only in how a candidate is chosen: "
-            "the game tree by a belief-weighted game against one driver's yield / not yield, "
-            "the probabilistic planner by a yield probability from that driver's relative "
-            "acceleration. A baseline row with planner.profile=paper runs on the paper "
-            "profile's candidates and rules, so that it compares like with like with the "
-            "paper's NNMPC.",
-            "",
-        ]
-    ablation = ablation_table(df)
-    if ablation is not None:
-        lines += [
-            "## Ablation: the paper's method and each extension",
-            "",
-            "NNMPC configurations (``planner.profile``, ``planner.add`` / ``planner.drop``; "
-            '"paper + name": the paper profile with that one extension switched on; "+ name": '
-            "the row above with that extension switched on, a cumulative ablation): success "
-            "and collision %, and the mean time to merge and completion time of the successful "
-            "runs, per scenario and over all scenarios.",
-            "",
-            _ablation_md(ablation),
-            "",
-        ]
-        against = ablation_paired(df)
-        if against is not None:
-            lines += [
-                "**Against the paper profile, paired by seed (all presets)**",
-                "",
-                "Each configuration against the paper profile alone (``planner.profile=paper``, "
-                "no add or drop) on the same scenario and seed, all scenarios pooled: "
-                "'Successes' is the difference of the successes on the runs both made "
-                "(configuration / paper in brackets), the median differences (configuration - "
-                "paper) and the two-sided Wilcoxon signed-rank p ('-' under 6 pairs) are over "
-                "the pairs both succeeded on. Jerk and steer reversals: means over all of the "
-                "configuration's runs (first row: the paper profile's).",
-                "",
-                _ablation_paired_md(against),
-                "",
-            ]
+    lines += [*_paired_section(df), *_ablation_section(df)]
     if t3 is not None:
         lines += [
             "## Table III: sensitivity to sensor noise",
