@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from cosim.cli import main
 
-EXAMPLES = 100
+EXAMPLES = 60  # about 1 s a case; make test-slow draws 1500
 settings.register_profile(
     "default", max_examples=EXAMPLES, deadline=None,
     suppress_health_check=[HealthCheck.too_slow], derandomize=True,
