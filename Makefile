@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-quick test-slow lint format clean sgan-model studies studies-baselines \
+.PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
 	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp
 
 $(STAMP): pyproject.toml
@@ -48,6 +48,18 @@ sgan-model: $(STAMP)
 	$(BIN)/training eval --model models/sgan/best.pt --data data/sgan/test | tee models/sgan/eval.json
 	cp models/sgan/best.pt nnmpc/models/sgan_default.pt
 
+# The paper-size Social-GAN (--arch paper: the layer sizes of the paper's table, 906 k generator
+# parameters), on the same dataset: about 8 minutes an epoch on one thread of this 2-core box;
+# shipped as nnmpc/models/sgan_paper_size.pt (planner.model=paper-size).
+SGAN_PAPER_EPOCHS ?= 11
+sgan-paper-model: $(STAMP)
+	$(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
+	OMP_NUM_THREADS=1 $(BIN)/training train --data data/sgan --out models/sgan_paper --arch paper \
+		--epochs $(SGAN_PAPER_EPOCHS) --seed 0
+	$(BIN)/training eval --model models/sgan_paper/best.pt --data data/sgan/test \
+		| tee models/sgan_paper/eval.json
+	cp models/sgan_paper/best.pt nnmpc/models/sgan_paper_size.pt
+
 # The closed-loop studies quoted in the README: 20 seeds x 4 presets per predictor, the
 # baselines on the same seeds, and the two candidate ablations (constant velocity).
 PRESET_LIST := coop-sparse,coop-dense,agg-sparse,agg-dense
@@ -60,7 +72,7 @@ studies-baselines: $(STAMP)
 # each ABLATION_RUNS seeds x 4 presets, Social-GAN, into one folder; its report compares every
 # row with the paper's method, paired by seed.  docs/ablation was run with ABLATION_RUNS=10.
 ABLATION_RUNS ?= 10
-ABLATION_STEPS := variants nudges stop_profile commitment gentle_speed keep_planning \
+ABLATION_STEPS := variants nudges stop_profile commitment merge_first gentle_speed keep_planning \
 	terminal_line box_gap lateral_buffer margin_cap brake_reference margin_recovery hard_gap \
 	standing_buffer predicted_heading
 ABLATION_BATCH = $(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc \
@@ -83,13 +95,16 @@ studies: $(STAMP)
 # NNMPC and of both baselines, each with the default (extended) profile and with the paper's
 # (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the baselines on its candidates
 # and safety rules), then the NNMPC with constant velocity instead of the Social-GAN, and the
-# report with the comparisons paired by seed (Wilcoxon signed-rank).  2800 runs, resumable
+# report with the comparisons paired by seed (Wilcoxon signed-rank), then the NNMPC with the
+# paper-size Social-GAN (planner.model=paper-size).  3200 runs, resumable
 # (rerun the same target after an interruption).  docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
 		--runs 100 --seed 0 --workers 2 --grid planner.profile=extended,paper --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
 		--set planner.predictor=cv --runs 100 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
+		--set planner.model=paper-size --runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
 
 # The other reading of the test drivers' IDM time headway: Table II's U(1, 2) s for every

@@ -101,7 +101,9 @@ TRACKERS = ("preview", "one-step")
 class PlannerConfig:
     name: str = "nnmpc"  # see ``cosim.planners.PLANNERS``
     predictor: str = "sgan"  # prediction model of the NNMPC: sgan (shipped weights) or cv
-    model: str = "default"  # Social-GAN checkpoint: "default" (shipped) or a path to a .pt
+    # Social-GAN checkpoint: a shipped one by name ("default" = "compact", "paper-size";
+    # nnmpc.sgan.MODELS) or a path to a .pt
+    model: str = "default"
     device: str = "cpu"  # torch device of the Social-GAN
     v_ref: float = 5.0  # [m/s] reference speed
     # NNMPC: "extended" (every extension of ``nnmpc.profiles``) or "paper" (none: the method as

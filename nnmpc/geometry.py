@@ -48,6 +48,8 @@ class Polyline:
         be negative or exceed ``length``.
         """
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=float)))
+        if not p.flags.writeable:  # the compiled kernel takes writable arrays only (a pandas view)
+            p = p.copy()
         return project_many(*self.arrays, p)
 
     def _segment(self, s: np.ndarray) -> np.ndarray:

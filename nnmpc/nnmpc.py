@@ -71,6 +71,10 @@ HARD_GAP = 0.5  # [m] within this of anything, a candidate must not get any clos
 ROAD_EDGE_MARGIN = 0.1  # [m] a planned corner may overhang the outer lanes' edges this much
 STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
 HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
+# [m] a lane change taken by ``merge_first`` must end its horizon at least this much nearer the
+# target lane's centre than the ego is now (at standstill "hold" and "keep" do not move); and
+# commitment does not hold a candidate ending farther than this beyond the best one
+MERGE_PROGRESS = 0.2
 HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their heading
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
@@ -129,6 +133,13 @@ class NNMPCParams:
     switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
     # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
     path_margin: float = 0.1
+    # Before its centre is across, the ego takes the best feasible lane change that moves it
+    # towards the target lane over any candidate that is no lane change; once across, any
+    # feasible path in the target lane over backing out of it.  The paper's cost barely tells a
+    # lane change from driving on at low speed (speed tracking dominates; the spiral moves the
+    # ego little sideways within the horizon), so the tie went to the candidate without
+    # steering and the ego merged later than the baselines, which merge when they can.
+    merge_first: bool = True
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
     # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
@@ -416,9 +427,12 @@ class NNMPCPlanner(Planner):
             ego, [*targets, *nudges, ("source", road.source_line, p.source_lookahead)]
         )
         plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
+        rules = p.lane_change_speeds
+        if p.merge_first and not self._target_offsets(inp, [])[1]:
+            rules = (*rules, "decelerate")  # across: following a slower leader in the lane
         for name, _, _ in targets:
             if sols[name] is not None:
-                plans += [(f"{name}-{r}", "target", sols[name], r) for r in p.lane_change_speeds]
+                plans += [(f"{name}-{r}", "target", sols[name], r) for r in rules]
         for name, _, _ in nudges:
             if sols[name] is not None:
                 plans.append((name, "nudge", sols[name], "stop"))
@@ -755,26 +769,51 @@ class NNMPCPlanner(Planner):
         candidates decides differently by overriding this (``nnmpc.baselines``), adding its own
         entries to ``diag``.
         """
+        p = self.params
         ev = self.evaluate(inp, cands, agents)
         best = least_cost(ev.cost, ev.feasible)
         names = [c.name for c in cands]
         if best is not None and self._chosen is not None:
-            p = self.params
+            # commitment never holds the ego farther from the target lane than the best
+            # candidate takes it (before the ego's centre is across)
+            d_end, merging = self._target_offsets(inp, cands)
+            held_ok = ev.feasible & ((not merging) | (d_end <= d_end[best] + MERGE_PROGRESS))
             k = names.index(self._chosen) if self._chosen in names else None
-            if (
-                k is not None
-                and ev.feasible[k]
-                and ev.cost[k] <= ev.cost[best] * (1 + p.switch_margin)
-            ):
+            if k is not None and held_ok[k] and ev.cost[k] <= ev.cost[best] * (1 + p.switch_margin):
                 best = k
             else:  # commit to the path: the same spiral at another speed rule
                 family = path_family(self._chosen)
-                same = ev.feasible & np.array([path_family(n) == family for n in names])
+                same = held_ok & np.array([path_family(n) == family for n in names])
                 k = least_cost(ev.cost, same)
                 if k is not None and ev.cost[k] <= ev.cost[best] * (1 + p.path_margin):
                     best = k
+        if best is not None and p.merge_first and cands[best].intention != "target":
+            k = self._merge_candidate(inp, cands, ev)
+            best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
+
+    def _target_offsets(self, inp: PlannerInput, cands: list[Candidate]) -> tuple[np.ndarray, bool]:
+        """(|offset| [m] of each candidate's horizon end from the target lane's centre (C,),
+        whether the ego's centre is not across yet)."""
+        tgt = inp.road.target_line
+        d_now = abs(float(tgt.project(inp.ego.xy[None])[1][0]))
+        if not cands:
+            return np.zeros(0), d_now > inp.road.lane_width / 2
+        ends = np.ascontiguousarray(np.stack([c.states[-1, :2] for c in cands]))
+        return np.abs(tgt.project(ends)[1]), d_now > inp.road.lane_width / 2
+
+    def _merge_candidate(
+        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation
+    ) -> int | None:
+        """The feasible lane change of least cost; before the ego's centre is across, only one
+        ending the horizon ``MERGE_PROGRESS`` nearer the target lane's centre than the ego is."""
+        d_end, merging = self._target_offsets(inp, cands)
+        ok = ev.feasible & np.array([c.intention == "target" for c in cands])
+        if merging:
+            d_now = abs(float(inp.road.target_line.project(inp.ego.xy[None])[1][0]))
+            ok &= d_end <= d_now - MERGE_PROGRESS
+        return least_cost(ev.cost, ok)
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params

@@ -27,7 +27,11 @@ Candidates:
 - ``nudges``: spirals to 0.5 and 0.9 m off the source lane's centre towards the target lane;
 - ``stop_profile``: the source-lane spiral able to stand before the terminal line (else it
   tracks v_ref and is discarded near the end by the terminal set);
-- ``commitment``: keep the last choice within 5 %, and its path within 10 %, of the best cost;
+- ``commitment``: keep the last choice within 5 %, and its path within 10 %, of the best cost,
+  but never one that leaves the ego farther from the target lane than the best candidate;
+- ``merge_first``: before the ego's centre is across, a feasible lane change that moves it
+  towards the target lane is taken over any other candidate; once across, a feasible path in
+  the target lane (also braking along it) over backing out;
 - ``gentle_speed``: speed tracking and the accelerate intention at 1 m/s^2;
 - ``keep_planning``: the NNMPC plans on in the target lane instead of handing over.
 
@@ -74,6 +78,7 @@ EXTENSIONS: dict[str, dict[str, object]] = {
     "nudges": {"nudge_offsets": ()},
     "stop_profile": {"source_speed": "faster"},
     "commitment": {"switch_margin": 0.0, "path_margin": 0.0},
+    "merge_first": {"merge_first": False},
     "box_gap": {"box_gap": False},
     "lateral_buffer": {"eps_lng": PAPER_EPS0, "eps_lat": PAPER_EPS0},  # one eps_0 all round
     "margin_cap": {"ade_cap": math.inf},

@@ -49,6 +49,13 @@ from torch import nn
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 
 DEFAULT_MODEL = Path(__file__).with_name("models") / "sgan_default.pt"
+# The shipped checkpoints by short name (nnmpc/models/MODEL_CARD.md): the compact model is the
+# default; "paper-size" has the layer sizes of the paper's table.
+MODELS = {
+    "default": DEFAULT_MODEL,
+    "compact": DEFAULT_MODEL,
+    "paper-size": DEFAULT_MODEL.with_name("sgan_paper_size.pt"),
+}
 STILL = 1e-3  # [m] a scene whose summed displacement is shorter than this keeps its frame
 # [multiply-adds] products larger than this go to torch's GEMM, which is about 30 % faster than
 # numpy's OpenBLAS here on the paper-size pooling layer; smaller ones stay in numpy, whose call
@@ -304,9 +311,15 @@ def save_checkpoint(path: Path, cfg: SGANConfig, generator: Generator, **extra) 
     tmp.replace(path)
 
 
+def model_path(model: Path | str) -> Path:
+    """The file of ``model``: a shipped checkpoint's short name (``MODELS``) or a path."""
+    return MODELS.get(str(model), Path(model))
+
+
 def read_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> dict:
-    """The checkpoint dictionary at ``path``; ``CheckpointError`` naming the problem otherwise."""
-    path = DEFAULT_MODEL if str(path) == "default" else Path(path)
+    """The checkpoint dictionary at ``path`` (a file, or a name of ``MODELS``);
+    ``CheckpointError`` naming the problem otherwise."""
+    path = model_path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {str(path)!r} does not exist")
     try:
@@ -332,7 +345,7 @@ def read_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> dic
 def load_generator(
     path: Path | str, device: str | torch.device = "cpu"
 ) -> tuple[Generator, SGANConfig, dict]:
-    """(generator in eval mode, its config, the whole checkpoint) from ``path`` ("default" ok)."""
+    """(generator in eval mode, its config, the whole checkpoint) from ``path`` (a name ok)."""
     ckpt = read_checkpoint(path, device)
     try:
         cfg = SGANConfig.from_dict(ckpt["config"])

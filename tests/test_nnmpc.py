@@ -1,5 +1,6 @@
 """The NNMPC's parts without SUMO: spirals, safety geometry, terminal set, planner decisions."""
 
+import dataclasses
 import math
 import os
 import shutil
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
 from nnmpc.nnmpc import (
+    MERGE_PROGRESS,
     SLACK_TOLERANCE,
     NNMPCParams,
     NNMPCPlanner,
@@ -271,34 +273,85 @@ def test_every_candidate_starts_from_the_applied_command_within_the_actuator_lim
         assert np.all(np.abs(du[:, 1]) <= veh.steer_rate_max * dt + 1e-9)
 
 
-def test_the_last_choice_is_kept_while_it_is_nearly_as_good():
+def _commitment_scene():
+    """A free target lane, a planner without merge_first, its choice and evaluation, and which
+    candidates commitment may hold (those ending no farther from the target lane than the best
+    + 0.2 m).  The source lane's path costs only a few per cent more than the best here."""
     ego = _agent("ego", 150.0, 0.0, 3.0)
-    agents = [_agent("broken", 182.0, 0.0, 0.0), _agent("left", 148.0, 3.2, 3.0)]
-    planner = NNMPCPlanner()
+    agents = [_agent("broken", 182.0, 0.0, 0.0)]
+    planner = NNMPCPlanner(NNMPCParams(merge_first=False))
     inp = _input(ego, agents)
-    best, ev = planner.select(inp, planner.candidates(inp), agents, {})
-    order = np.argsort(np.where(ev.feasible, ev.cost, np.inf))
+    cands = planner.candidates(inp)
+    best, ev = planner.select(inp, cands, agents, {})
+    d_end, merging = planner._target_offsets(inp, cands)
+    assert merging
+    holdable = ev.feasible & (d_end <= d_end[best] + MERGE_PROGRESS)
+    return inp, agents, [c.name for c in cands], best, ev, holdable
+
+
+def test_the_last_choice_is_kept_while_it_is_nearly_as_good():
+    inp, agents, names, best, ev, holdable = _commitment_scene()
+    order = np.argsort(np.where(holdable, ev.cost, np.inf))
     second = int(order[1])
-    assert ev.feasible[second]
-    names = [c.name for c in planner.candidates(inp)]
+    assert holdable[second]
     margin = ev.cost[second] / ev.cost[best] - 1
     for switch_margin, expected in ((margin * 1.01, second), (margin * 0.99, best)):
-        keeper = NNMPCPlanner(NNMPCParams(switch_margin=switch_margin, path_margin=0.0))
+        keeper = NNMPCPlanner(
+            NNMPCParams(switch_margin=switch_margin, path_margin=0.0, merge_first=False)
+        )
         keeper._chosen = names[second]  # as if the runner-up had been chosen last time
         got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
         assert got == expected
 
 
-def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():
+def test_commitment_never_holds_the_ego_farther_from_the_target_lane_than_the_best():
+    inp, agents, names, best, ev, holdable = _commitment_scene()
+    assert names[best].startswith("target-")
+    far = names.index("source")  # its path ends a lane away from the target lane's centre
+    assert ev.feasible[far] and not holdable[far]
+    keeper = NNMPCPlanner(NNMPCParams(switch_margin=1e9, path_margin=1e9, merge_first=False))
+    keeper._chosen = names[far]
+    got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
+    assert got == best
+
+
+class _LaneChangeDearer(NNMPCPlanner):
+    """Every lane change costs 1.5 times what the planner's cost says."""
+
+    def evaluate(self, inp, cands, agents):
+        ev = super().evaluate(inp, cands, agents)
+        dear = np.array([1.5 if c.intention == "target" else 1.0 for c in cands])
+        return dataclasses.replace(ev, cost=ev.cost * dear)
+
+
+def test_merge_first_takes_a_feasible_lane_change_over_a_cheaper_candidate():
     ego = _agent("ego", 150.0, 0.0, 3.0)
-    agents = [_agent("broken", 182.0, 0.0, 0.0), _agent("left", 148.0, 3.2, 3.0)]
-    planner = NNMPCPlanner()
+    agents = [_agent("broken", 182.0, 0.0, 0.0)]
     inp = _input(ego, agents)
-    names = [c.name for c in planner.candidates(inp)]
-    best, ev = planner.select(inp, planner.candidates(inp), agents, {})
+    plain = _LaneChangeDearer(NNMPCParams(merge_first=False))
+    cands = plain.candidates(inp)
+    got, ev = plain.select(inp, cands, agents, {})
+    assert cands[got].intention != "target"  # the made-dearer lane change loses on cost
+    first = _LaneChangeDearer()
+    cands = first.candidates(inp)
+    got, ev = first.select(inp, cands, agents, {})
+    assert cands[got].intention == "target" and ev.feasible[got]
+    assert cands[got].states[-1, 1] > ego.y + MERGE_PROGRESS  # towards the target lane (+y)
+
+
+def test_across_the_lane_change_paths_also_brake_along_the_target_lane():
+    inp = _input(_agent("ego", 150.0, 2.4, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
+    names = [c.name for c in NNMPCPlanner().candidates(inp)]
+    assert "target-8m-decelerate" in names
+    before = _input(_agent("ego", 150.0, 1.0, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
+    assert "target-8m-decelerate" not in [c.name for c in NNMPCPlanner().candidates(before)]
+
+
+def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():
+    inp, agents, names, best, ev, holdable = _commitment_scene()
     families = {path_family(n) for n in names} - {path_family(names[best])}
     on_path = {
-        f: least_cost(ev.cost, ev.feasible & np.array([path_family(n) == f for n in names]))
+        f: least_cost(ev.cost, holdable & np.array([path_family(n) == f for n in names]))
         for f in families
     }
     family, k = min(
@@ -307,7 +360,9 @@ def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():
     margin = ev.cost[k] / ev.cost[best] - 1
     assert margin > 0
     for path_margin, expected in ((margin * 1.01, k), (margin * 0.99, best)):
-        keeper = NNMPCPlanner(NNMPCParams(switch_margin=0.0, path_margin=path_margin))
+        keeper = NNMPCPlanner(
+            NNMPCParams(switch_margin=0.0, path_margin=path_margin, merge_first=False)
+        )
         keeper._chosen = f"{family}-gone" if family.startswith("target-") else family
         got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
         assert got == expected

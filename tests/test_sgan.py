@@ -131,6 +131,24 @@ def test_the_shipped_model_loads_and_predicts_finite_positions_of_the_right_shap
     assert 0.4 < np.median(step) < 2.0
 
 
+def test_the_shipped_checkpoints_are_chosen_by_short_name():
+    """``planner.model`` / ``training eval --model``: default = compact, and paper-size, the
+    paper's layer sizes, both predicting a car driving on ahead of where it is."""
+    _, compact, _ = load_generator("compact")
+    assert compact == load_generator("default")[1] and compact.bottleneck_dim == 32
+    gen, cfg, _ = load_generator("paper-size")
+    paper = SGANConfig()  # the defaults are the paper's table
+    for f in ("embedding_dim", "mlp_dim", "encoder_h_dim", "decoder_h_dim", "bottleneck_dim"):
+        assert getattr(cfg, f) == getattr(paper, f)
+    assert sum(p.numel() for p in gen.parameters()) > 900_000
+    pred = SGANPredictor("paper-size")
+    base = np.cumsum(np.full((8, 2), [1.2, 0.0]), axis=0)  # 4 m/s
+    out = pred.predict_next(np.broadcast_to(base, (2, 3, 8, 2)).copy(), base[None].repeat(2, 0))
+    assert 0.4 < np.median(out[:, :, 0] - base[-1, 0]) < 2.0
+    with pytest.raises(CheckpointError, match="'no-such-model'"):
+        load_generator("no-such-model")
+
+
 def test_non_finite_planning_input_falls_back_to_constant_velocity():
     pred = SGANPredictor("default")
     agents = np.cumsum(np.ones((2, 3, 8, 2)), axis=2)

@@ -18,7 +18,7 @@ from nnmpc.sgan import (
     save_checkpoint,
 )
 from training.dataset import DatasetError
-from training.evaluate import evaluate, planner_rollout
+from training.evaluate import at_time, evaluate, planner_rollout
 from training.train import ARCHITECTURES
 
 T_OBS, STEPS, DT = 8, 8, 0.3
@@ -86,6 +86,46 @@ def test_eval_rolls_constant_velocity_out_as_an_explicit_extrapolation(tmp_path)
             assert key in rep[group]
         assert rep[group]["rollout_horizon_s"] == pytest.approx(2.4)
     assert rep["merging"]["rollout_agents"] == 0 and rep["merging"]["rollout_ade"] is None
+
+
+def test_eval_reports_the_papers_2_s_open_loop_with_the_ego_predicted_too(tmp_path):
+    """ade_2s / fde_2s: every agent (the ego too, nothing conditioned), positions interpolated
+    to 2.0 s between the 1.8 s and 2.1 s frames; constant velocity checked exactly."""
+    seqs = _synthetic()
+    _write_split(tmp_path / "test", seqs)
+    rep = evaluate("default", tmp_path / "test")
+    dt = 0.3
+    ade, fde = [], []
+    for xy, _, _ in seqs:
+        v = xy[:, T_OBS - 1] - xy[:, T_OBS - 2]
+        steps = np.arange(1, 8)[:, None]  # 0.3 .. 2.1 s
+        cv = xy[:, T_OBS - 1, None] + v[:, None] * steps
+        true = xy[:, T_OBS : T_OBS + 7]
+        w = 2.0 / dt - 6  # 2.0 s between frames 6 (1.8 s) and 7 (2.1 s)
+        at2 = np.linalg.norm(
+            ((1 - w) * cv[:, 5] + w * cv[:, 6]) - ((1 - w) * true[:, 5] + w * true[:, 6]), axis=-1
+        )
+        err = np.linalg.norm(cv[:, :6] - true[:, :6], axis=-1)
+        ade += list((err.sum(axis=1) + at2) / 7)
+        fde += list(at2)
+    assert len(ade) == 6  # the two egos are judged here
+    assert rep["cv_ade_2s"] == pytest.approx(np.mean(ade), abs=1e-9)
+    assert rep["cv_fde_2s"] == pytest.approx(np.mean(fde), abs=1e-9)
+    assert rep["horizon_2s_s"] == 2.0
+    assert np.isfinite(rep["ade_2s"]) and np.isfinite(rep["fde_2s"])
+    # ADE over (0, 2 s] lies between the one-step ADE and the 2.4 s rollout's for CV here
+    assert rep["cv_fde_2s"] > rep["cv_ade_2s"] > 0
+
+
+def test_open_loop_error_at_a_horizon_between_frames():
+    pred = np.zeros((1, 3, 2))
+    fut = np.array([[[1.0, 0.0], [2.0, 0.0], [4.0, 0.0]]])
+    ade, fde = at_time(pred, fut, 1.0, 2.5)  # 2.5: halfway between frames 2 and 3
+    assert fde[0] == pytest.approx(3.0) and ade[0] == pytest.approx((1 + 2 + 3) / 3)
+    ade, fde = at_time(pred, fut, 1.0, 2.0)  # on a frame: no interpolation
+    assert fde[0] == pytest.approx(2.0) and ade[0] == pytest.approx(1.5)
+    with pytest.raises(ValueError, match="shorter than one step"):
+        at_time(pred, fut, 1.0, 0.5)
 
 
 def test_eval_refuses_sequences_too_short_for_the_rollout(tmp_path):

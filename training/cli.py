@@ -51,7 +51,11 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--device", default="cpu", help="torch device: cpu (default) or cuda")
 
     ev = sub.add_parser("eval", help="ADE / FDE on a split, against constant velocity (JSON)")
-    ev.add_argument("--model", required=True, help="checkpoint, or 'default' (the shipped one)")
+    ev.add_argument(
+        "--model",
+        required=True,
+        help="checkpoint, or a shipped one by name: default (= compact), paper-size",
+    )
     ev.add_argument("--data", type=Path, required=True, help="split folder, e.g. data/sgan/test")
     ev.add_argument("--seed", type=int, default=0, help="seed of the noise samples (default 0)")
     return parser

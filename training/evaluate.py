@@ -25,10 +25,20 @@ Errors are over the real agents other than the ego (its future is given):
 - ``rollout_cv_ade`` / ``rollout_cv_fde``: ``ConstantVelocityPredictor`` rolled out the same way
   (from the observed history, its extrapolations fed back);
 - the same in each group above, with ``rollout_agents``, the number of agents they are over.
+
+Open loop at the paper's T_pred = 2 s (``horizon_2s_s``; the paper reports ADE 1.872 m and FDE
+2.643 m), over every real agent, the ego included and nothing conditioned on its future: the same
+rollout (each model's own predictions fed back) to the first frame at or after 2 s, the 2 s
+point linearly interpolated between the frames around it.  ADE is the mean over the frames
+before 2 s and the 2 s point, FDE the error at 2 s:
+
+- ``ade_2s`` / ``fde_2s``: the Social-GAN (z = 0);
+- ``cv_ade_2s`` / ``cv_fde_2s``: constant velocity.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +50,7 @@ from training.dataset import Sequences, load_split
 from training.train import masked_ade_fde
 
 BEST_OF = 20
+OPEN_LOOP_S = 2.0  # [s] the paper's T_pred
 
 
 def cv_rollout(obs: np.ndarray, steps: int) -> np.ndarray:
@@ -107,6 +118,43 @@ def _rollout_errors(gen_path: Path | str, gen: Generator, seq: Sequences, steps:
     return acc
 
 
+def at_time(pred: np.ndarray, fut: np.ndarray, dt: float, horizon: float) -> tuple:
+    """(ADE, FDE) [m] over ``(0, horizon]`` of predicted centres ``pred`` against true ones
+    ``fut``, both (..., K, 2) at dt, 2 dt, .., K dt >= horizon.  Both positions are
+    interpolated linearly to ``horizon`` between the frames around it; FDE is the error there,
+    ADE the mean over the frames before ``horizon`` and that point.  Arrays of shape (...)."""
+    k = horizon / dt
+    lo = int(np.floor(k + 1e-9))  # frames at or before the horizon: 1..lo
+    w = k - lo
+    if w < 1e-9:
+        err = np.linalg.norm(pred[..., :lo, :] - fut[..., :lo, :], axis=-1)
+        return err.mean(axis=-1), err[..., -1]
+    if lo == 0:
+        raise ValueError(f"horizon {horizon} s is shorter than one step of {dt} s")
+    p_h = (1 - w) * pred[..., lo - 1, :] + w * pred[..., lo, :]
+    f_h = (1 - w) * fut[..., lo - 1, :] + w * fut[..., lo, :]
+    err = np.linalg.norm(pred[..., :lo, :] - fut[..., :lo, :], axis=-1)
+    fde = np.linalg.norm(p_h - f_h, axis=-1)
+    return (err.sum(axis=-1) + fde) / (lo + 1), fde
+
+
+def _open_loop_errors(gen_path: Path | str, gen: Generator, seq: Sequences) -> dict:
+    """Per-agent ADE / FDE at ``OPEN_LOOP_S`` of the Social-GAN and of CV over every real
+    agent, none conditioned on (module docstring)."""
+    cfg = gen.cfg
+    steps = int(np.ceil(OPEN_LOOP_S / cfg.dt - 1e-9))
+    alone = dataclasses.replace(seq, ego=np.zeros_like(seq.ego))
+    sgan = SGANPredictor(gen_path, dt=cfg.dt, threads=None, max_agents=seq.mask.shape[1])
+    cv = ConstantVelocityPredictor(dt=cfg.dt, t_obs=cfg.t_obs)
+    fut = seq.xy[:, :, cfg.t_obs : cfg.t_obs + steps]
+    out = {}
+    for prefix, predictor in (("", sgan), ("cv_", cv)):
+        pred = planner_rollout(predictor, alone, cfg.t_obs, steps)
+        ade, fde = at_time(pred[seq.mask], fut[seq.mask], cfg.dt, OPEN_LOOP_S)
+        out[f"{prefix}ade_2s"], out[f"{prefix}fde_2s"] = float(ade.mean()), float(fde.mean())
+    return out
+
+
 def _errors(gen: Generator, seq: Sequences, seed: int, batch: int = 256) -> dict[str, np.ndarray]:
     """Per-agent ADE / FDE arrays of every method, and each agent's interactive flag."""
     cfg = gen.cfg
@@ -170,7 +218,8 @@ def evaluate(model: Path | str, data: Path | str, seed: int = 0) -> dict:
     gen, cfg, ckpt = load_generator(model)
     horizon = NNMPCParams().horizon
     steps = int(round(horizon / cfg.dt))
-    seq = load_split(data, cfg.t_obs + max(cfg.t_pred, steps))
+    open_steps = int(np.ceil(OPEN_LOOP_S / cfg.dt - 1e-9))
+    seq = load_split(data, cfg.t_obs + max(cfg.t_pred, steps, open_steps))
     one = _errors(gen, seq, seed)
     report, per = _group_report(one, tuple(k for k in one if not k.startswith("group_")))
     roll, roll_per = _group_report(
@@ -178,6 +227,8 @@ def evaluate(model: Path | str, data: Path | str, seed: int = 0) -> dict:
         ("rollout_ade", "rollout_fde", "rollout_cv_ade", "rollout_cv_fde"),
     )
     report |= roll
+    report |= _open_loop_errors(model, gen, seq)
+    report["horizon_2s_s"] = OPEN_LOOP_S
     for name, group in per.items():
         del group["ade_best_of_20"], group["fde_best_of_20"]  # one-step keys as before
         rp = roll_per[name]

@@ -170,21 +170,24 @@ def planner_scaling(counts: tuple[int, ...], calls: int) -> dict:
 
 
 def paper_arch_step(calls: int, n_agents: int = 12) -> dict:
-    """NNMPC step [ms] with a Social-GAN of the paper's sizes (``training train --arch paper``;
-    freshly initialised weights, seed 0: the cost does not depend on them), on the scaling
-    input with ``n_agents`` tracked vehicles; and its generator calls per step."""
+    """NNMPC step [ms] with the Social-GAN of the paper's sizes, on the scaling input with
+    ``n_agents`` tracked vehicles, and its generator calls per step.  The weights are the
+    shipped paper-size checkpoint (``planner.model=paper-size``) when present, else freshly
+    initialised (seed 0; the cost does not depend on them): ``weights`` says which."""
     import tempfile
     from pathlib import Path
 
     import torch
 
-    from nnmpc.sgan import Generator, SGANConfig, save_checkpoint
+    from nnmpc.sgan import MODELS, Generator, SGANConfig, save_checkpoint
 
-    torch.manual_seed(0)
-    sizes = SGANConfig()  # the defaults are the paper's Table
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "paper.pt"
-        save_checkpoint(path, sizes, Generator(sizes))
+        path, weights = MODELS["paper-size"], "trained"
+        if not path.is_file():
+            torch.manual_seed(0)
+            sizes = SGANConfig()  # the defaults are the paper's Table
+            path, weights = Path(tmp) / "paper.pt", "random"
+            save_checkpoint(path, sizes, Generator(sizes))
         cfg = apply_overrides(_config("nnmpc", "sgan", 10.0, 0), [f"planner.model={path}"])
         planner = make_planner(cfg)
     inp = _scaling_input(n_agents)
@@ -196,6 +199,7 @@ def paper_arch_step(calls: int, n_agents: int = 12) -> dict:
         "median_ms": float(np.median(planner.step_ms[1:])),
         "generator_calls_per_step": (planner.predictor.calls - calls0) / calls,
         "vehicles": n_agents,
+        "weights": weights,
     }
 
 
@@ -261,7 +265,8 @@ def format_bench(res: dict) -> str:
     pa = res["paper_arch_step_ms"]
     lines.append(
         f"paper-size Social-GAN step [ms]   {pa['median_ms']:.2f}   "
-        f"({pa['generator_calls_per_step']:g} generator calls, {pa['vehicles']} vehicles)"
+        f"({pa['generator_calls_per_step']:g} generator calls, {pa['vehicles']} vehicles, "
+        f"{pa.get('weights', 'random')} weights)"
     )
     for key, rows in res["scaling"]["planner_step_ms"].items():
         pts = "   ".join(f"{r['vehicles']}: {r['median_ms']:.2f}" for r in rows)
