@@ -51,7 +51,7 @@ sgan-model: $(STAMP)
 # The paper-size Social-GAN (--arch paper: the layer sizes of the paper's table, 906 k generator
 # parameters), on the same dataset: about 8 minutes an epoch on one thread of this 2-core box;
 # shipped as nnmpc/models/sgan_paper_size.pt (planner.model=paper-size).
-SGAN_PAPER_EPOCHS ?= 11
+SGAN_PAPER_EPOCHS ?= 8
 sgan-paper-model: $(STAMP)
 	$(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
 	OMP_NUM_THREADS=1 $(BIN)/training train --data data/sgan --out models/sgan_paper --arch paper \

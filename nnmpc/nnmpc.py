@@ -133,13 +133,14 @@ class NNMPCParams:
     switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
     # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
     path_margin: float = 0.1
-    # Before its centre is across, the ego takes the best feasible lane change that moves it
-    # towards the target lane over any candidate that is no lane change; once across, any
-    # feasible path in the target lane over backing out of it.  The paper's cost barely tells a
-    # lane change from driving on at low speed (speed tracking dominates; the spiral moves the
-    # ego little sideways within the horizon), so the tie went to the candidate without
-    # steering and the ego merged later than the baselines, which merge when they can.
-    merge_first: bool = True
+    # Opt-in (``planner.add=merge_first``; not in the default profile: docs/results.md).  Before
+    # its centre is across, the ego takes the best feasible lane change that moves it towards
+    # the target lane over any candidate that is no lane change, and commitment never holds it
+    # farther from the target lane than the best candidate; once across, any feasible path in
+    # the target lane wins over backing out of it.  The paper's cost barely tells a lane change
+    # from driving on at low speed (speed tracking dominates; the spiral moves the ego little
+    # sideways within the horizon), so a tie goes to the candidate without steering.
+    merge_first: bool = False
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
     # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
@@ -774,10 +775,10 @@ class NNMPCPlanner(Planner):
         best = least_cost(ev.cost, ev.feasible)
         names = [c.name for c in cands]
         if best is not None and self._chosen is not None:
-            # commitment never holds the ego farther from the target lane than the best
-            # candidate takes it (before the ego's centre is across)
-            d_end, merging = self._target_offsets(inp, cands)
-            held_ok = ev.feasible & ((not merging) | (d_end <= d_end[best] + MERGE_PROGRESS))
+            held_ok = ev.feasible
+            if p.merge_first:  # commitment never holds the ego farther from the target lane
+                d_end, merging = self._target_offsets(inp, cands)  # than the best one takes it
+                held_ok = held_ok & ((not merging) | (d_end <= d_end[best] + MERGE_PROGRESS))
             k = names.index(self._chosen) if self._chosen in names else None
             if k is not None and held_ok[k] and ev.cost[k] <= ev.cost[best] * (1 + p.switch_margin):
                 best = k

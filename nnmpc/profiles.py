@@ -17,8 +17,17 @@ it must choose where the paper is silent (docs/design.md lists each against its 
 - the one addition the paper does not make: every planned box on the road (``road_edge``);
 - the feasible candidate of least cost, else maximum brake and a straight wheel.
 
-``extended`` (the default) adds every extension below.  An extension is off when its
-:class:`nnmpc.nnmpc.NNMPCParams` fields take the values given here.
+``extended`` (the default) adds every extension below but the opt-in ones (``OPT_IN``).  An
+extension is off when its :class:`nnmpc.nnmpc.NNMPCParams` fields take the values given here;
+an opt-in one is off in both profiles until ``planner.add`` names it.
+
+Opt-in:
+
+- ``merge_first``: before the ego's centre is across, a feasible lane change that moves it
+  towards the target lane wins over any other candidate, and commitment never holds the ego
+  farther from the target lane than the best candidate; once across, a feasible path in the
+  target lane (also braking along it) wins over backing out.  It merges sooner on the closure
+  road but arrives later and fails on the on-ramp (docs/results.md), so it is not a default.
 
 Candidates:
 
@@ -27,11 +36,7 @@ Candidates:
 - ``nudges``: spirals to 0.5 and 0.9 m off the source lane's centre towards the target lane;
 - ``stop_profile``: the source-lane spiral able to stand before the terminal line (else it
   tracks v_ref and is discarded near the end by the terminal set);
-- ``commitment``: keep the last choice within 5 %, and its path within 10 %, of the best cost,
-  but never one that leaves the ego farther from the target lane than the best candidate;
-- ``merge_first``: before the ego's centre is across, a feasible lane change that moves it
-  towards the target lane is taken over any other candidate; once across, a feasible path in
-  the target lane (also braking along it) over backing out;
+- ``commitment``: keep the last choice within 5 %, and its path within 10 %, of the best cost;
 - ``gentle_speed``: speed tracking and the accelerate intention at 1 m/s^2;
 - ``keep_planning``: the NNMPC plans on in the target lane instead of handing over.
 
@@ -91,7 +96,12 @@ EXTENSIONS: dict[str, dict[str, object]] = {
     "keep_planning": {"handover": PAPER_HANDOVER},
     "gentle_speed": {"accel": PAPER_ACCEL},
 }
-PROFILES: dict[str, tuple[str, ...]] = {"extended": tuple(EXTENSIONS), "paper": ()}
+# name -> the NNMPCParams values that switch an opt-in extension on (off in every profile)
+OPT_IN: dict[str, dict[str, object]] = {"merge_first": {"merge_first": True}}
+PROFILES: dict[str, tuple[str, ...]] = {
+    "extended": tuple(name for name in EXTENSIONS if name not in OPT_IN),
+    "paper": (),
+}
 
 
 def enabled_extensions(
@@ -119,9 +129,14 @@ def enabled_extensions(
 
 
 def switched_off(enabled: Iterable[str]) -> dict[str, object]:
-    """The NNMPCParams values of every extension not in ``enabled``."""
+    """The NNMPCParams values of every extension not in ``enabled``, and of every opt-in one
+    in it (``OPT_IN``)."""
+    enabled = set(enabled)
     values: dict[str, object] = {}
     for name, off in EXTENSIONS.items():
-        if name not in set(enabled):
+        if name not in enabled:
             values.update(off)
+    for name, on in OPT_IN.items():
+        if name in enabled:
+            values.update(on)
     return values

@@ -309,7 +309,8 @@ def test_commitment_never_holds_the_ego_farther_from_the_target_lane_than_the_be
     assert names[best].startswith("target-")
     far = names.index("source")  # its path ends a lane away from the target lane's centre
     assert ev.feasible[far] and not holdable[far]
-    keeper = NNMPCPlanner(NNMPCParams(switch_margin=1e9, path_margin=1e9, merge_first=False))
+    keeper = NNMPCPlanner(NNMPCParams(switch_margin=1e9, path_margin=1e9, merge_first=True))
+    keeper._merge_candidate = lambda *_: None  # commitment alone, not the lane-change rule
     keeper._chosen = names[far]
     got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
     assert got == best
@@ -332,7 +333,7 @@ def test_merge_first_takes_a_feasible_lane_change_over_a_cheaper_candidate():
     cands = plain.candidates(inp)
     got, ev = plain.select(inp, cands, agents, {})
     assert cands[got].intention != "target"  # the made-dearer lane change loses on cost
-    first = _LaneChangeDearer()
+    first = _LaneChangeDearer(NNMPCParams(merge_first=True))
     cands = first.candidates(inp)
     got, ev = first.select(inp, cands, agents, {})
     assert cands[got].intention == "target" and ev.feasible[got]
@@ -341,10 +342,11 @@ def test_merge_first_takes_a_feasible_lane_change_over_a_cheaper_candidate():
 
 def test_across_the_lane_change_paths_also_brake_along_the_target_lane():
     inp = _input(_agent("ego", 150.0, 2.4, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
-    names = [c.name for c in NNMPCPlanner().candidates(inp)]
-    assert "target-8m-decelerate" in names
+    first = NNMPCPlanner(NNMPCParams(merge_first=True))
+    assert "target-8m-decelerate" in [c.name for c in first.candidates(inp)]
+    assert "target-8m-decelerate" not in [c.name for c in NNMPCPlanner().candidates(inp)]
     before = _input(_agent("ego", 150.0, 1.0, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
-    assert "target-8m-decelerate" not in [c.name for c in NNMPCPlanner().candidates(before)]
+    assert "target-8m-decelerate" not in [c.name for c in first.candidates(before)]
 
 
 def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():
