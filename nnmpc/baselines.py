@@ -43,9 +43,8 @@ Where the papers are silent, the values here are our choices; docs/design.md lis
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -152,6 +151,12 @@ class GameTreeParams:
             raise ValueError("GameTreeParams.lambda_risk and signal_band must be >= 0")
 
 
+def _own_choice(params: NNMPCParams | None) -> NNMPCParams:
+    """The NNMPC's parameters without its own choice rule (``merge_first``): a baseline decides
+    by its own, on the same candidates."""
+    return replace(params or NNMPCParams(), merge_first=False)
+
+
 class GameTreePlanner(NNMPCPlanner):
     """Ego intentions x the interacting driver's yield / not yield, belief-weighted (docstring)."""
 
@@ -163,7 +168,7 @@ class GameTreePlanner(NNMPCPlanner):
         game: GameTreeParams | None = None,
         interaction: InteractionParams | None = None,
     ) -> None:
-        params = params or NNMPCParams()
+        params = _own_choice(params)
         self.game = game or GameTreeParams()
         self.interaction = interaction or InteractionParams()
         self.response = ResponsePredictor(params.dt, self.game.yield_decel)
@@ -271,7 +276,7 @@ class ProbabilisticPlanner(NNMPCPlanner):
         prob: ProbabilisticParams | None = None,
         interaction: InteractionParams | None = None,
     ) -> None:
-        params = params or NNMPCParams()
+        params = _own_choice(params)
         super().__init__(params, ConstantVelocityPredictor(dt=params.dt))
         self.prob = prob or ProbabilisticParams()
         self.interaction = interaction or InteractionParams()
@@ -327,5 +332,5 @@ class ProbabilisticPlanner(NNMPCPlanner):
         if not mask.any() and decision == "merge":  # no safe merge yet: wait
             mask = ev.feasible & np.isin(intention, ("nudge", "source", "decelerate"))
         diag.update(p_yield=p, decision=decision)
-        ev = dataclasses.replace(ev, feasible=mask)
+        ev = replace(ev, feasible=mask)
         return least_cost(ev.cost, ev.feasible), ev

@@ -133,14 +133,17 @@ class NNMPCParams:
     switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
     # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
     path_margin: float = 0.1
-    # Opt-in (``planner.add=merge_first``; not in the default profile: docs/results.md).  Before
-    # its centre is across, the ego takes the best feasible lane change that moves it towards
-    # the target lane over any candidate that is no lane change, and commitment never holds it
-    # farther from the target lane than the best candidate; once across, any feasible path in
-    # the target lane wins over backing out of it.  The paper's cost barely tells a lane change
-    # from driving on at low speed (speed tracking dominates; the spiral moves the ego little
-    # sideways within the horizon), so a tie goes to the candidate without steering.
-    merge_first: bool = False
+    # Near the dead end, before its centre is across, the ego takes the best feasible lane
+    # change that moves it towards the target lane over any candidate that is no lane change,
+    # and commitment never holds it farther from the target lane than the best candidate; once
+    # across, any feasible path in the target lane wins over backing out of it.  The paper's
+    # cost barely tells a lane change from driving on at low speed (speed tracking dominates;
+    # the spiral moves the ego little sideways within the horizon), so the tie went to the
+    # candidate without steering and the ego merged after the baselines (docs/results.md).
+    merge_first: bool = True
+    # [m] ... within this of the dead end (the ego's centre along the source lane); farther back
+    # the source lane may be the faster one (an on-ramp's free acceleration lane)
+    merge_room: float = 30.0
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
     # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
@@ -429,7 +432,7 @@ class NNMPCPlanner(Planner):
         )
         plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
         rules = p.lane_change_speeds
-        if p.merge_first and not self._target_offsets(inp, [])[1]:
+        if self._merges_first(inp) and not self._target_offsets(inp, [])[1]:
             rules = (*rules, "decelerate")  # across: following a slower leader in the lane
         for name, _, _ in targets:
             if sols[name] is not None:
@@ -774,9 +777,10 @@ class NNMPCPlanner(Planner):
         ev = self.evaluate(inp, cands, agents)
         best = least_cost(ev.cost, ev.feasible)
         names = [c.name for c in cands]
+        merge_first = self._merges_first(inp)
         if best is not None and self._chosen is not None:
             held_ok = ev.feasible
-            if p.merge_first:  # commitment never holds the ego farther from the target lane
+            if merge_first:  # commitment never holds the ego farther from the target lane
                 d_end, merging = self._target_offsets(inp, cands)  # than the best one takes it
                 held_ok = held_ok & ((not merging) | (d_end <= d_end[best] + MERGE_PROGRESS))
             k = names.index(self._chosen) if self._chosen in names else None
@@ -788,11 +792,20 @@ class NNMPCPlanner(Planner):
                 k = least_cost(ev.cost, same)
                 if k is not None and ev.cost[k] <= ev.cost[best] * (1 + p.path_margin):
                     best = k
-        if best is not None and p.merge_first and cands[best].intention != "target":
+        if best is not None and merge_first and cands[best].intention != "target":
             k = self._merge_candidate(inp, cands, ev)
             best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
+
+    def _merges_first(self, inp: PlannerInput) -> bool:
+        """Whether ``merge_first`` acts this step: on, and the ego's centre within
+        ``merge_room`` of the dead end along the source lane."""
+        p = self.params
+        if not p.merge_first:
+            return False
+        s = float(inp.road.source_line.project(inp.ego.xy[None])[0][0])
+        return inp.road.dead_end_s - s <= p.merge_room
 
     def _target_offsets(self, inp: PlannerInput, cands: list[Candidate]) -> tuple[np.ndarray, bool]:
         """(|offset| [m] of each candidate's horizon end from the target lane's centre (C,),

@@ -17,17 +17,8 @@ it must choose where the paper is silent (docs/design.md lists each against its 
 - the one addition the paper does not make: every planned box on the road (``road_edge``);
 - the feasible candidate of least cost, else maximum brake and a straight wheel.
 
-``extended`` (the default) adds every extension below but the opt-in ones (``OPT_IN``).  An
-extension is off when its :class:`nnmpc.nnmpc.NNMPCParams` fields take the values given here;
-an opt-in one is off in both profiles until ``planner.add`` names it.
-
-Opt-in:
-
-- ``merge_first``: before the ego's centre is across, a feasible lane change that moves it
-  towards the target lane wins over any other candidate, and commitment never holds the ego
-  farther from the target lane than the best candidate; once across, a feasible path in the
-  target lane (also braking along it) wins over backing out.  It merges sooner on the closure
-  road but arrives later and fails on the on-ramp (docs/results.md), so it is not a default.
+``extended`` (the default) adds every extension below.  An extension is off when its
+:class:`nnmpc.nnmpc.NNMPCParams` fields take the values given here.
 
 Candidates:
 
@@ -37,6 +28,12 @@ Candidates:
 - ``stop_profile``: the source-lane spiral able to stand before the terminal line (else it
   tracks v_ref and is discarded near the end by the terminal set);
 - ``commitment``: keep the last choice within 5 %, and its path within 10 %, of the best cost;
+- ``merge_first``: within 30 m of the dead end (``merge_room``), a feasible lane change that
+  moves the ego towards the target lane wins over any candidate that is no lane change, and
+  commitment never holds the ego farther from the target lane than the best candidate; once
+  the ego's centre is across there, a feasible path in the target lane (also braking along
+  it) wins over backing out.  Farther back the cost decides: on an on-ramp the free
+  acceleration lane is the faster one;
 - ``gentle_speed``: speed tracking and the accelerate intention at 1 m/s^2;
 - ``keep_planning``: the NNMPC plans on in the target lane instead of handing over.
 
@@ -96,12 +93,7 @@ EXTENSIONS: dict[str, dict[str, object]] = {
     "keep_planning": {"handover": PAPER_HANDOVER},
     "gentle_speed": {"accel": PAPER_ACCEL},
 }
-# name -> the NNMPCParams values that switch an opt-in extension on (off in every profile)
-OPT_IN: dict[str, dict[str, object]] = {"merge_first": {"merge_first": True}}
-PROFILES: dict[str, tuple[str, ...]] = {
-    "extended": tuple(name for name in EXTENSIONS if name not in OPT_IN),
-    "paper": (),
-}
+PROFILES: dict[str, tuple[str, ...]] = {"extended": tuple(EXTENSIONS), "paper": ()}
 
 
 def enabled_extensions(
@@ -129,14 +121,10 @@ def enabled_extensions(
 
 
 def switched_off(enabled: Iterable[str]) -> dict[str, object]:
-    """The NNMPCParams values of every extension not in ``enabled``, and of every opt-in one
-    in it (``OPT_IN``)."""
+    """The NNMPCParams values of every extension not in ``enabled``."""
     enabled = set(enabled)
     values: dict[str, object] = {}
     for name, off in EXTENSIONS.items():
         if name not in enabled:
             values.update(off)
-    for name, on in OPT_IN.items():
-        if name in enabled:
-            values.update(on)
     return values

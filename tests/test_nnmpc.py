@@ -338,15 +338,23 @@ def test_merge_first_takes_a_feasible_lane_change_over_a_cheaper_candidate():
     got, ev = first.select(inp, cands, agents, {})
     assert cands[got].intention == "target" and ev.feasible[got]
     assert cands[got].states[-1, 1] > ego.y + MERGE_PROGRESS  # towards the target lane (+y)
+    # farther than merge_room from the dead end (30 m here) the cost decides
+    far = _LaneChangeDearer(NNMPCParams(merge_first=True, merge_room=25.0))
+    cands = far.candidates(inp)
+    got, _ = far.select(inp, cands, agents, {})
+    assert cands[got].intention != "target"
 
 
 def test_across_the_lane_change_paths_also_brake_along_the_target_lane():
     inp = _input(_agent("ego", 150.0, 2.4, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
     first = NNMPCPlanner(NNMPCParams(merge_first=True))
     assert "target-8m-decelerate" in [c.name for c in first.candidates(inp)]
-    assert "target-8m-decelerate" not in [c.name for c in NNMPCPlanner().candidates(inp)]
+    plain = NNMPCPlanner(NNMPCParams(merge_first=False))
+    assert "target-8m-decelerate" not in [c.name for c in plain.candidates(inp)]
     before = _input(_agent("ego", 150.0, 1.0, 3.0), [_agent("broken", 182.0, 0.0, 0.0)])
     assert "target-8m-decelerate" not in [c.name for c in first.candidates(before)]
+    far = NNMPCPlanner(NNMPCParams(merge_first=True, merge_room=25.0))
+    assert "target-8m-decelerate" not in [c.name for c in far.candidates(inp)]
 
 
 def test_the_last_path_is_kept_at_another_speed_rule_while_nearly_as_good():

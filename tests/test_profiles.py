@@ -12,7 +12,6 @@ from cosim.simulation import Simulation
 from nnmpc.nnmpc import NNMPCParams
 from nnmpc.profiles import (
     EXTENSIONS,
-    OPT_IN,
     PAPER_ACCEL,
     PAPER_EPS0,
     PAPER_HANDOVER,
@@ -48,18 +47,18 @@ def test_the_extended_profile_is_the_default_and_the_paper_profile_switches_ever
     assert paper.road_edge  # the one addition the paper does not make
     # Every extension switched back on, one at a time, ends at the default: the switches are
     # independent and together they are the whole difference.
-    every = ",".join(name for name in EXTENSIONS if name not in OPT_IN)
+    every = ",".join(EXTENSIONS)
     assert _params("planner.profile=paper", f"planner.add={every}") == NNMPCParams()
     assert _params(f"planner.drop={every}") == paper
 
 
-def test_an_opt_in_extension_is_off_in_both_profiles_until_added():
-    assert "merge_first" in OPT_IN and "merge_first" not in PROFILES["extended"]
-    assert not NNMPCParams().merge_first and not _params("planner.profile=paper").merge_first
-    assert _params("planner.add=merge_first") == dataclasses.replace(
-        NNMPCParams(), merge_first=True
-    )
-    assert _params("planner.profile=paper", "planner.add=merge_first").merge_first
+def test_merge_first_is_the_nnmpcs_own_rule_of_choice():
+    from nnmpc.baselines import GameTreePlanner, ProbabilisticPlanner
+
+    assert NNMPCParams().merge_first and not _params("planner.profile=paper").merge_first
+    for cls in (GameTreePlanner, ProbabilisticPlanner):  # the baselines decide by their own
+        assert not cls(NNMPCParams()).params.merge_first
+        assert cls(NNMPCParams()).params == dataclasses.replace(NNMPCParams(), merge_first=False)
 
 
 @pytest.mark.parametrize("name", list(EXTENSIONS))
@@ -82,7 +81,7 @@ def test_profile_switches_refuse_unknown_names_and_contradictions():
         apply_overrides(RunConfig(), ["planner.add=nudge"])
     with pytest.raises(ValueError, match="both added and dropped: nudges"):
         apply_overrides(RunConfig(), ["planner.add=nudges", "planner.drop=nudges"])
-    assert switched_off(PROFILES["extended"]) == {"merge_first": False}  # opt-in: as default
+    assert switched_off(PROFILES["extended"]) == {}
 
 
 def test_the_paper_distance_is_the_circles_alone():
