@@ -9,12 +9,14 @@ the simulation still yields a complete folder, with outcome ``error`` and the re
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import functools
 import json
 import logging
 import math
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -22,10 +24,11 @@ from tqdm import tqdm
 
 from cosim.config import RunConfig
 from cosim.planners import make_planner
+from cosim.safe_files import describe, open_own
 from cosim.simulation import Simulation
 from cosim.usage import check_writable
 from cosim.views.plot import plot_run
-from cosim.views.replay import write_replay_files
+from cosim.views.replay import REPLAY_FILES, write_replay_files
 from nnmpc.geometry import Polyline
 from nnmpc.interface import RoadContext
 from sumo_scenarios import build
@@ -45,14 +48,57 @@ def prepare(config: RunConfig) -> Simulation:
     return Simulation(config, planner, files=files)
 
 
-def check_out_dir(out: Path, marker: str | tuple[str, ...] = "summary.json") -> Path:
+# What a run folder holds: the outputs of run_to_dir and the video ``cosim animate`` puts beside
+RUN_FILES = frozenset(
+    ("summary.json", "trajectories.parquet", "ego.parquet", "plans.parquet", "road.json",
+     "fcd.xml", "plot.png", "run.mp4", "run.gif", *REPLAY_FILES)
+)  # fmt: skip
+
+
+def is_run_file(rel: str) -> bool:
+    """Whether ``rel`` (a path inside a folder, "/"-separated) is a file a run writes."""
+    return rel in RUN_FILES
+
+
+def foreign_entries(folder: Path, ours: Callable[[str], bool]) -> list[str]:
+    """The paths inside ``folder`` (sorted, relative, "/"-separated) that are not ours: every
+    symbolic link, special file and file for which ``ours`` is false, and every folder holding
+    one of them (a folder is ours when ``ours(rel + "/")`` is true)."""
+    foreign = []
+    for entry in sorted(folder.iterdir()):
+        rel = entry.relative_to(folder).as_posix()
+        if entry.is_symlink():
+            foreign.append(rel)
+        elif entry.is_dir():
+            if not ours(rel + "/"):
+                foreign.append(rel + "/")
+            else:
+                inside = functools.partial(_within, rel, ours)
+                foreign += [f"{rel}/{r}" for r in foreign_entries(entry, inside)]
+        elif not (entry.is_file() and ours(rel)):
+            foreign.append(rel)
+    return foreign
+
+
+def _within(folder: str, ours: Callable[[str], bool], rel: str) -> bool:
+    return ours(f"{folder}/{rel}")
+
+
+def check_out_dir(
+    out: Path,
+    marker: str | tuple[str, ...] = "summary.json",
+    ours: Callable[[str], bool] | None = None,
+) -> Path:
     """``out`` resolved, or ``ValueError`` if writing there could destroy something else.
 
     An existing folder is replaced only when it is empty or holds a previous output (one of the
-    ``marker`` files), and never when it is the working folder or one of its parents.
+    ``marker`` files) and, given ``ours`` (:func:`foreign_entries`), nothing else; never when it
+    is the working folder or one of its parents.
     """
     markers = (marker,) if isinstance(marker, str) else marker
     check_writable(out)
+    if Path(out).is_symlink():
+        raise ValueError(f"--out {str(out)!r} is a symbolic link; give the folder itself")
     out = Path(out).resolve()
     cwd = Path.cwd().resolve()
     if out == cwd or out in cwd.parents:
@@ -62,29 +108,71 @@ def check_out_dir(out: Path, marker: str | tuple[str, ...] = "summary.json") -> 
             raise ValueError(f"--out {str(out)!r} exists and is not a folder")
         if any(out.iterdir()) and not any((out / m).is_file() for m in markers):
             raise ValueError(f"--out {str(out)!r} exists and holds no previous {markers[0]}")
+        foreign = foreign_entries(out, ours) if ours else []
+        if foreign:
+            more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
+            raise ValueError(
+                f"--out {str(out)!r} holds what cosim did not write ({', '.join(foreign[:3])}"
+                f"{more}); nothing was replaced: choose another folder"
+            )
     return out
 
 
 @contextlib.contextmanager
-def atomic_dir(out: Path, marker: str = "summary.json") -> Iterator[Path]:
+def _claimed(out: Path) -> Iterator[None]:
+    """Hold ``.<name>.lock`` beside ``out`` while writing it: a second writer of the same
+    ``out`` gets ``ValueError`` instead of one result silently replacing the other."""
+    path = out.parent / f".{out.name}.lock"
+    try:
+        fh = open_own(path, "lock")
+    except OSError as exc:
+        raise ValueError(describe(exc, path)) from None
+    with fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            # the file may have been unlinked by the last holder between our open and flock
+            if os.stat(path, follow_symlinks=False).st_ino != os.fstat(fh.fileno()).st_ino:
+                raise BlockingIOError
+        except (BlockingIOError, FileNotFoundError):
+            raise ValueError(
+                f"--out {str(out)!r} is being written by another cosim run; wait for it or "
+                "choose another folder"
+            ) from None
+        try:
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
+@contextlib.contextmanager
+def atomic_dir(
+    out: Path, marker: str = "summary.json", ours: Callable[[str], bool] = is_run_file
+) -> Iterator[Path]:
     """Yield a hidden sibling of ``out`` to write into; it replaces ``out`` on success.
 
     On any exception the sibling and the parent folders created for it are removed, so that
-    nothing half-written is left behind.  ``out`` is checked by :func:`check_out_dir`.
+    nothing half-written is left behind.  ``out`` is checked by :func:`check_out_dir` before
+    and again, under the claim of :func:`_claimed`, when it is replaced.
     """
-    out = check_out_dir(out, marker)
+    out = check_out_dir(out, marker, ours)
     created = [p for p in (out.parent, *out.parent.parents) if not p.exists()]
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir()
     try:
-        yield tmp
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
+        with _claimed(out):
+            if tmp.is_symlink():
+                tmp.unlink()
+            shutil.rmtree(tmp, ignore_errors=True)
+            tmp.mkdir()
+            yield tmp
+            if out.exists():
+                check_out_dir(out, marker, ours)  # nothing of another's arrived meanwhile
+                shutil.rmtree(out)
+            tmp.rename(out)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if not tmp.is_symlink():
+            shutil.rmtree(tmp, ignore_errors=True)
         for folder in created:  # innermost first
             try:
                 folder.rmdir()

@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import multiprocessing
+import re
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -222,6 +223,19 @@ def _scene_job(args: tuple[int, DatasetConfig]) -> tuple[int, pd.DataFrame | Non
     return seed, df, scene_sequences(df, cfg), ""
 
 
+def is_dataset_file(rel: str) -> bool:
+    """Whether ``rel`` (a path inside a folder, "/"-separated; a folder ends in "/") is one a
+    dataset folder holds (``cosim.runner.foreign_entries``)."""
+    if rel == META:
+        return True
+    split, _, name = rel.partition("/")
+    if split not in SPLITS:
+        return False
+    if name == "":
+        return rel.endswith("/")
+    return name == SEQUENCES or re.fullmatch(r"scene_\d+\.txt", name) is not None
+
+
 def build_dataset(cfg: DatasetConfig, out: Path, workers: int = 2, progress: bool = True) -> dict:
     """Record ``cfg.scenes`` scenes in ``workers`` processes and write the dataset folder ``out``.
 
@@ -235,7 +249,7 @@ def build_dataset(cfg: DatasetConfig, out: Path, workers: int = 2, progress: boo
         name: {"scenes": len(ss), "sequences": 0, "agents": 0, "interactive": 0}
         for name, ss in seeds.items()
     }
-    with atomic_dir(out, META) as tmp:
+    with atomic_dir(out, META, is_dataset_file) as tmp:
         for name in SPLITS:
             (tmp / name).mkdir()
         tables: dict[str, list[pd.DataFrame]] = {name: [] for name in SPLITS}

@@ -25,6 +25,7 @@ run once.  ``paths.parquet`` holds each run's ego path in the road frame (for th
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import logging
@@ -38,8 +39,17 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.runner import check_out_dir
+from cosim.safe_files import describe, open_own
 from cosim.studies.runs import RunSpec, error_row
-from cosim.studies.store import HISTORY, LOCK, LOG, RESULTS, BatchWriteError, ResultStore
+from cosim.studies.store import (
+    HISTORY,
+    LOCK,
+    LOG,
+    OWN_FILES,
+    RESULTS,
+    BatchWriteError,
+    ResultStore,
+)  # fmt: skip
 
 log = logging.getLogger("cosim.batch")
 EXECUTORS = ("process", "dask")
@@ -52,12 +62,26 @@ class BatchLocked(RuntimeError):
 
 @contextlib.contextmanager
 def _locked(out: Path) -> Iterator[None]:
-    with open(out / LOCK, "w") as fh:
+    try:
+        fh = open_own(out / LOCK, "lock")  # never through a link, never truncating
+    except OSError as exc:
+        raise ValueError(describe(exc, out / LOCK)) from None
+    with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise BatchLocked(f"another cosim batch is writing into {str(out)!r}") from None
         yield
+
+
+def _check_own_files(out: Path) -> None:
+    """``ValueError`` if a link or anything but a regular file sits where the batch writes."""
+    for name in OWN_FILES:
+        path = out / name
+        if path.is_symlink():
+            raise ValueError(describe(OSError(errno.ELOOP, "link"), path))
+        if path.exists() and not path.is_file():
+            raise ValueError(f"{str(path)!r} is not a regular file; cosim writes only its own")
 
 
 def _process_results(
@@ -170,6 +194,7 @@ def run_batch(
         except OSError as exc:
             raise ValueError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
         with _locked(out):
+            _check_own_files(out)
             store = ResultStore(out)
             done = store.done(retry_errors)
             todo = [s for k, s in keys.items() if k not in done]
@@ -224,8 +249,11 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
                 "wall_s": round(time.time() - started, 1), "executor": executor,
                 "workers": workers, "complete": bar.n == len(todo),
             }  # fmt: skip
-            with contextlib.suppress(OSError), open(out / HISTORY, "a") as fh:
-                fh.write(json.dumps(entry) + "\n")
+            try:
+                with open_own(out / HISTORY, "append") as fh:
+                    fh.write(json.dumps(entry) + "\n")
+            except OSError as exc:
+                log.warning("history not written: %s", describe(exc, out / HISTORY))
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:

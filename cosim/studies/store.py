@@ -11,11 +11,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from cosim.safe_files import open_own
+
 RESULTS = "results.parquet"
 PATHS = "paths.parquet"
 LOG = "batch.log"
 LOCK = ".batch.lock"
 HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
+OWN_FILES = (RESULTS, PATHS, LOG, LOCK, HISTORY)  # what a batch writes into its folder
 WRITE_SHARE = 10.0  # the tables are rewritten at most once per this many times a write's cost
 
 
@@ -76,8 +79,10 @@ class ResultStore:
 
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    df.to_parquet(tmp, index=False)
-    tmp.replace(path)
+    tmp.unlink(missing_ok=True)  # a stale one (or a link planted there: unlinked, not followed)
+    with open_own(tmp, "new", binary=True) as fh:
+        df.to_parquet(fh, index=False)
+    tmp.replace(path)  # replaces a link at ``path`` itself, never its target
 
 
 def read_results(folder: Path) -> pd.DataFrame:

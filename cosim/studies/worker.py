@@ -26,6 +26,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
+from cosim.safe_files import open_own
 from cosim.studies.runs import error_row, run_one
 
 # Runs per child before a fresh one: bounds any slow leak in SUMO or torch (none seen: a child
@@ -98,7 +99,7 @@ class WorkerSlot:
         child_in, parent_out = os.pipe()
         parent_in, child_out = os.pipe()
         try:
-            stderr = open(self.log, "ab") if self.log is not None else None  # noqa: SIM115
+            stderr = open_own(self.log, "append", binary=True) if self.log is not None else None
             try:
                 proc = subprocess.Popen(
                     [sys.executable, "-m", "cosim.studies.worker", str(child_in), str(child_out)],

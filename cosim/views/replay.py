@@ -9,6 +9,7 @@ do not drive anything).  ``sumo-gui -c RUN_DIR/replay.sumocfg`` does the same by
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -20,6 +21,15 @@ import sumo
 REPLAY_FILES = ("road.net.xml", "vtypes.add.xml", "replay.sumocfg")
 
 
+def replay_options(step: float, end: float) -> dict[str, str]:
+    """SUMO's options of a replay [s]: our file names only, no output of any kind."""
+    return {
+        "net-file": "road.net.xml", "additional-files": "vtypes.add.xml", "begin": "0",
+        "end": f"{end:g}", "step-length": f"{step:g}", "device.fcd-replay.file": "fcd.xml",
+        "no-step-log": "true",
+    }  # fmt: skip
+
+
 def write_replay_files(folder: Path, net_file: Path, route_file: Path, step: float, end: float):
     """The network, the vehicle types and the SUMO configuration that replays ``fcd.xml``."""
     shutil.copyfile(net_file, folder / "road.net.xml")
@@ -27,21 +37,11 @@ def write_replay_files(folder: Path, net_file: Path, route_file: Path, step: flo
     for vtype in ET.parse(route_file).getroot().iter("vType"):
         types.append(vtype)
     ET.ElementTree(types).write(folder / "vtypes.add.xml", encoding="unicode")
-    config = f"""<configuration>
-    <input>
-        <net-file value="road.net.xml"/>
-        <additional-files value="vtypes.add.xml"/>
-    </input>
-    <time>
-        <begin value="0"/>
-        <end value="{end:g}"/>
-        <step-length value="{step:g}"/>
-    </time>
-    <device.fcd-replay.file value="fcd.xml"/>
-    <report><no-step-log value="true"/></report>
-</configuration>
-"""
-    (folder / "replay.sumocfg").write_text(config)
+    config = ET.Element("configuration")  # SUMO reads every element with a value as an option
+    for name, value in replay_options(step, end).items():
+        ET.SubElement(config, name, value=value)
+    ET.indent(config)
+    ET.ElementTree(config).write(folder / "replay.sumocfg", encoding="unicode")
 
 
 def replay(folder: Path, gui: bool = True) -> list[str]:
@@ -60,6 +60,21 @@ def replay(folder: Path, gui: bool = True) -> list[str]:
             f"{str(folder / 'replay.sumocfg')!r} in sumo-gui"
         )
     binary = Path(sumo.SUMO_HOME) / "bin" / ("sumo-gui" if gui else "sumo")
-    cmd = [str(binary), "-c", "replay.sumocfg"]
+    # from the known file names and the run's own step and length, never from the folder's
+    # replay.sumocfg, which could name outputs anywhere
+    step, end = _step_and_end(folder)
+    cmd = [str(binary), *(f"--{k}={v}" for k, v in replay_options(step, end).items())]
     subprocess.run(cmd, cwd=folder, check=False)
     return cmd
+
+
+def _step_and_end(folder: Path) -> tuple[float, float]:
+    """The run's step length and simulated time [s], from its ``summary.json``."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+        step, end = float(summary["config"]["sim"]["step_length"]), float(summary["sim_time_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ValueError(f"{str(folder)!r} cannot be replayed: no readable summary.json") from None
+    if not (0 < step <= 1 and 0 <= end < 1e6):
+        raise ValueError(f"{str(folder)!r}: summary.json gives step {step} s and end {end} s")
+    return step, end

@@ -1,0 +1,117 @@
+"""What cosim writes into a folder it is given: never through a link planted there, never over
+what it did not write, and never two writers at once (security round two, items 1, 2, 10)."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from pathlib import Path
+
+import pytest
+
+from cosim.cli import main as cosim_main
+from cosim.runner import foreign_entries, is_run_file
+from cosim.safe_files import open_own
+from cosim.studies.batch import run_batch
+from cosim.studies.runs import RunSpec
+from tests.test_reliability import _call
+
+QUICK = ("--scenario", "agg-dense", "--planner", "keep-lane", "--set", "sim.time_limit=1")
+
+
+def _victim(tmp_path: Path) -> Path:
+    victim = tmp_path / "victim.txt"
+    victim.write_text("not cosim's")
+    return victim
+
+
+def test_open_own_refuses_links_and_never_truncates(tmp_path):
+    victim = _victim(tmp_path)
+    link = tmp_path / "link"
+    link.symlink_to(victim)
+    for mode in ("lock", "append", "new"):
+        with pytest.raises(OSError):
+            open_own(link, mode)
+    with open_own(tmp_path / "log", "append") as fh:
+        fh.write("one\n")
+    with open_own(tmp_path / "log", "lock"):
+        pass  # reused, not truncated
+    assert (tmp_path / "log").read_text() == "one\n" and victim.read_text() == "not cosim's"
+
+
+BATCH = ("batch", "--scenarios", "agg-dense", "--planners", "keep-lane", "--set", "sim.time_limit=1")
+
+
+@pytest.mark.parametrize("name", [".batch.lock", "history.jsonl", "batch.log", "results.parquet"])
+def test_a_batch_never_writes_through_a_link_in_its_folder(tmp_path, name):
+    out = tmp_path / "study"
+    assert _call(cosim_main, *BATCH, "--runs", "1", "--out", str(out))[0] == 0
+    victim = _victim(tmp_path)
+    (out / name).unlink(missing_ok=True)
+    (out / name).symlink_to(victim)
+    code, err = _call(cosim_main, *BATCH, "--runs", "2", "--out", str(out))
+    assert code == 2 and len(err) == 1 and name in err[0] and "symbolic link" in err[0], err
+    assert victim.read_text() == "not cosim's" and (out / name).is_symlink()
+
+
+def test_the_tables_are_written_beside_a_planted_temporary_link_not_through_it(tmp_path):
+    victim = _victim(tmp_path)
+    out = tmp_path / "study"
+    specs = [RunSpec("agg-dense", "keep-lane", seed, ("sim.time_limit=1",)) for seed in (0, 1)]
+    run_batch(specs[:1], out, workers=1, command="test")
+    (out / f".results.parquet.tmp-{os.getpid()}").symlink_to(victim)
+    df = run_batch(specs, out, workers=1, command="test")
+    assert len(df) == 2 and victim.read_text() == "not cosim's"
+    assert (out / "results.parquet").is_file() and not (out / "results.parquet").is_symlink()
+
+
+def test_run_out_replaces_only_a_folder_of_its_own_files(tmp_path):
+    out = tmp_path / "run"
+    assert _call(cosim_main, "run", *QUICK, "--out", str(out))[0] == 0
+    assert not foreign_entries(out, is_run_file)
+    # a previous run folder is replaced ...
+    assert _call(cosim_main, "run", *QUICK, "--out", str(out))[0] == 0
+    # ... but not once it holds anything else: a user's files, a folder, a link
+    (out / "Documents").mkdir()
+    (out / "Documents" / "thesis.txt").write_text("years of work")
+    (out / "id_ed25519").write_text("key")
+    code, err = _call(cosim_main, "run", *QUICK, "--out", str(out))
+    assert code == 2 and len(err) == 1 and "Documents/" in err[0] and "id_ed25519" in err[0]
+    assert (out / "Documents" / "thesis.txt").read_text() == "years of work"
+    assert (out / "id_ed25519").read_text() == "key" and (out / "summary.json").is_file()
+    (out / "Documents" / "thesis.txt").unlink()
+    (out / "Documents").rmdir()
+    (out / "id_ed25519").unlink()
+    (out / "plot.png").unlink()
+    (out / "plot.png").symlink_to(_victim(tmp_path))
+    code, err = _call(cosim_main, "run", *QUICK, "--out", str(out))
+    assert code == 2 and "plot.png" in err[0]
+    assert (tmp_path / "victim.txt").read_text() == "not cosim's"
+
+
+def test_a_second_run_into_the_same_out_is_refused(tmp_path):
+    out = tmp_path / "run"
+    with open(tmp_path / ".run.lock", "w") as fh:  # as a first cosim run holds it
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        code, err = _call(cosim_main, "run", *QUICK, "--out", str(out))
+    assert code == 2 and len(err) == 1 and "another cosim run" in err[0], err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".run.lock"]
+    assert _call(cosim_main, "run", *QUICK, "--out", str(out))[0] == 0  # free again
+    assert not (tmp_path / ".run.lock").exists()  # the claim is not left behind
+
+
+def test_replay_runs_from_known_names_not_from_the_folders_configuration(tmp_path):
+    from cosim.views.replay import replay
+
+    out = tmp_path / "run"
+    assert _call(cosim_main, "run", *QUICK, "--out", str(out))[0] == 0
+    victim = _victim(tmp_path)
+    planted = (out / "replay.sumocfg").read_text().replace(
+        "</configuration>", f'<tripinfo-output value="{victim}"/></configuration>'
+    )
+    (out / "replay.sumocfg").write_text(planted)
+    cmd = replay(out, gui=False)
+    assert victim.read_text() == "not cosim's"
+    assert not any("replay.sumocfg" in a or "output" in a for a in cmd)
+    assert "--device.fcd-replay.file=fcd.xml" in cmd and "--step-length=0.05" in cmd
