@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from cosim.config import RunConfig, apply_overrides, apply_values, load_toml
@@ -55,7 +56,9 @@ def resolve_config(
     """The run's configuration, lowest precedence first: the preset (or ``ScenarioSpec``), then
     ``config`` (a :class:`RunConfig`, or a TOML file as ``cosim run --config`` reads), then
     ``planner`` and ``seed``, then ``overrides`` (``{"section.field": value}`` or
-    ``["section.field=value", ...]``).  ``ValueError`` / ``KeyError`` name a bad value."""
+    ``["section.field=value", ...]``).  ``ValueError`` / ``KeyError`` name a bad value,
+    ``TypeError`` an argument of the wrong type."""
+    _check_types(scenario, planner, seed, overrides, config)
     spec = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
     if isinstance(config, RunConfig):
         cfg = dataclasses.replace(config, scenario=spec)
@@ -69,6 +72,28 @@ def resolve_config(
     if isinstance(overrides, Mapping):
         return apply_values(cfg, dict(overrides))
     return apply_overrides(cfg, list(overrides))
+
+
+def _check_types(scenario, planner, seed, overrides, config, out=None) -> None:
+    """``TypeError`` naming the first argument of a type the API does not take."""
+
+    def bad(name: str, value: object, expected: str) -> TypeError:
+        return TypeError(f"{name} must be {expected}, got {type(value).__name__} {value!r}")
+
+    if not isinstance(scenario, (str, ScenarioSpec)):
+        raise bad("scenario", scenario, "a preset name or a ScenarioSpec")
+    if not isinstance(planner, str):
+        raise bad("planner", planner, "a planner name (str)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise bad("seed", seed, "an int")
+    if overrides is not None and (
+        isinstance(overrides, (str, bytes)) or not isinstance(overrides, (Mapping, Sequence))
+    ):
+        raise bad("overrides", overrides, 'a mapping or a list of "key=value" strings')
+    if config is not None and not isinstance(config, (RunConfig, str, Path)):
+        raise bad("config", config, "a RunConfig or a TOML file path")
+    if out is not None and not isinstance(out, (str, Path)):
+        raise bad("out", out, "a folder path (str or Path)")
 
 
 def run(
@@ -89,6 +114,7 @@ def run(
     """
     from cosim.runner import json_safe, prepare, run_to_dir
 
+    _check_types(scenario, planner, seed, overrides, config, out)
     cfg = resolve_config(scenario, planner, seed, overrides, config)
     if out is not None:
         folder = Path(out)

@@ -191,12 +191,28 @@ class LaneChangeEnv(gym.Env):
         self._advise()
         return obs, self._info()
 
+    def _checked(self, action: object) -> np.ndarray:
+        """``action`` as a float32 array of the action space's shape, or ``ValueError``: a
+        NaN would otherwise turn the ego's state into NaN for the rest of the episode."""
+        shape = self.action_space.shape
+        try:
+            arr = np.asarray(action, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"action must be numbers of shape {shape}, got {type(action).__name__}"
+            ) from None
+        if arr.shape != shape:
+            raise ValueError(f"action must have shape {shape}, got {arr.shape}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"action must be finite, got {arr.tolist()}")
+        return arr
+
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         sim = self.simulation
         if not self._running or sim is None:
             raise RuntimeError("call reset() before step(), and again after an episode ends")
         u_prev = sim.u.copy()
-        action = np.asarray(action, dtype=np.float32)
+        action = self._checked(action)
         if self._expert is not None and np.array_equal(action, self._expert[0]):
             # the expert's own step: its command unrounded and its emergency flag (cosim run's)
             sim.track(self._expert[1], emergency=self._expert[2])

@@ -106,5 +106,12 @@ def planner_factory(name: str) -> Callable[[RunConfig], Planner]:
 
 
 def make_planner(config: RunConfig) -> Planner:
-    """The planner ``config.planner.name`` (see :func:`planner_factory`)."""
-    return planner_factory(config.planner.name)(config)
+    """The planner ``config.planner.name`` (see :func:`planner_factory`); ``KeyError`` if a
+    ``module:factory`` gives something that is not a :class:`nnmpc.interface.Planner`."""
+    planner = planner_factory(config.planner.name)(config)
+    if not isinstance(planner, Planner):
+        raise KeyError(
+            f"planner {config.planner.name!r} returned a {type(planner).__name__}, not a "
+            "Planner (nnmpc.interface.Planner)"
+        )
+    return planner

@@ -115,3 +115,8 @@ def raising_planner(config: RunConfig) -> Planner:
 def crashing_planner(config: RunConfig) -> Planner:
     """``cosim batch --planners tests.helpers:crashing_planner``: its process dies 0.5 s in."""
     return _FailingPlanner("crash")
+
+
+def not_a_planner(config: RunConfig) -> object:
+    """A ``module:factory`` that returns something else than a planner."""
+    return "a string"

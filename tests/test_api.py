@@ -31,3 +31,26 @@ def test_run_refuses_bad_input_before_running(tmp_path):
         cosim.run("coop-sparse", planner="nope", out=tmp_path / "x")
     assert not (tmp_path / "x").exists()
     assert cosim.__all__ == ["RunResult", "resolve_config", "run"]
+
+
+@pytest.mark.parametrize(
+    "args, kwargs, name",
+    [
+        ((None,), {}, "scenario"), ((123,), {}, "scenario"),
+        (("coop-sparse",), {"seed": "3"}, "seed"), (("coop-sparse",), {"seed": True}, "seed"),
+        (("coop-sparse",), {"seed": 1.5}, "seed"),
+        (("coop-sparse",), {"overrides": 5}, "overrides"),
+        (("coop-sparse",), {"overrides": "sim.time_limit=3"}, "overrides"),
+        (("coop-sparse",), {"out": 5}, "out"), (("coop-sparse",), {"planner": 7}, "planner"),
+        (("coop-sparse",), {"config": 7}, "config"),
+    ],
+)  # fmt: skip
+def test_arguments_of_the_wrong_type_are_named(tmp_path, args, kwargs, name):
+    with pytest.raises(TypeError, match=f"^{name} must be"):
+        cosim.run(*args, **kwargs)
+
+
+def test_a_factory_that_gives_no_planner_is_refused_before_anything_runs(tmp_path):
+    with pytest.raises(KeyError, match="returned a str, not a Planner"):
+        cosim.run("coop-sparse", planner="tests.helpers:not_a_planner", out=tmp_path / "x")
+    assert not (tmp_path / "x").exists()

@@ -93,6 +93,20 @@ def test_bad_arguments_are_refused():
     assert cosim.env.LaneChangeEnv is type(gym.make(ENV_ID).unwrapped)
 
 
+def test_non_finite_or_misshapen_actions_are_refused_and_the_episode_goes_on():
+    env = gym.make(ENV_ID, scenario="agg-dense", n_vehicles=2, overrides={"sim.time_limit": 5})
+    env.reset(seed=3)
+    for bad, needle in (
+        ([np.nan, 0.0], "finite"), ([0.0, np.inf], "finite"), ([0.0], r"shape \(2,\)"),
+        (np.zeros((2, 1)), r"shape \(2,\)"), ("fast", "numbers of shape"), (None, r"shape \(2,\)"),
+    ):  # fmt: skip
+        with pytest.raises(ValueError, match=needle):
+            env.step(bad)
+    obs, reward, *_ = env.step(np.zeros(2, dtype=np.float32))  # the refused ones changed nothing
+    assert np.isfinite(obs).all() and np.isfinite(reward)
+    env.close()
+
+
 def test_render_draws_the_scene_as_an_rgb_array():
     env = gym.make(ENV_ID, scenario="coop-sparse", render_mode="rgb_array")
     env.reset(seed=4)

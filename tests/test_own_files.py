@@ -39,7 +39,8 @@ def test_open_own_refuses_links_and_never_truncates(tmp_path):
     assert (tmp_path / "log").read_text() == "one\n" and victim.read_text() == "not cosim's"
 
 
-BATCH = ("batch", "--scenarios", "agg-dense", "--planners", "keep-lane", "--set", "sim.time_limit=1")
+BATCH = ("batch", "--scenarios", "agg-dense", "--planners", "keep-lane")
+BATCH = (*BATCH, "--set", "sim.time_limit=1")
 
 
 @pytest.mark.parametrize("name", [".batch.lock", "history.jsonl", "batch.log", "results.parquet"])
@@ -107,8 +108,10 @@ def test_replay_runs_from_known_names_not_from_the_folders_configuration(tmp_pat
     out = tmp_path / "run"
     assert _call(cosim_main, "run", *QUICK, "--out", str(out))[0] == 0
     victim = _victim(tmp_path)
-    planted = (out / "replay.sumocfg").read_text().replace(
-        "</configuration>", f'<tripinfo-output value="{victim}"/></configuration>'
+    planted = (
+        (out / "replay.sumocfg")
+        .read_text()
+        .replace("</configuration>", f'<tripinfo-output value="{victim}"/></configuration>')
     )
     (out / "replay.sumocfg").write_text(planted)
     cmd = replay(out, gui=False)
