@@ -112,7 +112,8 @@ def run(
     ``error`` with the reason in ``summary["detail"]``, as on the command line; bad input raises
     ``ValueError`` (or ``KeyError`` for an unknown planner) before anything runs.
     """
-    from cosim.runner import json_safe, prepare, run_to_dir
+    from cosim.runner import prepare, run_to_dir
+    from cosim.usage import json_safe
 
     _check_types(scenario, planner, seed, overrides, config, out)
     cfg = resolve_config(scenario, planner, seed, overrides, config)

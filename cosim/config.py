@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
@@ -82,8 +83,10 @@ class SensorConfig:
             "history",
         )
         prior = self.heading_prior_std
-        if not (isinstance(prior, int | float) and prior > 0):  # inf: no prior
-            raise ValueError(f"sensors.heading_prior_std must be > 0 (or inf), got {prior!r}")
+        if not (isinstance(prior, int | float) and (0 < prior <= 10 or prior == math.inf)):
+            raise ValueError(
+                f"sensors.heading_prior_std must be in (0, 10] rad or inf, got {prior!r}"
+            )
         # Beyond these the filters' covariances overflow and the runs mean nothing.
         limits = {"localization_scale": 20.0, "perception_scale": 20.0, "range": 1000.0,
                   "history": 1000}  # fmt: skip
@@ -220,6 +223,14 @@ def _from_dict(cls: type, data: dict) -> Any:
     return cls(**kwargs)
 
 
+# numbers as ASCII decimals ("inf" spelled out); NaN is no value of any key
+_INT = re.compile(r"[+-]?[0-9]+", re.ASCII)
+_FLOAT = re.compile(
+    r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?P<inf>inf|infinity)",
+    re.ASCII | re.IGNORECASE,
+)
+
+
 def _parse_like(template: Any, value: Any, key: str) -> Any:
     """``value`` (text from ``--set``, or a TOML value) as the type of ``template``."""
     text = str(value).strip()
@@ -232,15 +243,27 @@ def _parse_like(template: Any, value: Any, key: str) -> Any:
                 raise ValueError
             return low in ("true", "1", "yes")
         if isinstance(template, int):
+            if not _INT.fullmatch(text):  # int() also takes "1_0" and other scripts' digits
+                raise ValueError
             return int(text)
         if isinstance(template, float):
+            number = _FLOAT.fullmatch(text)
+            if not number:
+                raise ValueError
+            if math.isinf(float(text)) and not number.group("inf"):
+                raise ValueError(f"{key}={text!r}: out of range")
             return float(text)
         if isinstance(template, tuple):
             items = value if isinstance(value, list | tuple) else [v for v in text.split(",") if v]
             kind = type(template[0]) if template else str
             return tuple(kind(v) for v in items)
-    except ValueError:
-        raise ValueError(f"{key}={text!r}: expected a {type(template).__name__}") from None
+    except ValueError as exc:
+        if "out of range" in str(exc):
+            raise
+        kind = type(template).__name__
+        raise ValueError(
+            f"{key}={text!r}: expected {'an' if kind == 'int' else 'a'} {kind}"
+        ) from None
     return text
 
 

@@ -13,7 +13,6 @@ import fcntl
 import functools
 import json
 import logging
-import math
 import os
 import shutil
 from collections.abc import Callable, Iterator
@@ -26,7 +25,7 @@ from cosim.config import RunConfig
 from cosim.planners import make_planner
 from cosim.safe_files import describe, open_own
 from cosim.simulation import Simulation
-from cosim.usage import check_writable
+from cosim.usage import check_writable, json_safe
 from cosim.views.plot import plot_run
 from cosim.views.replay import REPLAY_FILES, write_replay_files
 from nnmpc.geometry import Polyline
@@ -242,16 +241,3 @@ def road_from_json(data: dict) -> RoadContext:
         road_heading=float(data["road_heading"]),
         goal=np.asarray(data["goal"], dtype=float),
     )
-
-
-def json_safe(obj):
-    """``obj`` with numpy scalars as Python numbers and NaN / inf as None (strict JSON)."""
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
+
+import numpy as np
 
 EXIT_USAGE = 2
 
@@ -37,3 +40,16 @@ def check_writable(out: Path) -> None:
     for folder in (probe, out) if out.is_dir() else (probe,):
         if not os.access(folder, os.W_OK | os.X_OK):
             raise ValueError(f"--out {str(out)!r}: no permission to write in {str(folder)!r}")
+
+
+def json_safe(obj):
+    """``obj`` with numpy scalars as Python numbers and NaN / inf as None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

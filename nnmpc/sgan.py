@@ -355,18 +355,30 @@ def load_generator(
         raise CheckpointError(
             f"checkpoint {str(path)!r} does not match its config: {exc}"
         ) from None
+    bad = [
+        n for n, t in gen.state_dict().items() if t.is_floating_point() and not t.isfinite().all()
+    ]
+    if bad:
+        raise CheckpointError(f"checkpoint {str(path)!r} has non-finite weights in {bad[0]}")
     gen.eval()
     return gen, cfg, ckpt
 
 
 def resolve_device(name: str) -> torch.device:
-    """``torch.device(name)``; "cuda" only when CUDA is present (ValueError otherwise)."""
+    """``torch.device(name)`` of a device that computes here: "cpu", or "cuda[:N]" when CUDA
+    is present; ``ValueError`` otherwise (a "meta" device, say, holds no data, and every
+    prediction on it would fail)."""
     if name.startswith("cuda") and not torch.cuda.is_available():
         raise ValueError(f"device {name!r} asked for, but CUDA is not available here")
     try:
-        return torch.device(name)
+        device = torch.device(name)
     except RuntimeError:
         raise ValueError(f"unknown torch device {name!r}") from None
+    if device.type not in ("cpu", "cuda") or (
+        device.type == "cuda" and (device.index or 0) >= torch.cuda.device_count()
+    ):
+        raise ValueError(f"torch device {name!r} cannot run the Social-GAN here; use cpu or cuda")
+    return device
 
 
 def _product(a: np.ndarray, w: np.ndarray) -> np.ndarray:

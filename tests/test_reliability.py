@@ -214,3 +214,38 @@ def test_messages_name_what_is_actually_wrong(tmp_path):
         code, err = _call(cosim_main, "run", *args, "--out", str(tmp_path / "run"))
         assert code == 2 and len(err) == 1 and needle in err[0], (args, err)
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize(
+    "setting, needle",
+    [
+        ("planner.device=meta", "'meta' cannot run the Social-GAN"),
+        ("sensors.heading_prior_std=1e308", "heading_prior_std must be in (0, 10]"),
+        ("sim.time_limit=1e400", "out of range"),
+        ("sim.time_limit=1_0", "expected a float"),
+        ("scenario.seed=١٢", "expected an int"),
+    ],
+)
+def test_values_that_would_give_a_silent_wrong_result_are_refused_up_front(
+    tmp_path, setting, needle
+):
+    out = tmp_path / "run"
+    code, err = _call(cosim_main, "run", "--scenario", "agg-dense", "--set", setting,
+                      "--out", str(out))  # fmt: skip
+    assert code == 2 and len(err) == 1 and needle in err[0], err
+    assert not out.exists()
+
+
+def test_a_checkpoint_with_non_finite_weights_is_refused_when_loaded(tmp_path):
+    from nnmpc.sgan import model_path
+
+    ckpt = torch.load(model_path("default"), weights_only=True)
+    name = next(iter(ckpt["generator"]))
+    ckpt["generator"][name] = torch.full_like(ckpt["generator"][name], float("nan"))
+    bad = tmp_path / "nan.pt"
+    torch.save(ckpt, bad)
+    code, err = _call(training_main, "eval", "--model", str(bad), "--data", "nowhere")
+    assert code == 2 and len(err) == 1 and "non-finite weights" in err[0], err
+    code, err = _call(cosim_main, "run", "--scenario", "agg-dense", "--set", f"planner.model={bad}",
+                      "--out", str(tmp_path / "run"))  # fmt: skip
+    assert code == 2 and "non-finite weights" in err[0], err

@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from cosim.usage import OneLineParser, report_usage_error
+from cosim.usage import OneLineParser, json_safe, report_usage_error
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -98,7 +98,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_eval(args: argparse.Namespace) -> int:
     from training.evaluate import evaluate
 
-    print(json.dumps(evaluate(args.model, args.data, seed=args.seed), indent=1))
+    figures = json_safe(evaluate(args.model, args.data, seed=args.seed))  # NaN: null
+    print(json.dumps(figures, indent=1, allow_nan=False))
     return 0
 
 
