@@ -25,7 +25,7 @@ from cosim.config import (
     apply_values,
     load_toml,
 )
-from cosim.usage import OneLineParser, report_usage_error
+from cosim.usage import OneLineParser, exit_status, report_usage_error, terminate_as_interrupt
 from cosim.versions import versions
 from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
 from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
@@ -287,9 +287,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     except BatchWriteError as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print(f"interrupted; rerun the same command to resume from {args.out}", file=sys.stderr)
-        return 130
+        return exit_status(exc)
     print(summarize(df).to_string())
     print(f"results: {args.out / 'results.parquet'} (cosim report {args.out} for the tables)")
     return 0
@@ -406,13 +406,20 @@ def main(argv: list[str] | None = None) -> int:
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
     }
-    try:
-        return handlers[args.command](args)
-    except (UserError, ValueError, ScenarioError) as exc:
-        return report_usage_error("cosim", exc)
-    except BrokenPipeError:  # `cosim scenarios | head`: the reader has what it wanted
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+    with terminate_as_interrupt():
+        try:
+            return handlers[args.command](args)
+        except (UserError, ValueError, ScenarioError) as exc:
+            return report_usage_error("cosim", exc)
+        except BrokenPipeError:  # `cosim scenarios | head`: the reader has what it wanted
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 0
+        except OSError as exc:  # a full disk, a folder that cannot be created
+            where = f" {str(exc.filename)!r}" if exc.filename else ""
+            return report_usage_error("cosim", f"cannot write{where}: {exc.strerror or exc}")
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the outputs were cleaned up
+            print("cosim: interrupted; nothing half-written was left", file=sys.stderr)
+            return exit_status(exc)
 
 
 if __name__ == "__main__":

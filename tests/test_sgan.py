@@ -98,6 +98,24 @@ def test_training_resumes_to_the_same_result_as_an_uninterrupted_run(tiny_data, 
         )
 
 
+@pytest.mark.parametrize("damage", ["shape", "missing", "epoch"])
+def test_a_damaged_last_checkpoint_is_refused_in_one_line(tiny_data, tmp_path, damage):
+    data, _ = tiny_data
+    train(data, tmp_path, TINY, epochs=1, seed=5, progress=False)
+    ckpt = torch.load(tmp_path / "last.pt", weights_only=True)
+    if damage == "shape":
+        name = next(iter(ckpt["generator"]))
+        ckpt["generator"][name] = torch.zeros(3, 3)
+    elif damage == "missing":
+        del ckpt["opt_d"]
+    else:
+        ckpt["epoch"] = 1.5
+    torch.save(ckpt, tmp_path / "last.pt")
+    # CheckpointError is a ValueError: `training train` prints its one line, exit 2
+    with pytest.raises(CheckpointError, match="last.pt' cannot be resumed"):
+        train(data, tmp_path, TINY, epochs=2, seed=5, progress=False)
+
+
 def test_generator_is_equivariant_to_rotation_and_translation():
     torch.manual_seed(0)
     gen = Generator(TINY).eval()

@@ -176,11 +176,19 @@ def train(
                 f"{str(out / LAST)!r} was trained with another config or seed; "
                 "use a new --out folder"
             )
-        gen.load_state_dict(ckpt["generator"])
-        disc.load_state_dict(ckpt["discriminator"])
-        opt_g.load_state_dict(ckpt["opt_g"])
-        opt_d.load_state_dict(ckpt["opt_d"])
-        start, best, history = ckpt["epoch"], ckpt["best_val_ade"], ckpt["history"]
+        try:
+            gen.load_state_dict(ckpt["generator"])
+            disc.load_state_dict(ckpt["discriminator"])
+            opt_g.load_state_dict(ckpt["opt_g"])
+            opt_d.load_state_dict(ckpt["opt_d"])
+            start, best, history = ckpt["epoch"], float(ckpt["best_val_ade"]), ckpt["history"]
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            what = f"no {exc}" if isinstance(exc, KeyError) else str(exc).splitlines()[0]
+            raise CheckpointError(f"{str(out / LAST)!r} cannot be resumed: {what}") from None
+        if isinstance(start, bool) or not isinstance(start, int) or not 0 <= start <= epochs:
+            raise CheckpointError(f"{str(out / LAST)!r} cannot be resumed: epoch {start!r}")
+        if not isinstance(history, list):
+            raise CheckpointError(f"{str(out / LAST)!r} cannot be resumed: history {history!r}")
     out.mkdir(parents=True, exist_ok=True)
     n = len(train_set)
     n_batches = max(1, n // cfg.batch_size)

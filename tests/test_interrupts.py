@@ -1,0 +1,70 @@
+"""Signals and system errors end a command in one line and leave nothing half-written
+(security round two, items 6 and 7).  The tests wait on events (a folder appearing, a row
+stored), never on how long something takes; the deadlines only stop a hung test."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+HANG_GUARD = 600.0  # [s] only a hung test waits this long
+
+
+def _start(*args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "cosim", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, start_new_session=True,
+    )  # fmt: skip
+
+
+def _wait_for(condition, proc: subprocess.Popen) -> None:
+    deadline = time.monotonic() + HANG_GUARD
+    while not condition():
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "hung"
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signalled_run_exits_in_one_line_and_leaves_no_staging_folder(tmp_path, sig, status):
+    out = tmp_path / "run"
+    proc = _start("run", "--scenario", "agg-dense", "--planner", "keep-lane",
+                  "--set", "sim.time_limit=600", "--out", str(out))  # fmt: skip
+    _wait_for(lambda: any(tmp_path.glob(".run.tmp-*")), proc)  # the run is under way
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=HANG_GUARD)
+    assert proc.returncode == status, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_terminated_batch_keeps_its_rows_and_writes_its_history(tmp_path):
+    out = tmp_path / "study"
+    proc = _start("batch", "--scenarios", "agg-dense", "--planners", "keep-lane", "--runs", "40",
+                  "--workers", "1", "--set", "sim.time_limit=20", "--out", str(out))  # fmt: skip
+    _wait_for(lambda: (out / "results.parquet").is_file(), proc)  # a run is stored
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=HANG_GUARD)
+    assert proc.returncode == 143 and "rerun the same command to resume" in err, err
+    assert "Traceback" not in err
+    rows = pd.read_parquet(out / "results.parquet")
+    entry = json.loads((out / "history.jsonl").read_text().splitlines()[-1])
+    assert not entry["complete"] and entry["ran"] == len(rows) >= 1
+    assert (rows.outcome != "error").all()
+
+
+def test_an_out_that_cannot_be_created_is_one_line_and_status_2(tmp_path):
+    from cosim.cli import main
+    from tests.test_reliability import _call
+
+    code, err = _call(main, "run", "--scenario", "agg-dense", "--planner", "keep-lane",
+                      "--set", "sim.time_limit=1", "--out", "/proc/xyz/run")  # fmt: skip
+    assert code == 2 and len(err) == 1 and "/proc/xyz" in err[0], err
+    assert not Path("/proc/xyz").exists()
