@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import threading
 
 import numpy as np
 
@@ -87,7 +88,8 @@ def encounter_outcome(sim, follower: str, seconds: float) -> tuple[bool, float]:
 
 class _FailingPlanner(Planner):
     """Keeps the lane at 3 m/s, then fails ``after`` seconds into the run: ``mode`` ``raise``
-    raises, ``crash`` kills its own process with SIGSEGV (as a crash inside libsumo would)."""
+    raises, ``crash`` kills its own process with SIGSEGV (as a crash inside libsumo would),
+    ``block`` never returns (a hung run, whatever the machine's speed)."""
 
     name = "failing"
 
@@ -98,6 +100,8 @@ class _FailingPlanner(Planner):
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         if inp.t >= self.after:
+            if self.mode == "block":  # until told, and nothing tells it: the run hangs
+                threading.Event().wait()
             if self.mode == "crash":
                 import os
                 import signal
@@ -115,6 +119,11 @@ def raising_planner(config: RunConfig) -> Planner:
 def crashing_planner(config: RunConfig) -> Planner:
     """``cosim batch --planners tests.helpers:crashing_planner``: its process dies 0.5 s in."""
     return _FailingPlanner("crash")
+
+
+def blocking_planner(config: RunConfig) -> Planner:
+    """``cosim batch --planners tests.helpers:blocking_planner``: hangs 0.5 s into the run."""
+    return _FailingPlanner("block")
 
 
 def not_a_planner(config: RunConfig) -> object:

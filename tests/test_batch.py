@@ -21,11 +21,11 @@ import pytest
 from cosim.studies.batch import run_batch
 from cosim.studies.runs import RunSpec, expand
 from cosim.studies.worker import WorkerSlot
-from sumo_scenarios import build
 
 # Columns that depend on the machine's load, not on the run.
 TIMING = ["wall_time_s", "planner_step_ms_median", "planner_step_ms_p99"]
 FAST = ["--set", "sim.time_limit=12", "--set", "planner.predictor=cv"]
+HANG_GUARD = 600.0  # [s] deadlines only stop a hung test: the tests wait on events
 
 
 def cosim(*args: str, **kw) -> subprocess.CompletedProcess:
@@ -70,7 +70,7 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
         [sys.executable, "-m", "cosim", *args, "--out", str(out)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + HANG_GUARD  # waits for rows, however slow the machine
     rows = 0
     while rows < 2 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
@@ -81,7 +81,7 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     # The worker processes die with their parent instead of running on as orphans.
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + HANG_GUARD
     while any(_alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert workers and not any(_alive(w) for w in workers)
@@ -153,13 +153,14 @@ def test_a_raising_a_crashing_and_a_slow_run_become_errors_and_the_rest_complete
     )  # noqa: E501
     assert df.loc["keep-lane", "outcome"] == "timeout"  # ran to its 2 s limit after the crash
 
-    slow = RunSpec("agg-dense", "keep-lane", 1, ("sim.time_limit=400",))
-    quick = RunSpec("agg-dense", "keep-lane", 1, short)
-    build(quick.config().scenario)  # warm the scenario cache: the quick run is only the run
-    df = run_batch([slow, quick], tmp_path / "slow", workers=1, run_timeout=3.0)
+    # A hung run (a planner that never returns) becomes an error, whatever the machine's
+    # speed; the limit only has to exceed what the quick run takes on a loaded machine.
+    hung = RunSpec("agg-dense", "tests.helpers:blocking_planner", 1, short)
+    quick = RunSpec("agg-dense", "keep-lane", 1, ("sim.time_limit=0.5",))
+    df = run_batch([hung, quick], tmp_path / "slow", workers=1, run_timeout=20.0)
     by_key = df.set_index("run_key")
-    assert by_key.loc[slow.key, "outcome"] == "error"
-    assert by_key.loc[slow.key, "detail"] == "exceeded the per-run wall-clock limit of 3 s"
+    assert by_key.loc[hung.key, "outcome"] == "error"
+    assert by_key.loc[hung.key, "detail"] == "exceeded the per-run wall-clock limit of 20 s"
     assert by_key.loc[quick.key, "outcome"] == "timeout"
 
 
@@ -267,7 +268,7 @@ def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path
         # ignored, and an ignored signal stays ignored in every child it starts
         preexec_fn=_default_sigint,
     )  # fmt: skip
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + HANG_GUARD
     while len(_children(proc.pid)) < 2 and time.monotonic() < deadline:
         time.sleep(0.2)
     time.sleep(3)  # the workers are inside their first runs
