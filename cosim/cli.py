@@ -241,6 +241,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         EXECUTORS,
         BatchLocked,
         BatchWriteError,
+        SchedulerLost,
         run_batch,
         summarize,
     )
@@ -284,7 +285,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         )  # fmt: skip
     except BatchLocked as exc:
         raise UserError(str(exc)) from None
-    except BatchWriteError as exc:
+    except (BatchWriteError, SchedulerLost) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt as exc:

@@ -314,3 +314,39 @@ def test_the_ablation_table_labels_each_added_extension():
     assert ab["collision"].tolist() == [50.0, 0.0, 0.0]
     assert ab["merge"].tolist()[1:] == [5.0, 5.5]
     assert ablation_table(pd.DataFrame(rows[:2])) is None  # nothing varied: no ablation
+
+
+def test_a_lost_dask_scheduler_stops_the_batch_without_error_rows_and_a_rerun_resumes(tmp_path):
+    import threading
+
+    from distributed import LocalCluster
+
+    from cosim.studies.batch import SchedulerLost
+
+    specs = expand(["agg-sparse"], ["keep-lane"], runs=6, seed=0, overrides=["sim.time_limit=30"])
+    out = tmp_path / "study"
+    raised: list[BaseException] = []
+
+    def batch(address: str) -> None:
+        try:
+            run_batch(specs, out, executor="dask", scheduler=address)
+        except BaseException as exc:  # noqa: BLE001 - the test looks at it
+            raised.append(exc)
+
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                           dashboard_address=None)  # fmt: skip
+    thread = threading.Thread(target=batch, args=(cluster.scheduler_address,))
+    thread.start()
+    deadline = time.monotonic() + HANG_GUARD
+    while not (out / "results.parquet").is_file():  # a run is stored: the batch is under way
+        assert thread.is_alive() and time.monotonic() < deadline
+        time.sleep(0.05)
+    cluster.close()  # the scheduler goes away
+    thread.join(HANG_GUARD)
+    assert not thread.is_alive() and len(raised) == 1 and isinstance(raised[0], SchedulerLost)
+    rows = pd.read_parquet(out / "results.parquet")
+    assert 1 <= len(rows) < 6 and (rows.outcome != "error").all()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as again:  # fmt: skip
+        df = run_batch(specs, out, executor="dask", scheduler=again.scheduler_address)
+    assert len(df) == 6 and (df.outcome == "timeout").all()

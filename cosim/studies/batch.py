@@ -60,6 +60,10 @@ class BatchLocked(RuntimeError):
     """Another batch is writing into the same folder."""
 
 
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler went away during the batch (the rows stored before are intact)."""
+
+
 @contextlib.contextmanager
 def _locked(out: Path) -> Iterator[None]:
     try:
@@ -154,6 +158,13 @@ def _dask_results(
             try:
                 yield spec, fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
+                if fut.cancelled() or client.status != "running":
+                    # not the run's failure: the scheduler went away with it (no row, so
+                    # that a rerun runs it)
+                    raise SchedulerLost(
+                        f"lost the Dask scheduler ({type(exc).__name__}); the rows stored so "
+                        "far are intact, rerun the same command to resume"
+                    ) from None
                 yield spec, (error_row(spec, f"dask: {type(exc).__name__}: {exc}"), None)
     finally:
         client.cancel(list(futures))
