@@ -79,13 +79,11 @@ def _locked(out: Path) -> Iterator[None]:
 
 
 def _check_own_files(out: Path) -> None:
-    """``ValueError`` if a link or anything but a regular file sits where the batch writes."""
+    """``ValueError`` if a symbolic link sits where the batch writes (anything else that cannot
+    be written there ends the batch when it is written, with the rows stored so far)."""
     for name in OWN_FILES:
-        path = out / name
-        if path.is_symlink():
-            raise ValueError(describe(OSError(errno.ELOOP, "link"), path))
-        if path.exists() and not path.is_file():
-            raise ValueError(f"{str(path)!r} is not a regular file; cosim writes only its own")
+        if (out / name).is_symlink():
+            raise ValueError(describe(OSError(errno.ELOOP, "link"), out / name))
 
 
 def _process_results(
