@@ -221,7 +221,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
         print(f"outputs: {args.out}")
     if summary["outcome"] == "error":  # the simulator failed: not a result of the experiment
-        print(f"cosim: run failed: {summary.get('detail', '')}", file=sys.stderr)
+        first = (summary.get("detail") or "").splitlines()[:1]
+        print(f"cosim: run failed: {''.join(first)} (traceback: {args.out}/summary.json)",
+              file=sys.stderr)  # fmt: skip
         return EXIT_RUN_FAILED
     return 0
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import enum
 import math
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -628,7 +629,9 @@ class Simulation:
             with self:
                 self.run(progress)
         except Exception as exc:
-            self.outcome, self.detail = "error", f"{type(exc).__name__}: {exc}"
+            # the first line says what failed, the rest where (summary.json, the batch row)
+            self.outcome = "error"
+            self.detail = f"{type(exc).__name__}: {exc}\n{traceback.format_exc().rstrip()}"
         return time.perf_counter() - t0
 
     def summary(self, wall_time_s: float) -> dict:

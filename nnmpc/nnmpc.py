@@ -841,7 +841,9 @@ class NNMPCPlanner(Planner):
             cands = self.candidates(inp)
             t1 = time.perf_counter()
             best, ev = self.select(inp, cands, agents, diag)
-        except (FloatingPointError, ValueError, np.linalg.LinAlgError, RuntimeError) as exc:
+        except (FloatingPointError, np.linalg.LinAlgError) as exc:
+            # numerical trouble with this step's input: brake, plan again next step; anything
+            # else is a fault, and ends the run as an error with its traceback
             return self._fallback(inp, {"fallback": f"{type(exc).__name__}: {exc}"})
         t2 = time.perf_counter()
         for c, cand in enumerate(cands):

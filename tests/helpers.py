@@ -129,3 +129,17 @@ def blocking_planner(config: RunConfig) -> Planner:
 def not_a_planner(config: RunConfig) -> object:
     """A ``module:factory`` that returns something else than a planner."""
     return "a string"
+
+
+def buggy_nnmpc(config: RunConfig) -> Planner:
+    """The NNMPC with a bug in its evaluation 0.5 s into the run (a ValueError)."""
+    from nnmpc.nnmpc import NNMPCPlanner
+    from nnmpc.prediction import ConstantVelocityPredictor
+
+    class Buggy(NNMPCPlanner):
+        def evaluate(self, inp, cands, agents):
+            if inp.t >= 0.5:
+                raise ValueError("injected bug in the evaluation")
+            return super().evaluate(inp, cands, agents)
+
+    return Buggy(predictor=ConstantVelocityPredictor())

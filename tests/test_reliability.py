@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 import pickle
 import signal
@@ -249,3 +250,20 @@ def test_a_checkpoint_with_non_finite_weights_is_refused_when_loaded(tmp_path):
     code, err = _call(cosim_main, "run", "--scenario", "agg-dense", "--set", f"planner.model={bad}",
                       "--out", str(tmp_path / "run"))  # fmt: skip
     assert code == 2 and "non-finite weights" in err[0], err
+
+
+def test_a_fault_inside_the_planner_ends_the_run_as_an_error_with_its_traceback(tmp_path):
+    out = tmp_path / "run"
+    code, err = _call(cosim_main, "run", "--scenario", "agg-dense", "--planner",
+                      "tests.helpers:buggy_nnmpc", "--set", "sim.time_limit=3", "--quiet",
+                      "--out", str(out))  # fmt: skip
+    assert code == 1 and len(err) == 1 and "ValueError: injected bug" in err[0], err
+    detail = json.loads((out / "summary.json").read_text())["detail"]
+    first, *trace = detail.splitlines()
+    assert first == "ValueError: injected bug in the evaluation"
+    assert any("in evaluate" in line for line in trace) and "Traceback" in trace[0]
+    spec = RunSpec("agg-dense", "tests.helpers:buggy_nnmpc", 0, ("sim.time_limit=3",))
+    from cosim.studies.runs import run_one
+
+    row, _ = run_one(spec)
+    assert row["outcome"] == "error" and row["detail"] == detail

@@ -243,7 +243,8 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
             row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
             stored(lambda row=row, path=path: store.add(row, path))
             failed += row["outcome"] == "error"
-            log.info("%s: %s %s", row["run_key"], row["outcome"], row.get("detail") or "")
+            first = (row.get("detail") or "").splitlines()[:1]
+            log.info("%s: %s %s", row["run_key"], row["outcome"], "".join(first))
             bar.update(1)
             bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
     finally:

@@ -824,7 +824,8 @@ def write_report(folder: Path) -> Path:
     if len(errors):
         lines += ["## Errors", ""]
         lines += [
-            f"- `{r.run_key}`: {getattr(r, 'detail', '')}" for r in errors.head(20).itertuples()
+            f"- `{r.run_key}`: {str(getattr(r, 'detail', '')).splitlines()[0]}"
+            for r in errors.head(20).itertuples()
         ]  # noqa: E501
         lines += [""]
     history = _history(folder)
