@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import os
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
+
+import numpy as np
 
 EXIT_USAGE = 2
 
@@ -24,6 +31,32 @@ def report_usage_error(prog: str, exc: BaseException) -> int:
     return EXIT_USAGE
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is, so that it cleans up as after Ctrl-C."""
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` inside (in the main thread; elsewhere unchanged)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def raise_terminated(signum: int, frame: object) -> None:
+        raise Terminated
+
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def exit_status(interrupt: KeyboardInterrupt) -> int:
+    """128 + the signal: 143 after SIGTERM, 130 after Ctrl-C."""
+    return 128 + (signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT)
+
+
 def check_writable(out: Path) -> None:
     """``ValueError`` naming the obstacle unless this user can create or fill the folder
     ``out`` (and write beside it, where outputs are staged): the nearest existing folder up
@@ -37,3 +70,16 @@ def check_writable(out: Path) -> None:
     for folder in (probe, out) if out.is_dir() else (probe,):
         if not os.access(folder, os.W_OK | os.X_OK):
             raise ValueError(f"--out {str(out)!r}: no permission to write in {str(folder)!r}")
+
+
+def json_safe(obj):
+    """``obj`` with numpy scalars as Python numbers and NaN / inf as None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -25,6 +25,7 @@ run once.  ``paths.parquet`` holds each run's ego path in the road frame (for th
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import logging
@@ -38,8 +39,17 @@ import pandas as pd
 from tqdm import tqdm
 
 from cosim.runner import check_out_dir
+from cosim.safe_files import describe, open_own
 from cosim.studies.runs import RunSpec, error_row
-from cosim.studies.store import HISTORY, LOCK, LOG, RESULTS, BatchWriteError, ResultStore
+from cosim.studies.store import (
+    HISTORY,
+    LOCK,
+    LOG,
+    OWN_FILES,
+    RESULTS,
+    BatchWriteError,
+    ResultStore,
+)  # fmt: skip
 
 log = logging.getLogger("cosim.batch")
 EXECUTORS = ("process", "dask")
@@ -50,14 +60,30 @@ class BatchLocked(RuntimeError):
     """Another batch is writing into the same folder."""
 
 
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler went away during the batch (the rows stored before are intact)."""
+
+
 @contextlib.contextmanager
 def _locked(out: Path) -> Iterator[None]:
-    with open(out / LOCK, "w") as fh:
+    try:
+        fh = open_own(out / LOCK, "lock")  # never through a link, never truncating
+    except OSError as exc:
+        raise ValueError(describe(exc, out / LOCK)) from None
+    with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise BatchLocked(f"another cosim batch is writing into {str(out)!r}") from None
         yield
+
+
+def _check_own_files(out: Path) -> None:
+    """``ValueError`` if a symbolic link sits where the batch writes (anything else that cannot
+    be written there ends the batch when it is written, with the rows stored so far)."""
+    for name in OWN_FILES:
+        if (out / name).is_symlink():
+            raise ValueError(describe(OSError(errno.ELOOP, "link"), out / name))
 
 
 def _process_results(
@@ -130,6 +156,13 @@ def _dask_results(
             try:
                 yield spec, fut.result()
             except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run failed
+                if fut.cancelled() or client.status != "running":
+                    # not the run's failure: the scheduler went away with it (no row, so
+                    # that a rerun runs it)
+                    raise SchedulerLost(
+                        f"lost the Dask scheduler ({type(exc).__name__}); the rows stored so "
+                        "far are intact, rerun the same command to resume"
+                    ) from None
                 yield spec, (error_row(spec, f"dask: {type(exc).__name__}: {exc}"), None)
     finally:
         client.cancel(list(futures))
@@ -170,6 +203,7 @@ def run_batch(
         except OSError as exc:
             raise ValueError(f"cannot create --out {str(out)!r}: {exc.strerror}") from None
         with _locked(out):
+            _check_own_files(out)
             store = ResultStore(out)
             done = store.done(retry_errors)
             todo = [s for k, s in keys.items() if k not in done]
@@ -209,7 +243,8 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
             row["run_key"] = key_of[spec]  # the parent's key, whatever the worker computed
             stored(lambda row=row, path=path: store.add(row, path))
             failed += row["outcome"] == "error"
-            log.info("%s: %s %s", row["run_key"], row["outcome"], row.get("detail") or "")
+            first = (row.get("detail") or "").splitlines()[:1]
+            log.info("%s: %s %s", row["run_key"], row["outcome"], "".join(first))
             bar.update(1)
             bar.set_postfix(done=bar.n, failed=failed, remaining=len(todo) - bar.n)
     finally:
@@ -224,8 +259,11 @@ def _consume(results, todo, store, key_of, out, command, executor, workers) -> N
                 "wall_s": round(time.time() - started, 1), "executor": executor,
                 "workers": workers, "complete": bar.n == len(todo),
             }  # fmt: skip
-            with contextlib.suppress(OSError), open(out / HISTORY, "a") as fh:
-                fh.write(json.dumps(entry) + "\n")
+            try:
+                with open_own(out / HISTORY, "append") as fh:
+                    fh.write(json.dumps(entry) + "\n")
+            except OSError as exc:
+                log.warning("history not written: %s", describe(exc, out / HISTORY))
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
