@@ -165,7 +165,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         if not args.net.is_file():
             raise UserError(f"network file {str(args.net)!r} does not exist")
         spec = ScenarioSpec(
-            name=args.net.name.removesuffix(".net.xml"),
+            name=args.net.name.removesuffix(".gz").removesuffix(".net.xml"),
             net_file=str(args.net.resolve()),
             closed_lane_id=args.closed_lane,
             closure_pos=args.closure_pos,

@@ -27,7 +27,7 @@ from cosim.safe_files import describe, open_own
 from cosim.simulation import Simulation
 from cosim.usage import check_writable, json_safe
 from cosim.views.plot import plot_run
-from cosim.views.replay import REPLAY_FILES, write_replay_files
+from cosim.views.replay import REPLAY_FILES, retarget_fcd_header, write_replay_files
 from nnmpc.geometry import Polyline
 from nnmpc.interface import RoadContext
 from sumo_scenarios import build
@@ -210,6 +210,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             write_replay_files(
                 tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, sim.t
             )
+            retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())
         if len(traj) and hasattr(sim, "context"):
             plot_run(traj, sim.context, summary, tmp / "plot.png", sim.ego_log())
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))

@@ -18,6 +18,7 @@ eta_p, stored as vehicle ``<param>`` entries.
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
 import os
@@ -26,6 +27,7 @@ import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 import xml.sax
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +45,8 @@ EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
 MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
 SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
 LAYOUT_VERSION = 6  # bump when the layout or the routes change meaning
+INFLATED_NET = "input.net.xml"  # a brought .net.xml.gz, decompressed into the cache folder
+MAX_NET_BYTES = 2 << 30  # a brought network decompresses to at most this (LuST: about 0.1 GiB)
 POS_EPS = 0.01  # [m] kept between a position and its lane's end
 VCLASS = "passenger"  # the class of every vehicle we generate (SUMO's default for a vType)
 CONTINUING = "sLR"  # connection directions that go on along the road: straight, partly L / R
@@ -127,7 +131,7 @@ def build(spec: ScenarioSpec, cache: Path | None = None) -> ScenarioFiles:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
     layout = json.loads((folder / "layout.json").read_text())
-    net = Path(layout["net_file"]) if spec.net_file else folder / "road.net.xml"
+    net = folder / layout["net_file"] if spec.net_file else folder / "road.net.xml"
     return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout)
 
 
@@ -795,9 +799,33 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
     return count
 
 
+def _inflate(path: Path, out: Path, limit: int) -> Path:
+    """``path`` (gzip) decompressed into ``out``; ``ScenarioError`` beyond ``limit`` bytes (a
+    gzip bomb) or for a file that is not gzip."""
+    try:
+        with gzip.open(path, "rb") as src, open(out, "wb") as dst:
+            size = 0
+            while chunk := src.read(1 << 20):
+                size += len(chunk)
+                if size > limit:
+                    raise ScenarioError(
+                        f"network {str(path)!r} decompresses to more than {limit >> 20} MiB; "
+                        "refused"
+                    )
+                dst.write(chunk)
+    except (OSError, EOFError, zlib.error) as exc:
+        raise ScenarioError(f"cannot read network {str(path)!r}: not gzip ({exc})") from None
+    return out
+
+
 def _write_all(spec: ScenarioSpec, folder: Path) -> None:
-    net = Path(spec.net_file) if spec.net_file else _write_network(spec, folder)
+    if spec.net_file.endswith(".gz"):  # SUMO and sumolib read the plain copy in the cache
+        net = _inflate(Path(spec.net_file), folder / INFLATED_NET, MAX_NET_BYTES)
+    else:
+        net = Path(spec.net_file) if spec.net_file else _write_network(spec, folder)
     layout = _layout(spec, net)
+    if net.parent == folder:  # the build folder is renamed into the cache: a relative name
+        layout["net_file"] = net.name
     layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
     layout["spec"] = spec.to_dict()
     (folder / "layout.json").write_text(json.dumps(layout, indent=1))

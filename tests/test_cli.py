@@ -47,6 +47,8 @@ def test_run_writes_every_output(tmp_path):
     ):  # fmt: skip
         assert key in summary
     assert summary["version_sumo"].startswith("1.28") and summary["version_torch"]
+    head = (out / "fcd.xml").read_text()[:4000]  # SUMO's header names the final file
+    assert f'<fcd-output value="{out.resolve() / "fcd.xml"}"/>' in head and ".tmp-" not in head
     assert summary["config"]["sim"]["time_limit"] == 20.0
     assert summary["config"]["sensors"]["localization_scale"] == 2.0
     assert summary["outcome"] in ("success", "timeout", "collision")

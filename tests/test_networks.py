@@ -210,3 +210,32 @@ def test_sumo_driver_that_leaves_the_road_is_a_result_not_an_error(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert code == 0 and summary["outcome"] == "timeout", (err, summary["detail"])
     assert "end of its route" in summary["detail"] and summary["sim_time_s"] < 80.0
+
+
+def test_a_gzipped_network_runs_as_the_plain_one_and_a_gzip_bomb_is_refused(tmp_path, monkeypatch):
+    import gzip
+
+    import sumo_scenarios.generator as generator
+
+    plain = DATA / "ramp_merge_2lane.net.xml"
+    packed = tmp_path / "ramp.net.xml.gz"
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
+    args = ["run", "--closed-lane", "merging_0", "--closure-pos", "190", "--planner",
+            "keep-lane", "--set", "sim.time_limit=3", "--quiet"]  # fmt: skip
+    outs = {}
+    for net in (plain, packed):
+        outs[net] = tmp_path / f"run-{net.name}"
+        code, err = _cosim(*args, "--net", str(net), "--out", str(outs[net]))
+        assert code == 0, err
+    a, b = (json.loads((outs[n] / "summary.json").read_text()) for n in (plain, packed))
+    assert a["outcome"] == b["outcome"] and a["sim_steps"] == b["sim_steps"]
+    assert b["scenario"] == "ramp"  # the name without .net.xml.gz
+    monkeypatch.setattr(generator, "MAX_NET_BYTES", 1 << 20)  # the plain network: 6 kB
+    bomb = tmp_path / "bomb.net.xml.gz"
+    bomb.write_bytes(gzip.compress(plain.read_bytes() + b" " * (2 << 20)))
+    code, err = _cosim(*args, "--net", str(bomb), "--out", str(tmp_path / "bomb"))
+    assert code == 2 and "decompresses to more than 1 MiB" in err, err
+    not_gzip = tmp_path / "fake.net.xml.gz"
+    not_gzip.write_bytes(plain.read_bytes())
+    code, err = _cosim(*args, "--net", str(not_gzip), "--out", str(tmp_path / "fake"))
+    assert code == 2 and "not gzip" in err, err

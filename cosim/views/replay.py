@@ -44,6 +44,21 @@ def write_replay_files(folder: Path, net_file: Path, route_file: Path, step: flo
     ET.ElementTree(config).write(folder / "replay.sumocfg", encoding="unicode")
 
 
+def retarget_fcd_header(fcd: Path, staged: Path, final: Path) -> None:
+    """Name ``final`` instead of the staging folder ``staged`` in the configuration SUMO wrote
+    at the top of ``fcd`` (its ``fcd-output`` path), the rest copied unchanged."""
+    head_size = 1 << 16  # SUMO's header comment comes first, a few kB
+    tmp = fcd.with_name(fcd.name + ".part")
+    with open(fcd, "rb") as src, open(tmp, "wb") as dst:
+        head = src.read(head_size)
+        end = head.find(b"-->")
+        if end >= 0:
+            head = head[:end].replace(str(staged).encode(), str(final).encode()) + head[end:]
+        dst.write(head)
+        shutil.copyfileobj(src, dst)
+    tmp.replace(fcd)
+
+
 def replay(folder: Path, gui: bool = True) -> list[str]:
     """Open run ``folder`` in sumo-gui (``gui`` False: the same replay in headless ``sumo``);
     returns the command.  ``ValueError`` when the folder has no replay files or no display."""
