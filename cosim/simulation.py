@@ -629,6 +629,9 @@ class Simulation:
             with self:
                 self.run(progress)
         except Exception as exc:
+            interrupt = _interrupt_behind(exc)
+            if interrupt is not None:  # Ctrl-C or SIGTERM inside compiled code: not a fault
+                raise interrupt from None
             # the first line says what failed, the rest where (summary.json, the batch row)
             self.outcome = "error"
             self.detail = f"{type(exc).__name__}: {exc}\n{traceback.format_exc().rstrip()}"
@@ -773,3 +776,16 @@ class Simulation:
         xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
         s, d = self.context.road_frame(xy)
         return pd.DataFrame({"t": t[keep], "s": s, "d": d})
+
+
+def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM, ``cosim.usage.Terminated``) an exception was raised over, if any:
+    a signal arriving inside a numba-compiled function surfaces as a ``SystemError`` whose
+    cause is the ``KeyboardInterrupt``."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None

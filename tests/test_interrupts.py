@@ -68,3 +68,18 @@ def test_an_out_that_cannot_be_created_is_one_line_and_status_2(tmp_path):
                       "--set", "sim.time_limit=1", "--out", "/proc/xyz/run")  # fmt: skip
     assert code == 2 and len(err) == 1 and "/proc/xyz" in err[0], err
     assert not Path("/proc/xyz").exists()
+
+
+def test_an_interrupt_inside_compiled_code_is_an_interrupt_not_a_fault():
+    from cosim.simulation import _interrupt_behind
+    from cosim.usage import Terminated
+
+    for signal_exc in (KeyboardInterrupt(), Terminated()):
+        try:  # what numba's dispatcher raises when the signal lands inside a compiled call
+            try:
+                raise signal_exc
+            except KeyboardInterrupt as inner:
+                raise SystemError("returned a result with an exception set") from inner
+        except SystemError as outer:
+            assert _interrupt_behind(outer) is signal_exc
+    assert _interrupt_behind(ValueError("a fault")) is None
