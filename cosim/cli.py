@@ -70,7 +70,10 @@ def _build_parser() -> argparse.ArgumentParser:
         help=f"{', '.join(PLANNER_NAMES)} or module:factory (default: nnmpc)",
     )  # fmt: skip
     run.add_argument("--seed", type=int, default=None, help="scenario seed (default 0)")
-    run.add_argument("--out", type=Path, required=True, help="output folder (replaced if present)")
+    run.add_argument(
+        "--out", type=Path, required=True,
+        help="output folder (an earlier run's folder there is replaced; anything else is refused)",
+    )  # fmt: skip
     run.add_argument(
         "--config", type=Path, help="TOML file with [road], [traffic], [sensors], ... tables"
     )

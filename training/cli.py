@@ -24,7 +24,10 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     ds = sub.add_parser("dataset", help="SUMO-only runs of the training family -> train/val/test")
-    ds.add_argument("--out", type=Path, required=True, help="dataset folder (replaced if present)")
+    ds.add_argument(
+        "--out", type=Path, required=True,
+        help="dataset folder (an earlier dataset there is replaced; anything else is refused)",
+    )  # fmt: skip
     ds.add_argument("--scenes", type=int, default=400, help="number of scenes (default 400)")
     ds.add_argument("--seed", type=int, default=1, help="seed of the scene seeds (default 1)")
     ds.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
