@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -29,6 +31,22 @@ class OffsetPlanner(Planner):
         psi = lane.heading_at(s)
         pts = pts + self.offset * np.column_stack([-np.sin(psi), np.cos(psi)])
         return PlannerOutput(np.column_stack([pts, np.full(self.n, self.speed)]), self.dt, "offset")
+
+
+HANG_GUARD = 600.0  # [s] only a hung test waits this long: the tests wait on events
+
+
+def wait_until(condition: Callable[[], bool], going: Callable[[], bool] = lambda: True) -> bool:
+    """Poll ``condition`` until it holds (True) or ``going`` stops holding (False, e.g. the
+    process watched has ended), however slow the machine; ``AssertionError`` only after
+    :data:`HANG_GUARD`, for a hung test."""
+    deadline = time.monotonic() + HANG_GUARD
+    while not condition():
+        if not going():
+            return False
+        assert time.monotonic() < deadline, "hung"
+        time.sleep(0.05)
+    return True
 
 
 def config(preset: str = "agg-sparse", seed: int = 0, **sections) -> RunConfig:

@@ -21,11 +21,11 @@ import pytest
 from cosim.studies.batch import run_batch
 from cosim.studies.runs import RunSpec, expand
 from cosim.studies.worker import WorkerSlot
+from tests.helpers import HANG_GUARD, wait_until
 
 # Columns that depend on the machine's load, not on the run.
 TIMING = ["wall_time_s", "planner_step_ms_median", "planner_step_ms_p99"]
 FAST = ["--set", "sim.time_limit=12", "--set", "planner.predictor=cv"]
-HANG_GUARD = 600.0  # [s] deadlines only stop a hung test: the tests wait on events
 
 
 def cosim(*args: str, **kw) -> subprocess.CompletedProcess:
@@ -70,20 +70,18 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
         [sys.executable, "-m", "cosim", *args, "--out", str(out)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    deadline = time.monotonic() + HANG_GUARD  # waits for rows, however slow the machine
-    rows = 0
-    while rows < 2 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-        if (out / "results.parquet").is_file():
-            rows = len(pd.read_parquet(out / "results.parquet"))
-    assert rows >= 2 and proc.poll() is None, "the batch ended before it could be killed"
+
+    def stored() -> int:
+        path = out / "results.parquet"
+        return len(pd.read_parquet(path)) if path.is_file() else 0
+
+    wait_until(lambda: stored() >= 2, lambda: proc.poll() is None)
+    assert stored() >= 2 and proc.poll() is None, "the batch ended before it could be killed"
     workers = _children(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     # The worker processes die with their parent instead of running on as orphans.
-    deadline = time.monotonic() + HANG_GUARD
-    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
-        time.sleep(0.1)
+    wait_until(lambda: not any(_alive(w) for w in workers))
     assert workers and not any(_alive(w) for w in workers)
     partial = pd.read_parquet(out / "results.parquet")
     assert 2 <= len(partial) < 6
@@ -268,9 +266,7 @@ def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path
         # ignored, and an ignored signal stays ignored in every child it starts
         preexec_fn=_default_sigint,
     )  # fmt: skip
-    deadline = time.monotonic() + HANG_GUARD
-    while len(_children(proc.pid)) < 2 and time.monotonic() < deadline:
-        time.sleep(0.2)
+    wait_until(lambda: len(_children(proc.pid)) >= 2)
     time.sleep(3)  # the workers are inside their first runs
     workers = _children(proc.pid)
     assert workers
@@ -337,10 +333,8 @@ def test_a_lost_dask_scheduler_stops_the_batch_without_error_rows_and_a_rerun_re
                            dashboard_address=None)  # fmt: skip
     thread = threading.Thread(target=batch, args=(cluster.scheduler_address,))
     thread.start()
-    deadline = time.monotonic() + HANG_GUARD
-    while not (out / "results.parquet").is_file():  # a run is stored: the batch is under way
-        assert thread.is_alive() and time.monotonic() < deadline
-        time.sleep(0.05)
+    # a run is stored: the batch is under way
+    assert wait_until((out / "results.parquet").is_file, thread.is_alive)
     cluster.close()  # the scheduler goes away
     thread.join(HANG_GUARD)
     assert not thread.is_alive() and len(raised) == 1 and isinstance(raised[0], SchedulerLost)

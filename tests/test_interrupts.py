@@ -1,6 +1,6 @@
 """Signals and system errors end a command in one line and leave nothing half-written
 (security round two, items 6 and 7).  The tests wait on events (a folder appearing, a row
-stored), never on how long something takes; the deadlines only stop a hung test."""
+stored), never on how long something takes (``tests.helpers.wait_until``)."""
 
 from __future__ import annotations
 
@@ -8,13 +8,12 @@ import json
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
-HANG_GUARD = 600.0  # [s] only a hung test waits this long
+from tests.helpers import HANG_GUARD, wait_until
 
 
 def _start(*args: str) -> subprocess.Popen:
@@ -25,11 +24,7 @@ def _start(*args: str) -> subprocess.Popen:
 
 
 def _wait_for(condition, proc: subprocess.Popen) -> None:
-    deadline = time.monotonic() + HANG_GUARD
-    while not condition():
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "hung"
-        time.sleep(0.05)
+    assert wait_until(condition, lambda: proc.poll() is None), proc.communicate()
 
 
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
