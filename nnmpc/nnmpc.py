@@ -75,6 +75,9 @@ HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
 # target lane's centre than the ego is now (at standstill "hold" and "keep" do not move); and
 # commitment does not hold a candidate ending farther than this beyond the best one
 MERGE_PROGRESS = 0.2
+# [m/s^2] the ego plans to brake for the waiting point no harder than this, so that braking at
+# ``decel`` with the jerk's build-up still stands there
+WAIT_DECEL = 1.0
 HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their heading
 MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
@@ -144,6 +147,12 @@ class NNMPCParams:
     # [m] ... within this of the dead end (the ego's centre along the source lane); farther back
     # the source lane may be the faster one (an on-ramp's free acceleration lane)
     merge_room: float = 30.0
+    # [m] ... and while it waits there for a gap (no lane change taken, its centre not across)
+    # it stands this much farther back than the stop profile's point before the terminal line:
+    # the target lane flows past from behind, so every gap reaches a point farther back sooner
+    # (standing at the line, it merged 0.1-1 s after the baselines when the same driver let all
+    # three in; docs/results.md)
+    wait_setback: float = 4.0
     soft_collision: bool = False  # paper §V: the safety constraint as a penalty
     # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
     # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
@@ -473,7 +482,7 @@ class NNMPCPlanner(Planner):
                 coef[c] = sol.coefficients()
                 sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
         rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
-        s_stop = inp.road.dead_end_s - self._terminal_line(inp.road) - STOP_MARGIN
+        s_stop = self._stand_s(inp.road)
         rates = (veh.jerk_max, veh.steer_rate_max, veh.jerk_emergency)
         if not p.rollout_rate_limits:  # each control reached within its step (the emergency
             rates = (math.inf, math.inf, veh.jerk_emergency)  # brake's build-up is physics)
@@ -486,6 +495,13 @@ class NNMPCPlanner(Planner):
             np.array([veh.l_f, veh.l_r, veh.a_min, veh.a_max, *rates[:2], veh.delta_max,
                       rates[2]]),
         )  # fmt: skip
+
+    def _stand_s(self, road: RoadContext) -> float:
+        """Where [m along the source lane] the ``stop`` rule stands: ``STOP_MARGIN`` before the
+        terminal line, and ``wait_setback`` farther back with ``merge_first``."""
+        p = self.params
+        back = STOP_MARGIN + (p.wait_setback if p.merge_first else 0.0)
+        return road.dead_end_s - self._terminal_line(road) - back
 
     def _terminal_line(self, road: RoadContext) -> float:
         """How far [m] before the dead end the terminal line crosses the source lane's centre
@@ -794,6 +810,8 @@ class NNMPCPlanner(Planner):
                     best = k
         if best is not None and merge_first and cands[best].intention != "target":
             k = self._merge_candidate(inp, cands, ev)
+            if k is None and self._target_offsets(inp, [])[1]:  # waiting, centre not across
+                k = self._wait_candidate(inp, cands, ev, best)
             best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
@@ -828,6 +846,27 @@ class NNMPCPlanner(Planner):
             d_now = abs(float(inp.road.target_line.project(inp.ego.xy[None])[1][0]))
             ok &= d_end <= d_now - MERGE_PROGRESS
         return least_cost(ev.cost, ok)
+
+    def _wait_candidate(
+        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation, best: int
+    ) -> int:
+        """No lane change taken: the feasible candidate of least cost that can still stand at
+        the waiting point (``_stand_s``), or no farther than the decelerate candidate stands
+        once past it; ``best`` when there is none.  After its first step (the next plan starts
+        there) a candidate can stand at s_1 + v_1^2 / (2 WAIT_DECEL), the arc length along the
+        source lane [m] plus the braking distance: so the ego approaches at speed, and brakes
+        for the waiting point only when it must."""
+        ends = np.ascontiguousarray(np.stack([c.states[1, :2] for c in cands]))
+        v_end = np.array([c.states[1, 3] for c in cands])
+        stand = inp.road.source_line.project(ends)[0] + v_end**2 / (2 * WAIT_DECEL)
+        names = [c.name for c in cands]
+        limit = self._stand_s(inp.road)
+        if "decelerate" in names:
+            limit = max(limit, float(stand[names.index("decelerate")]))
+        ok = ev.feasible & (stand <= limit + SLACK_TOLERANCE)
+        ok &= np.array([c.intention != "target" for c in cands])
+        k = least_cost(ev.cost, ok)
+        return best if k is None else k
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params

@@ -32,7 +32,9 @@ Candidates:
   moves the ego towards the target lane wins over any candidate that is no lane change, and
   commitment never holds the ego farther from the target lane than the best candidate; once
   the ego's centre is across there, a feasible path in the target lane (also braking along
-  it) wins over backing out.  Farther back the cost decides: on an on-ramp the free
+  it) wins over backing out; while it waits there for a gap, the ego stands 4 m farther back
+  than the stop profile would (``wait_setback``: the target lane's gaps come from behind, and
+  reach it sooner there).  Farther back the cost decides: on an on-ramp the free
   acceleration lane is the faster one;
 - ``gentle_speed``: speed tracking and the accelerate intention at 1 m/s^2;
 - ``keep_planning``: the NNMPC plans on in the target lane instead of handing over.

@@ -16,6 +16,8 @@ from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
 from nnmpc.nnmpc import (
     MERGE_PROGRESS,
     SLACK_TOLERANCE,
+    STOP_MARGIN,
+    WAIT_DECEL,
     NNMPCParams,
     NNMPCPlanner,
     _mean_abs,
@@ -501,3 +503,25 @@ def test_the_margins_mean_is_numpys_to_the_bit():
         for _ in range(300):
             v = rng.normal(0.0, rng.choice([1e-3, 1.0, 100.0]), n)
             assert _mean_abs(v.tolist()) == float(np.abs(v).mean())
+
+
+def test_waiting_for_a_gap_the_ego_stands_wait_setback_before_the_stop_point():
+    # the target lane is blocked beside the ego (a queue standing there): no lane change is
+    # feasible, so the ego waits; with merge_first it plans to stand wait_setback farther back
+    ego = _agent("ego", 167.0, 0.0, 2.0)
+    queue = [_agent(f"q{i}", 160.0 + 6.0 * i, 3.2, 0.0) for i in range(4)]
+    agents = [_agent("broken", 182.0, 0.0, 0.0), *queue]
+    inp = _input(ego, agents)
+    ends = {}
+    for setback in (0.0, 4.0):
+        planner = NNMPCPlanner(NNMPCParams(wait_setback=setback))
+        cands = planner.candidates(inp)
+        got, ev = planner.select(inp, cands, agents, {})
+        assert got is not None and cands[got].intention != "target"
+        assert not any(ev.feasible[c] for c, cand in enumerate(cands) if cand.intention == "target")
+        first = cands[got].states[1]
+        stand = first[0] + first[3] ** 2 / (2 * WAIT_DECEL)  # the road runs along +x
+        wait_x = 180.0 - planner.params.terminal_setback - STOP_MARGIN - setback
+        assert stand <= wait_x + SLACK_TOLERANCE or cands[got].name == "decelerate"
+        ends[setback] = cands[got].states[-1, 0]
+    assert ends[4.0] < ends[0.0] - 2.0  # the setback holds it back
