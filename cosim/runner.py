@@ -207,8 +207,9 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         if hasattr(sim, "context"):
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if config.sim.fcd_output:
+            end = sim.t + config.sim.step_length  # SUMO's end: its clock after the last step
             write_replay_files(
-                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, sim.t
+                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, end
             )
             retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())
         if len(traj) and hasattr(sim, "context"):

@@ -14,6 +14,11 @@ One tick advances the world by the SUMO step ``dt`` in a fixed order of phases:
 - step SUMO: the cooperativeness layer commands yielding drivers, then ``simulationStep``;
 - check: collisions from true geometry (and SUMO's own report), goal, time limit.
 
+One clock, SUMO's: the state a step leaves is at the step's time t (``sumo_state_time``; the
+vehicles departing at 0 are at t = 0), and ``trajectories.parquet``, ``ego.parquet`` (the ego's
+state at t, the command applied from t), ``plans.parquet``, ``fcd.xml`` and every time in
+``summary.json`` use it.
+
 Calling a phase out of order raises ``RuntimeError``.  With a planner whose ``drives_ego`` is
 False, SUMO drives the ego and track / integrate / write back do nothing.
 """
@@ -255,6 +260,7 @@ class Simulation:
             libsumo.vehicle.setMaxSpeed(EGO_ID, self.config.planner.v_ref)
         i = self.state.index(EGO_ID)
         self.z_true = np.array([*self.state.xy[i], self.state.psi[i], self.state.v[i]])
+        self._z_now = self.z_true.copy()
         first_fix = self.sensors.ego(self.z_true)
         src_line = lanes[src]
         lane_psi = float(src_line.heading_at(src_line.project(first_fix[None, :2])[0])[0])
@@ -311,7 +317,7 @@ class Simulation:
         psi = frames.nav_deg_to_heading(arr[:, 2])
         cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
         return TrafficState.build(
-            libsumo.simulation.getTime(),
+            sumo_state_time(),
             ids,
             np.column_stack([cx, cy]),
             psi,
@@ -457,6 +463,7 @@ class Simulation:
 
     def integrate(self) -> None:
         self._enter(Phase.INTEGRATE)
+        self._z_now = self.z_true.copy()  # the ego's row at t logs its state at t
         if self.planner.drives_ego:
             self.z_true = bicycle_step(self.z_true, self.u, self.dt, self.vehicle)
 
@@ -491,7 +498,7 @@ class Simulation:
         for c in libsumo.simulation.getCollisions():
             self.sumo_collisions.append(
                 {
-                    "t": libsumo.simulation.getTime(),
+                    "t": sumo_state_time(),
                     "collider": c.collider,
                     "victim": c.victim,
                     "type": c.type,
@@ -594,8 +601,8 @@ class Simulation:
             "intention": self.plan_out.intention if self.plan_out else "",
             "replanned": self._replanned,
             "x_est": est[0], "y_est": est[1], "heading_est": est[2], "speed_est": est[3],
-            "x_true": self.z_true[0], "y_true": self.z_true[1],
-            "heading_true": self.z_true[2], "speed_true": self.z_true[3],
+            "x_true": self._z_now[0], "y_true": self._z_now[1],
+            "heading_true": self._z_now[2], "speed_true": self._z_now[3],
             "lane_index": int(st.lane[i]),
             "yielding_drivers": len(self.coop.yielding()),
             "yielding_ids": ",".join(sorted(self.coop.yielding())),
@@ -776,6 +783,14 @@ class Simulation:
         xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
         s, d = self.context.road_frame(xy)
         return pd.DataFrame({"t": t[keep], "s": s, "d": d})
+
+
+def sumo_state_time() -> float:
+    """The time [s] of the state SUMO holds now: its clock less one step.  ``simulationStep``
+    executes the step of the clock's time and then advances the clock; SUMO's outputs
+    (``fcd.xml``) label the state it leaves with the step's time, and so do our logs, the
+    planner's input and every time in ``summary.json`` (a vehicle departing at 0 is at t = 0)."""
+    return round(libsumo.simulation.getTime() - libsumo.simulation.getDeltaT(), 6)
 
 
 def _interrupt_behind(exc: BaseException) -> KeyboardInterrupt | None:

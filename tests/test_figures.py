@@ -128,3 +128,36 @@ def test_animate_writes_a_video_of_the_run(tmp_path):
     res = cosim("animate", str(out), "--out", str(tmp_path / "clip.avi"))
     assert res.returncode == 2 and "the video is an .mp4 or a .gif" in res.stderr
     assert not (tmp_path / "clip.avi").exists()
+
+
+def test_one_time_is_one_state_in_trajectories_ego_log_and_fcd(run_dir):
+    """At every t, trajectories.parquet, ego.parquet and SUMO's fcd.xml hold the same state (they
+    were a step apart: 0.15 m at 3 m/s); SUMO labels the state a step leaves with the step's time
+    and a vehicle departing at 0 is at t = 0."""
+    import xml.etree.ElementTree as ET
+
+    from cosim.frames import front_to_centre, nav_deg_to_heading
+
+    traj = pd.read_parquet(run_dir / "trajectories.parquet")
+    ego = pd.read_parquet(run_dir / "ego.parquet")
+    assert traj["t"].min() == 0.0 and ego["t"].min() == 0.0
+    length = traj.groupby("vehicle_id")["length"].first()
+    fcd = []
+    for ts in ET.parse(run_dir / "fcd.xml").getroot().iter("timestep"):
+        for v in ts.iter("vehicle"):
+            vid = v.get("id")
+            psi = nav_deg_to_heading(np.array([float(v.get("angle"))]))
+            x, y = front_to_centre(float(v.get("x")), float(v.get("y")), psi, length[vid])
+            fcd.append((round(float(ts.get("time")), 3), vid, x[0], y[0], float(v.get("speed"))))
+    fcd = pd.DataFrame(fcd, columns=["t", "vehicle_id", "x", "y", "speed"])
+    traj = traj.assign(t=traj["t"].round(3))
+    both = traj.merge(fcd, on=["t", "vehicle_id"], suffixes=("", "_fcd"))
+    assert len(both) > 0.95 * len(traj)  # the same times and vehicles
+    moving = both[both["speed"] > 1.0]
+    assert len(moving) > 1000
+    gap = np.hypot(moving["x"] - moving["x_fcd"], moving["y"] - moving["y_fcd"])
+    assert gap.max() < 0.03  # fcd.xml's two decimals
+    mine = ego.assign(t=ego["t"].round(3)).merge(traj[traj["is_ego"]], on="t")
+    assert len(mine) == len(ego)
+    assert np.hypot(mine["x_true"] - mine["x"], mine["y_true"] - mine["y"]).max() < 1e-6
+    assert np.abs(mine["speed_true"] - mine["speed"]).max() < 1e-6

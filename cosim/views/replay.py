@@ -84,10 +84,12 @@ def replay(folder: Path, gui: bool = True) -> list[str]:
 
 
 def _step_and_end(folder: Path) -> tuple[float, float]:
-    """The run's step length and simulated time [s], from its ``summary.json``."""
+    """The run's step length and SUMO's end time [s] (the last state's time plus a step), from
+    its ``summary.json``."""
     try:
         summary = json.loads((folder / "summary.json").read_text())
-        step, end = float(summary["config"]["sim"]["step_length"]), float(summary["sim_time_s"])
+        step = float(summary["config"]["sim"]["step_length"])
+        end = float(summary["sim_time_s"]) + step
     except (OSError, ValueError, KeyError, TypeError):
         raise ValueError(f"{str(folder)!r} cannot be replayed: no readable summary.json") from None
     if not (0 < step <= 1 and 0 <= end < 1e6):
