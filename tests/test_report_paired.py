@@ -161,3 +161,18 @@ def test_the_report_has_the_paired_comparisons_after_table_one(tmp_path):
     assert "localization_scale=0" in section and "localization_scale=2" not in section
     assert "| 8 / 7 " in section and "| 7 of 7 " in section  # game tree: 7 of the 8 seeds
     assert "W/ localisation noise, perception at 0" in text
+
+
+def test_equal_time_differences_tie_and_equal_times_are_neither_sooner_nor_later():
+    # times on the 0.05 s clock whose float differences are not equal bit for bit
+    nn_t = [14.1, 20.1, 33.4, 7.3, 0.3, 12.15, 18.0, 25.25]
+    gt_t = [14.05, 20.05, 33.35, 7.25, 0.1 + 0.2, 12.15, 18.0, 25.25]
+    assert len({a - b for a, b in zip(nn_t[:4], gt_t[:4], strict=True)}) > 1
+    assert nn_t[4] - gt_t[4] < 0  # the same time, less by float noise
+    pt = paired_table(
+        pd.DataFrame(_runs("nnmpc", range(8), nn_t) + _runs("game-tree", range(8), gt_t))
+    )
+    r = _one(pt)
+    assert r["sooner"] == 0 and r["median_diff"] == pytest.approx(0.025)
+    # four equal differences of +0.05 s and four zeros: the test sees four tied ranks
+    assert r["p"] == pytest.approx(wilcoxon([0.05] * 4 + [0.0] * 4).pvalue)

@@ -179,6 +179,17 @@ def _group_label(planner: str, conf: dict) -> str:
     )
 
 
+# Paired differences are rounded to this many decimals: times are multiples of the 0.05 s
+# step, and without it float noise split equal differences into different ranks and made some
+# zero differences count as sooner or later.
+DIFF_DECIMALS = 6
+
+
+def _paired_diff(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x - y per pair, rounded to ``DIFF_DECIMALS``."""
+    return np.round(x - y, DIFF_DECIMALS)
+
+
 def _wilcoxon_p(diff: np.ndarray) -> float:
     if len(diff) < 6 or np.all(diff == 0):
         return math.nan
@@ -225,7 +236,7 @@ def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
                 if col not in df:
                     continue
                 x, y = _pair_values(a[col], b[col], ok_a & ok_b)
-                diff = x - y
+                diff = _paired_diff(x, y)
                 mean_x = float(x.mean()) if len(x) else math.nan
                 mean_y = float(y.mean()) if len(y) else math.nan
                 rows.append(
@@ -401,7 +412,7 @@ def ablation_paired(df: pd.DataFrame) -> pd.DataFrame | None:
                 x, y = _pair_values(m[col], m[f"{col}_paper"], ok & ok_paper)
             else:
                 x = y = np.array([])
-            diff = x - y
+            diff = _paired_diff(x, y)
             row[f"{name}_diff_median"] = float(np.median(diff)) if len(diff) else math.nan
             row[f"{name}_p"] = _wilcoxon_p(diff)
         for col in ABLATION_RIDE:
