@@ -44,9 +44,12 @@ INFLOW_DURATION = 150.0  # [s] upstream traffic keeps coming this long
 EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
 MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
 SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
-LAYOUT_VERSION = 6  # bump when the layout or the routes change meaning
+LAYOUT_VERSION = 7  # bump when the layout or the routes change meaning
 INFLATED_NET = "input.net.xml"  # a brought .net.xml.gz, decompressed into the cache folder
 MAX_NET_BYTES = 2 << 30  # a brought network decompresses to at most this (LuST: about 0.1 GiB)
+# [m/s] the ego's type in SUMO: above any speed a scenario allows (traffic.speed and the desired
+# speeds are at most 40), so that it may depart at the traffic's speed; our planner sets its speed
+EGO_MAX_SPEED = 50.0
 POS_EPS = 0.01  # [m] kept between a position and its lane's end
 VCLASS = "passenger"  # the class of every vehicle we generate (SUMO's default for a vType)
 CONTINUING = "sLR"  # connection directions that go on along the road: straight, partly L / R
@@ -784,7 +787,8 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
     )
     vehicles.sort(key=lambda v: v[0])  # SUMO reads route files in departure order
     static_types = [
-        f'  <vType id="ego_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="10" '
+        f'  <vType id="ego_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" '
+        f'maxSpeed="{EGO_MAX_SPEED:g}" '
         'accel="3" decel="5" emergencyDecel="9" minGap="1" latAlignment="center" color="0,200,0"/>',
         f'  <vType id="broken_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="1" '
         'color="40,40,40"/>',

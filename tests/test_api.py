@@ -54,3 +54,15 @@ def test_a_factory_that_gives_no_planner_is_refused_before_anything_runs(tmp_pat
     with pytest.raises(KeyError, match="returned a str, not a Planner"):
         cosim.run("coop-sparse", planner="tests.helpers:not_a_planner", out=tmp_path / "x")
     assert not (tmp_path / "x").exists()
+
+
+def test_traffic_faster_than_ten_metres_a_second_departs_with_the_ego():
+    # the ego departs at the traffic's speed; its SUMO type once capped it at 10 m/s, and SUMO
+    # refused the departure (the run an error)
+    res = cosim.run(
+        "coop-sparse", planner="keep-lane",
+        overrides={"traffic.speed": 12, "traffic.desired_speed_min": 10,
+                   "traffic.desired_speed_max": 13, "sim.time_limit": 1},
+    )  # fmt: skip
+    assert res.outcome == "timeout", res.summary["detail"]
+    assert res.summary["sim_steps"] == 20
