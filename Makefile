@@ -151,13 +151,13 @@ table3-raw: $(STAMP)
 	$(BIN)/cosim report studies/table3
 
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
-# Social-GAN, a merge after 13 s of waiting for a gap; cosim figures picks the planning step 1 s
-# before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 12 s) beside.
+# Social-GAN, a merge after 11 s of waiting for a gap; cosim figures picks the planning step 1 s
+# before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
 figures: $(STAMP)
 	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
 	$(BIN)/cosim figures runs/figures --out docs/figures
 	cp runs/figures/plot.png docs/figures/plot.png
-	$(BIN)/cosim animate runs/figures --out docs/figures/animation_frame.png --at 12
+	$(BIN)/cosim animate runs/figures --out docs/figures/animation_frame.png --at 11
 
 # The on-ramp merge (scenario.kind=onramp): the ego on a ramp whose acceleration lane ends
 # road.accel_length (100 m) after it joins; 20 seeds x 4 presets, the NNMPC and both baselines.
