@@ -811,7 +811,7 @@ class NNMPCPlanner(Planner):
         if best is not None and merge_first and cands[best].intention != "target":
             k = self._merge_candidate(inp, cands, ev)
             if k is None and self._target_offsets(inp, [])[1]:  # waiting, centre not across
-                k = self._wait_candidate(inp, cands, ev, best)
+                k = self._wait_candidate(inp, cands, ev)
             best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
@@ -848,25 +848,24 @@ class NNMPCPlanner(Planner):
         return least_cost(ev.cost, ok)
 
     def _wait_candidate(
-        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation, best: int
-    ) -> int:
+        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation
+    ) -> int | None:
         """No lane change taken: the feasible candidate of least cost that can still stand at
         the waiting point (``_stand_s``), or no farther than the decelerate candidate stands
-        once past it; ``best`` when there is none.  After its first step (the next plan starts
+        once past it; None when there is none.  After its first step (the next plan starts
         there) a candidate can stand at s_1 + v_1^2 / (2 WAIT_DECEL), the arc length along the
         source lane [m] plus the braking distance: so the ego approaches at speed, and brakes
         for the waiting point only when it must."""
-        ends = np.ascontiguousarray(np.stack([c.states[1, :2] for c in cands]))
-        v_end = np.array([c.states[1, 3] for c in cands])
-        stand = inp.road.source_line.project(ends)[0] + v_end**2 / (2 * WAIT_DECEL)
+        first = np.ascontiguousarray(np.stack([c.states[1, :2] for c in cands]))
+        v_first = np.array([c.states[1, 3] for c in cands])
+        stand = inp.road.source_line.project(first)[0] + v_first**2 / (2 * WAIT_DECEL)
         names = [c.name for c in cands]
         limit = self._stand_s(inp.road)
         if "decelerate" in names:
             limit = max(limit, float(stand[names.index("decelerate")]))
         ok = ev.feasible & (stand <= limit + SLACK_TOLERANCE)
         ok &= np.array([c.intention != "target" for c in cands])
-        k = least_cost(ev.cost, ok)
-        return best if k is None else k
+        return least_cost(ev.cost, ok)
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params
