@@ -421,7 +421,9 @@ def main(argv: list[str] | None = None) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         except OSError as exc:  # a full disk, a folder that cannot be created
-            where = f" {str(exc.filename)!r}" if exc.filename else ""
+            # a writer that names no file (pyarrow's, on a full disk): name the output folder
+            target = exc.filename or getattr(args, "out", None)
+            where = f" {str(target)!r}" if target else ""
             return report_usage_error("cosim", f"cannot write{where}: {exc.strerror or exc}")
         except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: the outputs were cleaned up
             print("cosim: interrupted; nothing half-written was left", file=sys.stderr)

@@ -65,6 +65,24 @@ def test_an_out_that_cannot_be_created_is_one_line_and_status_2(tmp_path):
     assert not Path("/proc/xyz").exists()
 
 
+def test_a_full_disk_is_one_line_naming_the_output_and_leaves_nothing(tmp_path, monkeypatch):
+    import errno
+
+    from cosim.cli import main
+    from tests.test_reliability import _call
+
+    def no_space(*args, **kwargs):  # what pyarrow raises on a full disk: no file name
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pd.DataFrame, "to_parquet", no_space)
+    out = tmp_path / "run"
+    code, err = _call(main, "run", "--scenario", "agg-dense", "--planner", "keep-lane",
+                      "--set", "sim.time_limit=1", "--out", str(out), "--quiet")  # fmt: skip
+    assert code == 2 and len(err) == 1, err
+    assert str(out) in err[0] and "No space left on device" in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
 def test_an_interrupt_inside_compiled_code_is_an_interrupt_not_a_fault():
     from cosim.simulation import _interrupt_behind
     from cosim.usage import Terminated
