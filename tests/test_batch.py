@@ -107,6 +107,7 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
         assert (out / fig).stat().st_size > 10_000
 
 
+@pytest.mark.slow  # the Dask path is in make test through the two scheduler tests below
 def test_dask_local_cluster_gives_the_process_executor_rows(tmp_path):
     args = ["batch", "--scenarios", "coop-dense", "--planners", "nnmpc", "--runs", "3",
             "--workers", "2", *FAST]  # fmt: skip

@@ -68,6 +68,7 @@ def test_one_draw_per_encounter_not_per_step():
     assert 1 <= len(encs) <= 3
 
 
+@pytest.mark.slow  # a rate over 20 encounters: make test-slow
 @pytest.mark.parametrize("eta_c", [0.5])
 def test_partial_cooperativeness_yields_sometimes(eta_c):
     draws = []
@@ -77,6 +78,7 @@ def test_partial_cooperativeness_yields_sometimes(eta_c):
     assert 0.15 <= np.mean(draws) <= 0.85
 
 
+@pytest.mark.slow  # rates over 2 x 20 encounters: make test-slow
 def test_with_the_path_rule_a_shallow_intrusion_leaves_aggressive_drivers_room_to_pass():
     # 0.2 m across the boundary is in the lane corridor (zone A with sim.zone_a = "lane") but
     # not in a 1.8 m wide driver's path, its side plus 0.3 m (zone B with the default "path"),
