@@ -28,7 +28,7 @@ test: $(STAMP)
 	$(BIN)/pytest -q -n 2 || [ $$? -eq 5 ]
 
 # The inner loop (about 40 s on 2 cores): units, geometry, the planner's parts, one run per API;
-# `make test` runs everything (about 5.5 minutes).
+# `make test` runs everything but the slow-marked checks (about 6 minutes).
 QUICK_TESTS := api bad_input baselines env geometry nnmpc profiles scenarios sgan_rollout \
 	simulation tracking units
 test-quick: $(STAMP)
