@@ -44,7 +44,10 @@ INFLOW_DURATION = 150.0  # [s] upstream traffic keeps coming this long
 EDGE_MARGIN = 5.0  # [m] no vehicle is placed closer than this to the chain ends
 MIN_GAP_PLACED = 1.0  # [m] smallest initial bumper-to-bumper gap
 SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
-LAYOUT_VERSION = 7  # bump when the layout or the routes change meaning
+# [m] a curved edge's first and last shape segment: the two edges at a joint then head within
+# curvature * SHAPE_END of each other, so their lanes' ends meet (they were 0.24 m apart)
+SHAPE_END = 0.5
+LAYOUT_VERSION = 8  # bump when the layout or the routes change meaning
 INFLATED_NET = "input.net.xml"  # a brought .net.xml.gz, decompressed into the cache folder
 MAX_NET_BYTES = 2 << 30  # a brought network decompresses to at most this (LuST: about 0.1 GiB)
 # [m/s] the ego's type in SUMO: above any speed a scenario allows (traffic.speed and the desired
@@ -155,9 +158,15 @@ def reference_line(spec: ScenarioSpec, s: np.ndarray) -> np.ndarray:
     )
 
 
-def _netconvert(folder: Path, connections: str = "") -> Path:
+def _netconvert(folder: Path, connections: str = "", joints: bool = False) -> Path:
     """``road.net.xml`` from the ``road.nod.xml`` / ``road.edg.xml`` (and ``connections``) in
-    ``folder``."""
+    ``folder``.
+
+    ``joints``: every junction is a joint of two edges in line.  netconvert would give each a
+    junction lane 0.1 m long whose shape has no length, on which SUMO reports a crossing vehicle
+    at the joint for a step: it holds its position for a tick (0.1 m lost; a full stop below
+    2 m/s), which shows as a speed spike in anything derived from positions.  Such joints are
+    built with no junction lanes and no junction area, so a lane ends where the next begins."""
     net = folder / "road.net.xml"
     cmd = [
         sumo_binary("netconvert"),
@@ -170,6 +179,8 @@ def _netconvert(folder: Path, connections: str = "") -> Path:
         "--junctions.corner-detail", "0",
         "--no-warnings", "true",
     ]  # fmt: skip
+    if joints:
+        cmd += ["--no-internal-links", "true", "--junctions.minimal-shape", "true"]
     if connections:
         (folder / "road.con.xml").write_text(
             '<?xml version="1.0" encoding="UTF-8"?>\n<connections>\n' + connections
@@ -259,14 +270,16 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
         shape = ""
         if abs(road.curvature) > 1e-9:
             n_pts = max(2, int(math.ceil((cuts[i + 1] - cuts[i]) / SHAPE_STEP)) + 1)
-            pts = reference_line(spec, np.linspace(cuts[i], cuts[i + 1], n_pts))
+            s_pts = np.linspace(cuts[i], cuts[i + 1], n_pts)
+            ends = [cuts[i] + SHAPE_END, cuts[i + 1] - SHAPE_END]
+            pts = reference_line(spec, np.sort(np.concatenate([s_pts, ends])))
             shape = ' shape="' + " ".join(f"{x:.3f},{y:.3f}" for x, y in pts) + '"'
         edge_xml.append(
             f'  <edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{road.lanes}" '
             f'speed="{road.speed_limit}" width="{road.lane_width}" spreadType="center"{shape}/>'
         )
     _write_xml(folder, node_xml, edge_xml)
-    return _netconvert(folder)
+    return _netconvert(folder, joints=True)
 
 
 def _read_net(path: Path) -> sumolib.net.Net:

@@ -91,10 +91,12 @@ def test_the_run_folder_replays_in_sumo_as_it_happened(run_dir, tmp_path):
 
     folder = tmp_path / "copy"
     shutil.copytree(run_dir, folder)
-    subprocess.run(
+    res = subprocess.run(
         [f"{sumo.SUMO_HOME}/bin/sumo", "-c", "replay.sumocfg", "--fcd-output", "check.xml"],
-        cwd=folder, capture_output=True, check=True,
+        cwd=folder, capture_output=True, text=True, check=True,
     )  # fmt: skip
+    # a vehicle held at an edge joint for a tick made up the distance with a jump SUMO warned of
+    assert "maximum speed" not in res.stderr + res.stdout
 
     def ego(path):
         return {

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 import shutil
 import xml.etree.ElementTree as ET
 
@@ -206,3 +207,42 @@ def test_onramp_needs_its_own_road_and_a_goal_past_the_lane(tmp_path):
         ScenarioSpec(kind="onramp", net_file=__file__, closed_lane_id="e1_0", closure_pos=5.0)
     with pytest.raises(ValueError, match="at least 5 m needed"):
         dataclasses.replace(get_scenario("agg-dense", 0), kind="onramp", ego_gap=60.0)
+
+
+JOINTS = {
+    "straight": {},
+    "curved": {"road": RoadSpec(curvature=0.004, heading_deg=10.0)},
+    "onramp": {"kind": "onramp"},
+}
+
+
+@pytest.mark.parametrize("change", JOINTS.values(), ids=JOINTS.keys())
+def test_vehicles_cross_the_edge_joints_without_holding_their_position(change, tmp_path):
+    """SUMO alone drives every vehicle for 60 s; each step moves it by its speed times the step
+    (Euler) along its lane, joints included (a junction lane of no length held it for a tick)."""
+    import subprocess
+
+    from sumo_scenarios.generator import sumo_binary
+
+    files = build(dataclasses.replace(get_scenario("coop-dense", 3), **change), cache=tmp_path)
+    fcd = tmp_path / "fcd.xml"
+    subprocess.run(
+        [sumo_binary("sumo"), "-n", str(files.net_file), "-r", str(files.route_file),
+         "--step-length", "0.05", "--end", "60", "--fcd-output", str(fcd), "--no-step-log"],
+        capture_output=True, check=True,
+    )  # fmt: skip
+    last: dict[str, tuple[float, float, str]] = {}
+    errors = []
+    for step in ET.parse(fcd).getroot().iter("timestep"):
+        for v in step.iter("vehicle"):
+            x, y, lane = float(v.get("x")), float(v.get("y")), v.get("lane")
+            before = last.get(v.get("id"))
+            last[v.get("id")] = (x, y, lane)
+            edge = lane.rsplit("_", 1)[0]
+            if before and not (before[2] != lane and before[2].rsplit("_", 1)[0] == edge):
+                # not a lane change (SUMO's is a sideways jump): a step along a lane or a joint
+                errors.append(
+                    abs(math.hypot(x - before[0], y - before[1]) - 0.05 * float(v.get("speed")))
+                )
+    assert len(errors) > 20_000
+    assert max(errors) < 0.02  # fcd.xml's two decimals; a held tick was 0.1 m at 2 m/s
