@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -104,6 +106,10 @@ def encounter_outcome(sim, follower: str, seconds: float) -> tuple[bool, float]:
     return passed, v_min
 
 
+# a folder: a blocking planner's process touches a file named by its pid there when it blocks
+BLOCKED_MARKS = "LANECHANGE_TEST_BLOCKED"
+
+
 class _FailingPlanner(Planner):
     """Keeps the lane at 3 m/s, then fails ``after`` seconds into the run: ``mode`` ``raise``
     raises, ``crash`` kills its own process with SIGSEGV (as a crash inside libsumo would),
@@ -119,9 +125,11 @@ class _FailingPlanner(Planner):
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         if inp.t >= self.after:
             if self.mode == "block":  # until told, and nothing tells it: the run hangs
+                marks = os.environ.get(BLOCKED_MARKS)
+                if marks:  # say so, for a test that waits until the runs are inside
+                    (Path(marks) / str(os.getpid())).touch()
                 threading.Event().wait()
             if self.mode == "crash":
-                import os
                 import signal
 
                 os.kill(os.getpid(), signal.SIGSEGV)

@@ -12,7 +12,6 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -21,7 +20,7 @@ import pytest
 from cosim.studies.batch import run_batch
 from cosim.studies.runs import RunSpec, expand
 from cosim.studies.worker import WorkerSlot
-from tests.helpers import HANG_GUARD, wait_until
+from tests.helpers import BLOCKED_MARKS, HANG_GUARD, wait_until
 
 # Columns that depend on the machine's load, not on the run.
 TIMING = ["wall_time_s", "planner_step_ms_median", "planner_step_ms_p99"]
@@ -257,18 +256,20 @@ def test_report_of_a_missing_or_malformed_folder_is_exit_2(tmp_path):
 
 
 def test_ctrl_c_stops_the_batch_with_a_resume_hint_and_no_children_left(tmp_path):
-    out = tmp_path / "out"
+    out, marks = tmp_path / "out", tmp_path / "blocked"
+    marks.mkdir()
     proc = subprocess.Popen(
         [sys.executable, "-m", "cosim", "batch", "--scenarios", "agg-dense",
-         "--planners", "keep-lane", "--runs", "4", "--workers", "2",
-         "--set", "sim.time_limit=300", "--out", str(out)],
+         "--planners", "tests.helpers:blocking_planner", "--runs", "4", "--workers", "2",
+         "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        env={**os.environ, BLOCKED_MARKS: str(marks)},
         # as from a terminal: a suite started in the background (`make test &`) has Ctrl-C
         # ignored, and an ignored signal stays ignored in every child it starts
         preexec_fn=_default_sigint,
     )  # fmt: skip
-    wait_until(lambda: len(_children(proc.pid)) >= 2)
-    time.sleep(3)  # the workers are inside their first runs
+    # both workers are inside their first runs (their planners say so), however slow the machine
+    assert wait_until(lambda: len(list(marks.iterdir())) >= 2, going=lambda: proc.poll() is None)
     workers = _children(proc.pid)
     assert workers
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
