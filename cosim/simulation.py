@@ -37,7 +37,6 @@ import libsumo
 import numpy as np
 import sumo
 
-from cosim import frames
 from cosim.config import RunConfig
 from cosim.cooperation import CooperationLayer
 from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
@@ -61,7 +60,7 @@ from nnmpc.vehicle import (
     clip_input,
     steering_for_yaw_rate,
 )
-from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build
+from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build, frames
 
 _VARS = (
     libsumo.constants.VAR_POSITION,

@@ -35,7 +35,7 @@ import numpy as np
 import sumo
 import sumolib
 
-from cosim.frames import centre_to_front_lane_pos  # the one SUMO <-> project conversion module
+from sumo_scenarios.frames import centre_to_front_lane_pos
 from sumo_scenarios.spec import VEHICLE_LENGTH, VEHICLE_WIDTH, ScenarioSpec
 
 EGO_ID = "ego"
@@ -48,6 +48,10 @@ SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
 # curvature * SHAPE_END of each other, so their lanes' ends meet (they were 0.24 m apart)
 SHAPE_END = 0.5
 LAYOUT_VERSION = 8  # bump when the layout or the routes change meaning
+# a background driver's vType attributes drawn per vehicle (_driver_params), and the lane-change
+# model's switches turned off for traffic.lane_changes = false
+VTYPE_PARAMS = ("maxSpeed", "tau", "accel", "decel", "delta", "minGap")
+LC_OFF = ("lcSpeedGain", "lcKeepRight", "lcCooperative", "lcSublane")
 INFLATED_NET = "input.net.xml"  # a brought .net.xml.gz, decompressed into the cache folder
 MAX_NET_BYTES = 2 << 30  # a brought network decompresses to at most this (LuST: about 0.1 GiB)
 # [m/s] the ego's type in SUMO: above any speed a scenario allows (traffic.speed and the desired
@@ -158,9 +162,9 @@ def reference_line(spec: ScenarioSpec, s: np.ndarray) -> np.ndarray:
     )
 
 
-def _netconvert(folder: Path, connections: str = "", joints: bool = False) -> Path:
-    """``road.net.xml`` from the ``road.nod.xml`` / ``road.edg.xml`` (and ``connections``) in
-    ``folder``.
+def _netconvert(folder: Path, joints: bool = False) -> Path:
+    """``road.net.xml`` from the ``road.nod.xml`` / ``road.edg.xml`` (and ``road.con.xml``, when
+    there is one) in ``folder``.
 
     ``joints``: every junction is a joint of two edges in line.  netconvert would give each a
     junction lane 0.1 m long whose shape has no length, on which SUMO reports a crossing vehicle
@@ -181,11 +185,7 @@ def _netconvert(folder: Path, connections: str = "", joints: bool = False) -> Pa
     ]  # fmt: skip
     if joints:
         cmd += ["--no-internal-links", "true", "--junctions.minimal-shape", "true"]
-    if connections:
-        (folder / "road.con.xml").write_text(
-            '<?xml version="1.0" encoding="UTF-8"?>\n<connections>\n' + connections
-            + "\n</connections>\n"
-        )  # fmt: skip
+    if (folder / "road.con.xml").exists():
         cmd += ["--connection-files", str(folder / "road.con.xml")]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
@@ -193,13 +193,34 @@ def _netconvert(folder: Path, connections: str = "", joints: bool = False) -> Pa
     return net
 
 
-def _write_xml(folder: Path, nodes: list[str], edges: list[str]) -> None:
-    (folder / "road.nod.xml").write_text(
-        '<?xml version="1.0" encoding="UTF-8"?>\n<nodes>\n' + "\n".join(nodes) + "\n</nodes>\n"
-    )
-    (folder / "road.edg.xml").write_text(
-        '<?xml version="1.0" encoding="UTF-8"?>\n<edges>\n' + "\n".join(edges) + "\n</edges>\n"
-    )
+def _write_xml(path: Path, root: ET.Element) -> None:
+    """``root`` to ``path``, indented, with an XML declaration (every SUMO input we write)."""
+    ET.indent(root)
+    ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
+
+
+def _element(tag: str, attrs: dict[str, object], *children: ET.Element) -> ET.Element:
+    """``<tag>`` with ``attrs`` (values as ``str`` gives them, floats formatted by the caller)."""
+    elem = ET.Element(tag, {k: str(v) for k, v in attrs.items()})
+    elem.extend(children)
+    return elem
+
+
+def _node(nid: str, x: float, y: float) -> ET.Element:
+    return _element("node", {"id": nid, "x": f"{x:.3f}", "y": f"{y:.3f}", "type": "priority"})
+
+
+def _shape(pts) -> str:
+    """SUMO's ``shape`` attribute: ``x,y`` pairs [m], space separated."""
+    return " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
+
+
+def _write_plain(folder: Path, nodes: list, edges: list, connections: list | None = None) -> None:
+    """The plain-XML inputs of netconvert: nodes, edges and (optionally) connections."""
+    _write_xml(folder / "road.nod.xml", _element("nodes", {}, *nodes))
+    _write_xml(folder / "road.edg.xml", _element("edges", {}, *edges))
+    if connections:
+        _write_xml(folder / "road.con.xml", _element("connections", {}, *connections))
 
 
 RAMP_ANGLE = math.radians(6.0)  # the on-ramp's angle to the road
@@ -230,28 +251,33 @@ def _write_onramp(spec: ScenarioSpec, folder: Path) -> Path:
         xy(s_merge, v_acc),
     ]  # fmt: skip
     nodes = [
-        f'  <node id="{nid}" x="{x:.3f}" y="{y:.3f}" type="priority"/>'
+        _node(nid, x, y)
         for nid, (x, y) in (
             ("n0", xy(0.0, 0.0)), ("nm", xy(s_merge, 0.0)), ("ne", xy(s_end, 0.0)),
             ("nz", xy(road.length, 0.0)), ("nr", ramp_pts[0]),
         )
     ]  # fmt: skip
-    main = f'speed="{road.speed_limit}" width="{w}" spreadType="right" priority="3"'
+    main = {"speed": road.speed_limit, "width": w, "spreadType": "right", "priority": 3}
     edges = [
-        f'  <edge id="up" from="n0" to="nm" numLanes="{n}" {main}/>',
-        f'  <edge id="acc" from="nm" to="ne" numLanes="{n + 1}" {main}/>',
-        f'  <edge id="down" from="ne" to="nz" numLanes="{n}" {main}/>',
-        f'  <edge id="ramp" from="nr" to="nm" numLanes="1" speed="{road.speed_limit}" '
-        f'width="{w}" spreadType="center" priority="1" shape="'
-        + " ".join(f"{x:.3f},{y:.3f}" for x, y in ramp_pts) + '"/>',
+        _element("edge", {"id": "up", "from": "n0", "to": "nm", "numLanes": n, **main}),
+        _element("edge", {"id": "acc", "from": "nm", "to": "ne", "numLanes": n + 1, **main}),
+        _element("edge", {"id": "down", "from": "ne", "to": "nz", "numLanes": n, **main}),
+        _element("edge", {
+            "id": "ramp", "from": "nr", "to": "nm", "numLanes": 1, "speed": road.speed_limit,
+            "width": w, "spreadType": "center", "priority": 1, "shape": _shape(ramp_pts),
+        }),
     ]  # fmt: skip
-    cons = [f'  <connection from="up" to="acc" fromLane="{i}" toLane="{i + 1}"/>' for i in range(n)]
-    cons += [
-        f'  <connection from="acc" to="down" fromLane="{i + 1}" toLane="{i}"/>' for i in range(n)
-    ]
-    cons.append('  <connection from="ramp" to="acc" fromLane="0" toLane="0"/>')
-    _write_xml(folder, nodes, edges)
-    return _netconvert(folder, "\n".join(cons))
+
+    def connection(frm: str, to: str, from_lane: int, to_lane: int) -> ET.Element:
+        return _element(
+            "connection", {"from": frm, "to": to, "fromLane": from_lane, "toLane": to_lane}
+        )
+
+    cons = [connection("up", "acc", i, i + 1) for i in range(n)]
+    cons += [connection("acc", "down", i + 1, i) for i in range(n)]
+    cons.append(connection("ramp", "acc", 0, 0))
+    _write_plain(folder, nodes, edges, cons)
+    return _netconvert(folder)
 
 
 def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
@@ -261,24 +287,19 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
     n_seg = max(1, round(road.length / road.segment_length))
     cuts = np.linspace(0.0, road.length, n_seg + 1)
     nodes = reference_line(spec, cuts)
-    node_xml = [
-        f'  <node id="n{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>'
-        for i, (x, y) in enumerate(nodes)
-    ]
-    edge_xml = []
+    edges = []
     for i in range(n_seg):
-        shape = ""
+        attrs = {
+            "id": f"e{i}", "from": f"n{i}", "to": f"n{i + 1}", "numLanes": road.lanes,
+            "speed": road.speed_limit, "width": road.lane_width, "spreadType": "center",
+        }  # fmt: skip
         if abs(road.curvature) > 1e-9:
             n_pts = max(2, int(math.ceil((cuts[i + 1] - cuts[i]) / SHAPE_STEP)) + 1)
             s_pts = np.linspace(cuts[i], cuts[i + 1], n_pts)
             ends = [cuts[i] + SHAPE_END, cuts[i + 1] - SHAPE_END]
-            pts = reference_line(spec, np.sort(np.concatenate([s_pts, ends])))
-            shape = ' shape="' + " ".join(f"{x:.3f},{y:.3f}" for x, y in pts) + '"'
-        edge_xml.append(
-            f'  <edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="{road.lanes}" '
-            f'speed="{road.speed_limit}" width="{road.lane_width}" spreadType="center"{shape}/>'
-        )
-    _write_xml(folder, node_xml, edge_xml)
+            attrs["shape"] = _shape(reference_line(spec, np.sort(np.concatenate([s_pts, ends]))))
+        edges.append(_element("edge", attrs))
+    _write_plain(folder, [_node(f"n{i}", x, y) for i, (x, y) in enumerate(nodes)], edges)
     return _netconvert(folder, joints=True)
 
 
@@ -700,6 +721,11 @@ def _route_edges(chain: dict, lane_id: str) -> str:
     return " ".join(edges[chain["lanes"].index(lane_id) :])
 
 
+def _lane_index(lane_id: str) -> str:
+    """A lane's index on its edge, from SUMO's lane id ``<edge>_<index>``."""
+    return lane_id.rsplit("_", 1)[1]
+
+
 def _ego_route(layout: dict, lane_id: str) -> str:
     """The ego's route: along the source chain from ``lane_id`` to the closure's edge, then on
     along the target chain to its end (where the goal is, whatever the closed lane does)."""
@@ -717,38 +743,32 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
     t = spec.traffic
     chains = [LaneChain.from_layout(c) for c in layout["chains"]]
     src = layout["source_index"]
-    lc_off = (
-        "" if t.lane_changes else ' lcSpeedGain="0" lcKeepRight="0" lcCooperative="0" lcSublane="0"'
-    )
-    types, vehicles = [], []  # vehicles: (depart, xml)
+    # SUMO's lane-change model switched off (traffic.lane_changes = false)
+    lc_off = {} if t.lane_changes else dict.fromkeys(LC_OFF, "0")
+    types, vehicles = [], []  # vehicles: (depart, element)
 
     def add_vehicle(vid: str, lane_idx: int, depart: float, s: float | None) -> None:
         p = _driver_params(spec, rng)
-        types.append(
-            f'  <vType id="{vid}_t" carFollowModel="IDM" length="{VEHICLE_LENGTH}" '
-            f'width="{VEHICLE_WIDTH}" maxSpeed="{p["maxSpeed"]:.4f}" tau="{p["tau"]:.4f}" '
-            f'accel="{p["accel"]:.4f}" decel="{p["decel"]:.4f}" delta="{p["delta"]:.4f}" '
-            f'minGap="{p["minGap"]:.4f}" emergencyDecel="9" speedDev="0" '
-            f'latAlignment="center"{lc_off}/>'
-        )
+        types.append(_element("vType", {
+            "id": f"{vid}_t", "carFollowModel": "IDM", "length": VEHICLE_LENGTH,
+            "width": VEHICLE_WIDTH, **{k: f"{p[k]:.4f}" for k in VTYPE_PARAMS},
+            "emergencyDecel": 9, "speedDev": 0, "latAlignment": "center", **lc_off,
+        }))  # fmt: skip
         chain = chains[lane_idx]
         if s is None:  # upstream inflow: enter at the start of the chain when there is room
-            lane_id, pos, extra = chain.lane_ids[0], "base", 'departSpeed="max"'
+            lane_id, pos, extra = chain.lane_ids[0], "base", {"departSpeed": "max"}
         else:
             lane_id, local = chain.locate(centre_to_front_lane_pos(s, VEHICLE_LENGTH))
             speed = min(t.speed, p["maxSpeed"])
-            pos, extra = f"{local:.3f}", f'departSpeed="{speed:.4f}" insertionChecks="none"'
-        vehicles.append(
-            (
-                depart,
-                f'  <vehicle id="{vid}" type="{vid}_t" depart="{depart:.2f}" '
-                f'departLane="{lane_id.rsplit("_", 1)[1]}" departPos="{pos}" {extra}>\n'
-                f'    <route edges="{_route_edges(layout["chains"][lane_idx], lane_id)}"/>\n'
-                f'    <param key="eta_c" value="{p["eta_c"]:.4f}"/>\n'
-                f'    <param key="eta_p" value="{p["eta_p"]:.4f}"/>\n'
-                "  </vehicle>",
-            )
-        )
+            pos, extra = f"{local:.3f}", {"departSpeed": f"{speed:.4f}", "insertionChecks": "none"}
+        route = _route_edges(layout["chains"][lane_idx], lane_id)
+        vehicles.append((depart, _element(
+            "vehicle",
+            {"id": vid, "type": f"{vid}_t", "depart": f"{depart:.2f}",
+             "departLane": _lane_index(lane_id), "departPos": pos, **extra},
+            _element("route", {"edges": route}),
+            *(_element("param", {"key": k, "value": f"{p[k]:.4f}"}) for k in ("eta_c", "eta_p")),
+        )))  # fmt: skip
 
     count = 0
     for lane_idx, chain in enumerate(chains):
@@ -777,42 +797,39 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
         centre_to_front_lane_pos(layout["broken_s"], VEHICLE_LENGTH)
     )
     ego_speed = t.speed if spec.ego_speed < 0 else spec.ego_speed
-    vehicles.append(
-        (
-            0.0,
-            f'  <vehicle id="{BROKEN_ID}" type="broken_t" depart="0.00" '
-            f'departLane="{br_lane.rsplit("_", 1)[1]}" departPos="{br_pos:.3f}" departSpeed="0" '
-            'insertionChecks="none">\n'
-            f'    <route edges="{_route_edges(layout["chains"][src], br_lane)}"/>\n'
-            f'    <stop lane="{br_lane}" endPos="{br_pos:.3f}" duration="1000000"/>\n'
-            "  </vehicle>",
-        )
-    )
-    vehicles.append(
-        (
-            0.0,
-            f'  <vehicle id="{EGO_ID}" type="ego_t" depart="0.00" '
-            f'departLane="{ego_lane.rsplit("_", 1)[1]}" departPos="{ego_pos:.3f}" '
-            f'departSpeed="{ego_speed:.4f}" insertionChecks="none">\n'
-            f'    <route edges="{_ego_route(layout, ego_lane)}"/>\n'
-            "  </vehicle>",
-        )
-    )
+    vehicles.append((0.0, _element(
+        "vehicle",
+        {"id": BROKEN_ID, "type": "broken_t", "depart": "0.00", "departLane": _lane_index(br_lane),
+         "departPos": f"{br_pos:.3f}", "departSpeed": 0, "insertionChecks": "none"},
+        _element("route", {"edges": _route_edges(layout["chains"][src], br_lane)}),
+        _element("stop", {"lane": br_lane, "endPos": f"{br_pos:.3f}", "duration": 1000000}),
+    )))  # fmt: skip
+    vehicles.append((0.0, _element(
+        "vehicle",
+        {"id": EGO_ID, "type": "ego_t", "depart": "0.00", "departLane": _lane_index(ego_lane),
+         "departPos": f"{ego_pos:.3f}", "departSpeed": f"{ego_speed:.4f}",
+         "insertionChecks": "none"},
+        _element("route", {"edges": _ego_route(layout, ego_lane)}),
+    )))  # fmt: skip
     vehicles.sort(key=lambda v: v[0])  # SUMO reads route files in departure order
     static_types = [
-        f'  <vType id="ego_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" '
-        f'maxSpeed="{EGO_MAX_SPEED:g}" '
-        'accel="3" decel="5" emergencyDecel="9" minGap="1" latAlignment="center" color="0,200,0"/>',
-        f'  <vType id="broken_t" length="{VEHICLE_LENGTH}" width="{VEHICLE_WIDTH}" maxSpeed="1" '
-        'color="40,40,40"/>',
-    ]
-    body = "\n".join(static_types + types + [v[1] for v in vehicles])
-    path.write_text(
-        '<?xml version="1.0" encoding="UTF-8"?>\n'
-        '<routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
-        'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/routes_file.xsd">\n'
-        f"{body}\n</routes>\n"
-    )
+        _element("vType", {
+            "id": "ego_t", "length": VEHICLE_LENGTH, "width": VEHICLE_WIDTH,
+            "maxSpeed": f"{EGO_MAX_SPEED:g}", "accel": 3, "decel": 5, "emergencyDecel": 9,
+            "minGap": 1, "latAlignment": "center", "color": "0,200,0",
+        }),
+        _element("vType", {
+            "id": "broken_t", "length": VEHICLE_LENGTH, "width": VEHICLE_WIDTH, "maxSpeed": 1,
+            "color": "40,40,40",
+        }),
+    ]  # fmt: skip
+    routes = _element(
+        "routes",
+        {"xmlns:xsi": "http://www.w3.org/2001/XMLSchema-instance",
+         "xsi:noNamespaceSchemaLocation": "http://sumo.dlr.de/xsd/routes_file.xsd"},
+        *static_types, *types, *(v[1] for v in vehicles),
+    )  # fmt: skip
+    _write_xml(path, routes)
     return count
 
 

@@ -138,7 +138,7 @@ def test_one_time_is_one_state_in_trajectories_ego_log_and_fcd(run_dir):
     and a vehicle departing at 0 is at t = 0."""
     import xml.etree.ElementTree as ET
 
-    from cosim.frames import front_to_centre, nav_deg_to_heading
+    from sumo_scenarios.frames import front_to_centre, nav_deg_to_heading
 
     traj = pd.read_parquet(run_dir / "trajectories.parquet")
     ego = pd.read_parquet(run_dir / "ego.parquet")

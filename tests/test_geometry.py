@@ -7,8 +7,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from cosim import frames
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap, norm2, wrap_angle
+from sumo_scenarios import frames
 
 
 def test_projection_of_a_straight_line_is_exact():

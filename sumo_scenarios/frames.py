@@ -7,7 +7,7 @@ from +x.  With ``L`` the vehicle length and ``psi`` the heading,
     centre = front - (L / 2) (cos psi, sin psi),      psi = radians(90 - angle_nav).
 
 Along a lane, SUMO's ``pos`` of a vehicle is its front bumper too: pos = s_centre + L / 2.
-This module has no dependencies beyond numpy, so the scenario generator uses it as well.
+It has no dependencies beyond numpy; the scenario generator and the co-simulation both use it.
 """
 
 from __future__ import annotations

@@ -1,0 +1,48 @@
+"""The code's shape, measured with ``ast``: layers point down, SUMO's XML through a library."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+# a package may import only those below it: sumo_scenarios <- nnmpc <- cosim <- training
+ABOVE = {
+    "sumo_scenarios": {"nnmpc", "cosim", "training"},
+    "nnmpc": {"cosim", "training", "libsumo", "traci"},
+}
+
+
+def _modules(package: str):
+    for path in sorted((ROOT / package).rglob("*.py")):
+        yield path, ast.parse(path.read_text(), filename=str(path))
+
+
+@pytest.mark.parametrize("package", sorted(ABOVE))
+def test_layers_point_down(package):
+    wrong = []
+    for path, tree in _modules(package):
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module or ""]
+            else:
+                continue
+            wrong += [
+                f"{path.relative_to(ROOT)}: {n}" for n in names if n.split(".")[0] in ABOVE[package]
+            ]
+    assert not wrong
+
+
+def test_sumo_xml_is_written_through_a_library_not_by_concatenation():
+    """No string in our packages spells an XML declaration or an element's opening tag."""
+    found = []
+    for package in ("sumo_scenarios", "cosim", "nnmpc", "training"):
+        for path, tree in _modules(package):
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                    text = node.value.lstrip()
+                    if text.startswith("<?xml") or (text.startswith("<") and text[1:2].isalpha()):
+                        found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {text[:30]!r}")
+    assert not found
