@@ -130,4 +130,6 @@ def run(
     cfg = apply_values(cfg, {"sim.fcd_output": False})
     sim = prepare(cfg)
     summary = json_safe(sim.summary(sim.run_captured()))  # as summary.json has it
-    return RunResult(summary, sim.trajectories(), sim.ego_log(), sim.plans_log())
+    return RunResult(
+        summary, sim.recorder.trajectories(), sim.recorder.ego_log(), sim.recorder.plans_log()
+    )

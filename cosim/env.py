@@ -49,7 +49,8 @@ One step is one SUMO step (``sim.step_length``, 0.05 s by default):
 libsumo runs one simulation per process: one environment per process (a second one's ``reset``
 raises ``RuntimeError``); vectorise with ``gymnasium.vector.AsyncVectorEnv`` (a process each).
 An episode's end closes its SUMO simulation; ``env.unwrapped.simulation`` then holds its logs
-(``trajectories()``, ``ego_log()``, ``summary(wall_s)``) until the next ``reset``.
+(``recorder.trajectories()``, ``recorder.ego_log()``, ``summary(wall_s)``) until the next
+``reset``.
 """
 
 from __future__ import annotations
@@ -160,7 +161,7 @@ class LaneChangeEnv(gym.Env):
         self.observation_space = spaces.Box(self._low, self._high, dtype=np.float32)
         self.simulation: Simulation | None = None
         self._running = False
-        self._expert: tuple[np.ndarray, np.ndarray, bool] | None = None  # (action, cmd, flag)
+        self._expert: tuple[np.ndarray, np.ndarray] | None = None  # (action, its command)
 
     # -- gymnasium API -----------------------------------------------------------------------
 
@@ -178,10 +179,8 @@ class LaneChangeEnv(gym.Env):
         else:
             sim = prepare(cfg)
         self.simulation = sim
-        sim.start()
+        sim.start()  # the first state observed (and, with an expert, planned for)
         self._running = True
-        sim.observe()
-        sim.plan()
         ctx = sim.context
         # constant over the episode: the goal's s and the target lane's d in the road frame
         self._goal_s = float(ctx.road_frame(ctx.goal[None])[0][0])
@@ -214,22 +213,14 @@ class LaneChangeEnv(gym.Env):
         u_prev = sim.u.copy()
         action = self._checked(action)
         if self._expert is not None and np.array_equal(action, self._expert[0]):
-            # the expert's own step: its command unrounded and its emergency flag (cosim run's)
-            sim.track(self._expert[1], emergency=self._expert[2])
+            sim.step()  # the expert's own step: its command unrounded, its emergency flag
         else:
-            sim.track(action.astype(float))
-        sim.integrate()
-        sim.write_back()
-        sim.step_sumo()
-        sim.check()
+            sim.step(action.astype(float))
         outcome = sim.outcome
-        if outcome != "error":
-            sim.observe()  # the observation of the new state (also at the episode's end)
         done = outcome is not None
-        if not done:
-            sim.plan()
-        obs = self._observation() if outcome != "error" else self._last_obs
-        s = self._ego_s if outcome != "error" else self._s
+        seen = EGO_ID in sim.state.ids  # not when the ego has left SUMO (an error)
+        obs = self._observation() if seen else self._last_obs
+        s = self._ego_s if seen else self._s
         w, v = self.weights, self.vehicle
         jerk = (sim.u[0] - u_prev[0]) / sim.dt
         steer_rate = (sim.u[1] - u_prev[1]) / sim.dt
@@ -262,7 +253,7 @@ class LaneChangeEnv(gym.Env):
         st = sim.state
         poses = np.column_stack([st.xy, st.psi, st.length, st.width])
         if EGO_ID in st.ids:  # the true pose of the ego, as the collision check sees it
-            poses[st.index(EGO_ID), :3] = sim.z_true[:3]
+            poses[st.index(EGO_ID), :3] = sim.ego.z_true[:3]
         out = sim.plan_out if self.expert is not None else None
         plan = out.waypoints[:, :2] if out is not None and len(out.waypoints) else None
         label = f"t = {sim.t:5.1f} s" + (f", {out.intention}" if out is not None else "")
@@ -301,19 +292,26 @@ class LaneChangeEnv(gym.Env):
         """The observation now (module docstring); keeps the ego's unclipped ``s`` for the
         reward's progress term."""
         sim = self.simulation
-        x, y, psi, v = sim.ego_filter.state
+        x, y, psi, v = sim.perception.ego_estimate
         s, d, rel = self._road_frame(np.array([[x, y]]), np.array([psi]))[0]
         self._ego_s = float(s)
         ego = [s, d, rel, max(v, 0.0), sim.u[0], sim.u[1], self._goal_s - s, self._target_d - d]
         rows = np.zeros((self.n_vehicles, len(VEHICLE_FEATURES)))
-        ids, poses = sim.current_tracks() if self.n_vehicles else ([], None)
+        ids, poses = sim.perception.current_tracks(sim.t) if self.n_vehicles else ([], None)
         if ids:
             xy = poses[:, :2]
             near = np.argsort(np.hypot(xy[:, 0] - x, xy[:, 1] - y), kind="stable")
             near = near[: self.n_vehicles]
             frame = self._road_frame(xy[near], poses[near, 2])
             for r, (k, (sa, da, ra)) in enumerate(zip(near, frame, strict=True)):
-                rows[r] = (1.0, sa - s, da - d, poses[k, 3], ra, sim.tracks[ids[k]].length)
+                rows[r] = (
+                    1.0,
+                    sa - s,
+                    da - d,
+                    poses[k, 3],
+                    ra,
+                    sim.perception.tracks[ids[k]].length,
+                )
         obs = np.clip(np.concatenate([ego, rows.ravel()]), self._low, self._high)
         obs = obs.astype(np.float32)
         self._last_obs = obs
@@ -324,7 +322,7 @@ class LaneChangeEnv(gym.Env):
         info = {
             "t": sim.t,
             "outcome": sim.outcome,
-            "collided_with": list(sim.collided_with),
+            "collided_with": list(sim.referee.collided_with),
             "yielding_drivers": len(sim.coop.yielding()),
         }
         if self._expert is not None:
@@ -336,8 +334,8 @@ class LaneChangeEnv(gym.Env):
         self._expert = None
         sim = self.simulation
         if self.expert is not None and sim.outcome is None:
-            cmd, emergency = sim.tracked_command()
-            self._expert = (cmd.astype(np.float32), cmd, emergency)
+            cmd, _ = sim.planned_command()
+            self._expert = (cmd.astype(np.float32), cmd)
 
 
 gym.register(id=ENV_ID, entry_point="cosim.env:LaneChangeEnv")

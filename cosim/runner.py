@@ -188,7 +188,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
     sim = prepare(config)
     with atomic_dir(out) as tmp:
         if config.sim.fcd_output:
-            sim.fcd_file = tmp / "fcd.xml"
+            sim.bridge.fcd_file = tmp / "fcd.xml"
         bar = tqdm(
             total=config.sim.time_limit, disable=not progress,
             bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}]",
@@ -200,10 +200,10 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             bar.close()
         summary = sim.summary(wall)  # a failed run still fills the folder
         log.info("%s after %.1f s simulated, %.1f s wall", summary["outcome"], sim.t, wall)
-        traj = sim.trajectories()
+        traj = sim.recorder.trajectories()
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
-        sim.ego_log().to_parquet(tmp / "ego.parquet", index=False)
-        sim.plans_log().to_parquet(tmp / "plans.parquet", index=False)
+        sim.recorder.ego_log().to_parquet(tmp / "ego.parquet", index=False)
+        sim.recorder.plans_log().to_parquet(tmp / "plans.parquet", index=False)
         if hasattr(sim, "context"):
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if config.sim.fcd_output:
@@ -213,7 +213,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             )
             retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())
         if len(traj) and hasattr(sim, "context"):
-            plot_run(traj, sim.context, summary, tmp / "plot.png", sim.ego_log())
+            plot_run(traj, sim.context, summary, tmp / "plot.png", sim.recorder.ego_log())
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     return summary
 

@@ -95,7 +95,7 @@ def encounter_outcome(sim, follower: str, seconds: float) -> tuple[bool, float]:
 
     passed, v_min = False, np.inf
     for _ in range(int(round(seconds / sim.dt))):
-        sim.tick()
+        sim.step()
         if sim.outcome is not None:
             break
         st = sim.state

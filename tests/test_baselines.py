@@ -110,8 +110,8 @@ def test_baselines_run_each_preset_to_an_outcome_without_collision(planner, pres
     cfg = config(preset, seed=1, planner={"name": planner}, sim={"time_limit": 60.0})
     with Simulation(cfg, make_planner(cfg)) as sim:
         sim.run()
-    assert sim.outcome in ("success", "timeout"), sim.detail
-    log = sim.ego_log()
+    assert sim.outcome in ("success", "timeout"), sim.referee.detail
+    log = sim.recorder.ego_log()
     assert (
         "diag_interacting" in log.columns and log.loc[log["replanned"], "intention"].notna().all()
     )

@@ -21,8 +21,8 @@ def test_nnmpc_merges_without_collision(preset):
     cfg = config(preset, seed=1, planner={"name": "nnmpc", "predictor": "cv"})
     with Simulation(cfg, make_planner(cfg)) as sim:
         sim.run()
-    assert sim.outcome == "success", sim.detail
-    log = sim.ego_log()
+    assert sim.outcome == "success", sim.referee.detail
+    log = sim.recorder.ego_log()
     # Merged: ends centred in the target lane, with the planner's diagnostics logged.
     assert log["lane_index"].iloc[-1] == sim.target
     assert {"diag_chosen", "diag_evaluate_ms", "diag_eps_lng"} <= set(log.columns)
@@ -34,7 +34,7 @@ def test_nnmpc_nudges_and_waits_in_dense_aggressive_traffic():
     cfg = config("agg-dense", seed=NUDGE_SEED, planner={"name": "nnmpc", "predictor": "cv"})
     with Simulation(cfg, make_planner(cfg)) as sim:
         sim.run()
-    log = sim.ego_log()
+    log = sim.recorder.ego_log()
     src = sim.road.lanes[sim.source]
     _, d = src.project(log[["x_true", "y_true"]].to_numpy())
     waiting_nudged = (log["lane_index"] == sim.source) & (d > 0.4) & (log["speed_true"] < 1.0)
@@ -56,8 +56,8 @@ def test_nnmpc_with_the_shipped_sgan_gets_out_of_standoffs(preset, seed):
     cfg = config(preset, seed=seed, planner={"name": "nnmpc", "predictor": "sgan"})
     with Simulation(cfg, make_planner(cfg)) as sim:
         sim.run()
-    assert sim.outcome == "success", sim.detail
-    log = sim.ego_log()
+    assert sim.outcome == "success", sim.referee.detail
+    log = sim.recorder.ego_log()
     assert log["diag_predictor_fallbacks"].fillna(0).sum() == 0
     assert log.loc[log["replanned"], "plan_ms"].notna().all()
 

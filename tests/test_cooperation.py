@@ -28,7 +28,8 @@ def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "path"):
         shift_ego(sim, offset)
         st = sim.state
         i = st.index(EGO_ID)
-        follower = follower_behind(sim, sim.target, st.s[i, sim.target] + 2.0)
+        # the first car whose front is behind the ego's centre (one beside its front is past)
+        follower = follower_behind(sim, sim.target, st.s[i, sim.target])
         passed, v_min = encounter_outcome(sim, follower, seconds=12.0)
         encounters = [e for e in sim.coop.encounters if e.driver == follower and e.merger == EGO_ID]
         return passed, v_min, encounters, sim.outcome

@@ -77,8 +77,8 @@ def test_nnmpc_as_the_policy_reaches_the_goal_as_cosim_run_does():
     sim = env.unwrapped.simulation
     env.close()
     ref = cosim.run("agg-dense", planner="nnmpc", seed=1)
-    assert ref.summary["completion_time_s"] == sim.completion_time
-    np.testing.assert_array_equal(sim.ego_log()["x_true"], ref.ego["x_true"])
+    assert ref.summary["completion_time_s"] == sim.referee.completion_time
+    np.testing.assert_array_equal(sim.recorder.ego_log()["x_true"], ref.ego["x_true"])
 
 
 def test_bad_arguments_are_refused():

@@ -38,14 +38,14 @@ def test_rear_end_collision_into_the_ego_is_reported_with_the_striker():
         libsumo.vehicle.setSpeedMode(striker, 0)
         libsumo.vehicle.setSpeed(striker, 6.0)
         for _ in range(400):
-            sim.tick()
+            sim.step()
             if sim.outcome:
                 break
     assert sim.outcome == "collision"
-    assert sim.collided_with == [striker]
-    assert sim.collisions[0]["striker"] == striker
+    assert sim.referee.collided_with == [striker]
+    assert sim.referee.collisions[0]["striker"] == striker
     # SUMO's own report agrees once the ego sits in the striker's lane.
-    assert any({c["collider"], c["victim"]} == {striker, EGO_ID} for c in sim.sumo_collisions)
+    assert any({c["collider"], c["victim"]} == {striker, EGO_ID} for c in sim.bridge.collisions)
 
 
 def test_ego_driving_into_the_broken_car_is_reported():
@@ -53,8 +53,8 @@ def test_ego_driving_into_the_broken_car_is_reported():
     with Simulation(cfg, OffsetPlanner(offset=0.0, speed=6.0)) as sim:
         sim.run()
     assert sim.outcome == "collision"
-    assert sim.collided_with == [BROKEN_ID]
-    assert sim.collisions[0]["striker"] == EGO_ID
+    assert sim.referee.collided_with == [BROKEN_ID]
+    assert sim.referee.collisions[0]["striker"] == EGO_ID
     summary = sim.summary(0.0)
     assert summary["collided_with"] == [BROKEN_ID] and summary["completion_time_s"] is None
 
@@ -69,7 +69,7 @@ def test_presets_run_to_an_outcome(preset, planner):
     if planner == "keep-lane":
         # The lane is closed: it can only stop and wait, behind the broken car, untouched.
         assert sim.outcome == "timeout"
-        assert BROKEN_ID not in sim.collided_with
+        assert BROKEN_ID not in sim.referee.collided_with
         st = sim.state
         i, b = st.index(EGO_ID), st.index(BROKEN_ID)
         gap = st.s[b, sim.source] - st.s[i, sim.source] - 4.0
@@ -119,4 +119,4 @@ def test_driving_off_the_road_is_a_collision_with_its_edge():
     cfg = config("agg-dense", seed=0, road={"curvature": 0.01})
     with Simulation(cfg, OffsetPlanner(offset=-4.0, speed=3.0)) as sim:
         sim.run()
-    assert sim.outcome == "collision" and sim.collided_with == ["road-edge"]
+    assert sim.outcome == "collision" and sim.referee.collided_with == ["road-edge"]

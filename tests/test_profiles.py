@@ -108,8 +108,8 @@ def test_the_paper_profile_drives_a_closed_loop_run():
     )  # fmt: skip
     sim = Simulation(cfg, make_planner(cfg))
     sim.run_captured()
-    assert sim.outcome in ("success", "timeout", "collision"), sim.detail
-    names = {n for _, rec in sim.plan_records for n in rec.names}
+    assert sim.outcome in ("success", "timeout", "collision"), sim.referee.detail
+    names = {n for _, rec in sim.recorder.plan_records for n in rec.names}
     assert names <= {"target-12m-faster", "source", "accelerate", "decelerate", "brake"}
     assert {"target-12m-faster", "source", "accelerate", "decelerate"} <= names
 

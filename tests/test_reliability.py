@@ -6,6 +6,7 @@ exit status of a run the simulator failed."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import os
@@ -197,9 +198,11 @@ def test_messages_name_what_is_actually_wrong(tmp_path):
     no_version.write_text('<net>\n  <edge id="e1"/>\n</net>\n')
     truncated = tmp_path / "cut.net.xml"
     truncated.write_bytes(Path(files.net_file).read_bytes()[:3000])
+    # the on-ramp's junctions have internal lanes (a generated road's joints have none)
+    ramp = build(dataclasses.replace(PRESETS["agg-sparse"], kind="onramp"))
     internal = next(
         part.split('"')[1]
-        for part in Path(files.net_file).read_text().split("<lane id=")[1:]
+        for part in Path(ramp.net_file).read_text().split("<lane id=")[1:]
         if part.startswith('":')
     )
     lane = ["--closed-lane", "e1_0", "--closure-pos", "30"]
@@ -208,7 +211,7 @@ def test_messages_name_what_is_actually_wrong(tmp_path):
         (["--net", str(routes), *lane], "root element is <routes>"),
         (["--net", str(no_version), *lane], "'version'"),
         (["--net", str(truncated), *lane], "truncated"),
-        (["--net", str(files.net_file), "--closed-lane", internal, "--closure-pos", "0"],
+        (["--net", str(ramp.net_file), "--closed-lane", internal, "--closure-pos", "0"],
          "internal lane of junction"),
     ]  # fmt: skip
     for args, needle in cases:

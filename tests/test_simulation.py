@@ -1,4 +1,4 @@
-"""The co-simulation against the real SUMO (libsumo): coupling, geometry, tick order."""
+"""The co-simulation against the real SUMO (libsumo): coupling, geometry, the loop."""
 
 import math
 
@@ -6,8 +6,9 @@ import libsumo
 import numpy as np
 import pytest
 
+from cosim.perception import History
 from cosim.planners import make_planner
-from cosim.simulation import History, Simulation
+from cosim.simulation import Simulation
 from nnmpc.keep_lane import KeepLanePlanner
 from sumo_scenarios import BROKEN_ID, EGO_ID, RoadSpec
 from tests.helpers import OffsetPlanner, config, follower_behind
@@ -52,7 +53,7 @@ def test_lane_shapes_place_ego_broken_car_and_goal(road):
         # Other lanes' traffic is where the lanes are: every vehicle is on some lane.
         assert np.all(st.lane >= 0)
         for _ in range(40):
-            sim.tick()
+            sim.step()
         # What SUMO reports for the ego (front bumper -> centre) is the pose we integrated.
         i = sim.state.index(EGO_ID)
         assert np.linalg.norm(sim.state.xy[i] - sim.z_true[:2]) < 1e-3
@@ -72,13 +73,15 @@ def test_history_keeps_the_last_samples_oldest_first():
     assert hist.array()[-1, 0] == 6.0
 
 
-def test_phases_called_out_of_order_raise():
-    with Simulation(config("agg-dense"), KeepLanePlanner()) as sim:
-        with pytest.raises(RuntimeError, match="out of order"):
-            sim.plan()
-        sim.observe()
-        with pytest.raises(RuntimeError, match="out of order"):
-            sim.integrate()
+def test_a_step_outside_a_running_simulation_raises():
+    sim = Simulation(config("agg-dense", sim={"time_limit": 0.1}), KeepLanePlanner())
+    with pytest.raises(RuntimeError, match="not running"):
+        sim.step()  # not started
+    with sim:
+        sim.run()
+        assert sim.outcome == "timeout"
+        with pytest.raises(RuntimeError, match="a run ends once"):
+            sim.step()
 
 
 def test_only_one_simulation_per_process():
@@ -87,7 +90,7 @@ def test_only_one_simulation_per_process():
             Simulation(config("agg-dense"), KeepLanePlanner()).start()
     # ... and the first one closed cleanly, so a new one starts.
     with Simulation(config("agg-dense"), KeepLanePlanner()) as sim:
-        sim.tick()
+        sim.step()
 
 
 def _follower_speeds(offset: float, seed: int, seconds: float = 12.0):
@@ -99,7 +102,7 @@ def _follower_speeds(offset: float, seed: int, seconds: float = 12.0):
         f = follower_behind(sim, sim.target, st.s[i, sim.target] + 2.0)
         speeds, passed = [], False
         for _ in range(int(seconds / sim.dt)):
-            sim.tick()
+            sim.step()
             st = sim.state
             k, e = st.index(f), st.index(EGO_ID)
             speeds.append(st.v[k])
@@ -124,6 +127,78 @@ def test_sumo_drives_the_ego_for_the_sumo_planner():
     with Simulation(cfg, make_planner(cfg)) as sim:
         assert libsumo.vehicle.getSpeedMode(EGO_ID) != 0
         for _ in range(100):
-            sim.tick()
+            sim.step()
         assert sim.state.v[sim.state.index(EGO_ID)] > 0
         assert sim.outcome is None
+
+
+def _two_lanes(t: float, cars: dict[str, tuple[float, float]]):
+    """A straight two-lane road along +x (lanes at y = 0 and 3.2) and cars (x, y) on it."""
+    from cosim.traffic import RoadGeometry, TrafficState
+    from nnmpc.geometry import Polyline
+
+    road = RoadGeometry(
+        (Polyline(np.array([[0.0, 0.0], [300.0, 0.0]])),
+         Polyline(np.array([[0.0, 3.2], [300.0, 3.2]]))), 3.2,
+    )  # fmt: skip
+    n = len(cars)
+    return TrafficState.build(
+        t, list(cars), list(cars.values()), np.zeros(n), np.full(n, 3.0), np.full(n, 4.0),
+        np.full(n, 1.8), road,
+    )  # fmt: skip
+
+
+def test_the_referee_alone_judges_states_from_true_geometry():
+    """No SUMO: the referee takes a state and the ego's true pose and gives the outcome."""
+    from cosim.referee import ROAD_EDGE_ID, Referee
+    from nnmpc.vehicle import BicycleParams
+
+    def judge(cars, z, t=1.0, off_road=False, sumo_drove_off=False):
+        ref = Referee(BicycleParams(), time_limit=10.0, target=1)
+        ref.goal_s = 100.0
+        ref.check(_two_lanes(t, cars), np.array(z, dtype=float), off_road, sumo_drove_off)
+        return ref
+
+    ego = (50.0, 0.0)
+    assert judge({EGO_ID: ego, "a": (60.0, 0.0)}, [50.0, 0.0, 0.0, 3.0]).outcome is None
+    hit = judge({EGO_ID: ego, "a": (53.5, 0.0)}, [50.0, 0.0, 0.0, 3.0])  # 0.5 m of overlap
+    assert hit.outcome == "collision" and hit.collisions[0] == {
+        "t": 1.0,
+        "other": "a",
+        "striker": EGO_ID,
+    }
+    rear_end = judge({EGO_ID: ego, "b": (46.5, 0.0)}, [50.0, 0.0, 0.0, 3.0])
+    assert rear_end.collided_with == ["b"] and rear_end.collisions[0]["striker"] == "b"
+    edge = judge({EGO_ID: ego}, [50.0, 0.0, 0.0, 3.0], off_road=True)
+    assert edge.outcome == "collision" and edge.collided_with == [ROAD_EDGE_ID]
+    goal = judge({EGO_ID: (100.0, 3.2)}, [100.0, 3.2, 0.0, 3.0], t=7.0)
+    assert goal.outcome == "success" and goal.completion_time == 7.0
+    assert judge({EGO_ID: (100.0, 0.0)}, [100.0, 0.0, 0.0, 3.0]).outcome is None  # wrong lane
+    assert judge({EGO_ID: ego}, [50.0, 0.0, 0.0, 3.0], t=10.0).outcome == "timeout"
+    assert judge({"a": ego}, [50.0, 0.0, 0.0, 3.0]).outcome == "error"
+    assert judge({"a": ego}, [50.0, 0.0, 0.0, 3.0], sumo_drove_off=True).outcome == "timeout"
+
+
+def test_perception_alone_tracks_what_is_in_range_and_forgets_what_is_not():
+    """No SUMO: noisy fixes of a state in, filtered tracks with histories out."""
+    from cosim.config import SensorConfig
+    from cosim.perception import TRACK_TIMEOUT, Perception
+    from nnmpc.geometry import Polyline
+    from nnmpc.vehicle import BicycleParams
+
+    per = Perception(SensorConfig(), BicycleParams(), np.random.default_rng(0), dt=0.05)
+    z = np.array([50.0, 0.0, 0.0, 3.0])
+    per.start(z, Polyline(np.array([[0.0, 0.0], [300.0, 0.0]])))
+    far = 50.0 + SensorConfig().range + 5.0
+    for k in range(10):
+        t = 0.05 * k
+        st = _two_lanes(t, {EGO_ID: (50.0, 0.0), "near": (60.0, 3.2), "far": (far, 0.0)})
+        per.observe(st, 0, z, np.zeros(2))
+    ids, poses = per.current_tracks(t)
+    assert ids == ["near"] and np.hypot(*(poses[0, :2] - [60.0, 3.2])) < 1.0
+    (agent,) = per.agents(t)
+    assert agent.history.shape == (10, 2) and agent.length == 4.0
+    assert np.hypot(*(per.ego_estimate[:2] - z[:2])) < 1.0
+    later = t + TRACK_TIMEOUT + 0.1  # "near" has gone out of sight
+    per.observe(_two_lanes(later, {EGO_ID: (50.0, 0.0)}), 0, z, np.zeros(2))
+    assert per.current_tracks(later)[0] == [] and not per.tracks

@@ -46,3 +46,18 @@ def test_sumo_xml_is_written_through_a_library_not_by_concatenation():
                     if text.startswith("<?xml") or (text.startswith("<") and text[1:2].isalpha()):
                         found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {text[:30]!r}")
     assert not found
+
+
+def test_the_environment_drives_the_simulation_only_through_its_one_step():
+    """cosim/env.py calls no phase of a tick: the simulation's own methods it calls are its
+    lifecycle, the one step and the expert's command (its parts it may query)."""
+    tree = ast.parse((ROOT / "cosim" / "env.py").read_text())
+    called = {
+        node.func.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and isinstance(node.func.value, ast.Name)
+        and node.func.value.id == "sim"
+    }
+    assert called and called <= {"start", "step", "close", "planned_command", "summary"}, called

@@ -144,7 +144,7 @@ def record_scene(seed: int, cfg: DatasetConfig) -> pd.DataFrame:
                     )
                 )
                 frame += 1
-            sim.tick()
+            sim.step()
         dead_end = sim.context.dead_end
         heading = sim.context.road_heading
     df = pd.concat(rows, ignore_index=True)

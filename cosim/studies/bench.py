@@ -218,10 +218,10 @@ def sim_scaling(sizes: tuple[int, ...], ticks: int) -> list[dict]:
         )  # fmt: skip
         sim = Simulation(cfg, make_planner(cfg))
         with sim:
-            sim.tick()
+            sim.step()
             t0 = time.perf_counter()
             for _ in range(ticks):
-                sim.tick()
+                sim.step()
             wall = time.perf_counter() - t0
             vehicles = libsumo.vehicle.getIDCount()
         rows.append({"vehicles": int(vehicles), "step_ms": wall / ticks * 1e3})

@@ -1,0 +1,173 @@
+"""SUMO through libsumo: its lifecycle, what it reports each step, and the ego written into it.
+
+The one module of the co-simulation that calls ``libsumo`` (besides the cooperativeness layer,
+which commands SUMO's drivers).  SUMO's conventions stop here: a ``TrafficState`` holds centres
+and headings in radians (``sumo_scenarios.frames``), and the ego is written back as SUMO wants
+it, front bumper and navigational degrees, with ``moveToXY(keepRoute=2)`` and ``setSpeed``.
+libsumo runs one simulation per process: starting a second one raises ``RuntimeError``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import libsumo
+import numpy as np
+import sumo
+
+from cosim.config import RunConfig
+from cosim.traffic import RoadGeometry, TrafficState
+from nnmpc.geometry import Polyline
+from sumo_scenarios import EGO_ID, ScenarioFiles, frames
+
+_VARS = (
+    libsumo.constants.VAR_POSITION,
+    libsumo.constants.VAR_ANGLE,
+    libsumo.constants.VAR_SPEED,
+    libsumo.constants.VAR_LENGTH,
+    libsumo.constants.VAR_WIDTH,
+)
+
+_active: SumoBridge | None = None  # libsumo runs one simulation per process
+
+
+@dataclass(frozen=True)
+class Departure:
+    """A vehicle SUMO has just inserted, with its driver's parameters (``vType`` / ``param``)."""
+
+    vehicle_id: str
+    eta_c: float  # cooperativeness in [0, 1]
+    eta_p: float  # perception range of the ego's intention [m]
+    min_gap: float  # [m]
+
+
+def sumo_state_time() -> float:
+    """The time [s] of the state SUMO holds now: its clock less one step.  ``simulationStep``
+    executes the step of the clock's time and then advances the clock; SUMO's outputs
+    (``fcd.xml``) label the state it leaves with the step's time, and so do our logs, the
+    planner's input and every time in ``summary.json`` (a vehicle departing at 0 is at t = 0)."""
+    return round(libsumo.simulation.getTime() - libsumo.simulation.getDeltaT(), 6)
+
+
+class SumoBridge:
+    """One libsumo simulation of ``files`` (SUMO's options from ``config``), stepped by ``dt``."""
+
+    def __init__(self, config: RunConfig, files: ScenarioFiles, fcd_file: Path | None) -> None:
+        self.config = config
+        self.files = files
+        self.fcd_file = fcd_file
+        self.dt = config.sim.step_length
+        self.running = False
+        self.ego_arrived = False  # SUMO's driver took the ego to the end of its route
+        self.collisions: list[dict] = []  # SUMO's own collision reports
+
+    def start(self) -> None:
+        global _active
+        if _active is not None:
+            raise RuntimeError("a libsumo simulation is already running in this process")
+        cfg = self.config
+        cmd = [
+            str(Path(sumo.SUMO_HOME) / "bin" / "sumo"),
+            "--net-file", str(self.files.net_file),
+            "--route-files", str(self.files.route_file),
+            "--step-length", str(self.dt),
+            "--lateral-resolution", str(cfg.sim.lateral_resolution),
+            "--seed", str(cfg.scenario.seed),
+            "--collision.action", "warn",
+            "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0",
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            "--duration-log.disable", "true",
+        ]  # fmt: skip
+        if self.fcd_file is not None:
+            cmd += ["--fcd-output", str(self.fcd_file)]
+        libsumo.start(cmd)
+        _active = self
+        self.running = True
+
+    def close(self) -> None:
+        global _active
+        if self.running:
+            self.running = False
+            _active = None
+            libsumo.close()
+
+    def chain_lines(self) -> tuple[Polyline, ...]:
+        """Each lane chain of the layout as one polyline of its lanes' shapes, as SUMO has them."""
+        return tuple(
+            Polyline(np.concatenate([np.asarray(libsumo.lane.getShape(lid)) for lid in c["lanes"]]))
+            for c in self.files.layout["chains"]
+        )
+
+    def step(self, first: bool = False) -> tuple[list[Departure], set[str]]:
+        """One SUMO step: the vehicles it inserted and the ids of those that left.  SUMO's
+        collisions are kept from the second step on (the ``first`` inserts the traffic)."""
+        libsumo.simulationStep()
+        departed = list(self._departures())
+        arrived = set(libsumo.simulation.getArrivedIDList())
+        self.ego_arrived |= EGO_ID in arrived
+        for c in [] if first else libsumo.simulation.getCollisions():
+            self.collisions.append(
+                {"t": sumo_state_time(), "collider": c.collider, "victim": c.victim, "type": c.type}
+            )
+        return departed, arrived
+
+    def _departures(self) -> Iterator[Departure]:
+        for vid in libsumo.simulation.getDepartedIDList():
+            libsumo.vehicle.subscribe(vid, _VARS)
+            eta_c = libsumo.vehicle.getParameter(vid, "eta_c")
+            eta_p = libsumo.vehicle.getParameter(vid, "eta_p")
+            yield Departure(
+                vid, float(eta_c or 0.0), float(eta_p or 0.0), libsumo.vehicle.getMinGap(vid)
+            )
+
+    def present(self) -> list[str]:
+        return list(libsumo.vehicle.getIDList())
+
+    def snapshot(self, road: RoadGeometry) -> TrafficState:
+        """Every vehicle's centre, heading [rad], speed and size now, in ``road``'s frame."""
+        res = libsumo.vehicle.getAllSubscriptionResults()
+        ids = sorted(res)
+        pos_var, angle_var, speed_var, length_var, width_var = _VARS
+        rows = []
+        for vid in ids:
+            r = res[vid]
+            pos = r[pos_var]
+            rows.append((pos[0], pos[1], r[angle_var], r[speed_var], r[length_var], r[width_var]))
+        arr = np.array(rows, dtype=float).reshape(-1, 6)
+        psi = frames.nav_deg_to_heading(arr[:, 2])
+        cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
+        return TrafficState.build(
+            sumo_state_time(), ids, np.column_stack([cx, cy]), psi, arr[:, 3], arr[:, 4],
+            arr[:, 5], road,
+        )  # fmt: skip
+
+    # -- the ego -------------------------------------------------------------------------------
+
+    def take_ego(self) -> None:
+        """SUMO stops driving the ego (speed and lane-change modes 0); we move it."""
+        libsumo.vehicle.setSpeedMode(EGO_ID, 0)
+        libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+
+    def cap_ego_speed(self, v_max: float) -> None:
+        """SUMO drives the ego, at most ``v_max`` [m/s]."""
+        libsumo.vehicle.setMaxSpeed(EGO_ID, v_max)
+
+    def hold_ego_lane(self) -> None:
+        """SUMO's ego makes no more lane changes."""
+        libsumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+
+    def ego_acceleration(self) -> float:
+        return libsumo.vehicle.getAcceleration(EGO_ID)
+
+    def move_ego(self, x: float, y: float, psi: float, v: float, length: float) -> None:
+        """The ego's centre (x, y) [m], heading ``psi`` [rad] and speed ``v`` [m/s] into SUMO."""
+        fx, fy = frames.centre_to_front(x, y, psi, length)
+        libsumo.vehicle.moveToXY(
+            EGO_ID, "", -1, fx, fy, frames.heading_to_nav_deg(psi), keepRoute=2
+        )
+        libsumo.vehicle.setSpeed(EGO_ID, float(v))

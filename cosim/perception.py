@@ -1,0 +1,154 @@
+"""What the ego knows: its noisy sensors, its own filter and the tracks of the vehicles it sees.
+
+Each tick ``observe`` draws the measurements of the true state (the ego's fix, then the
+vehicles within ``sensors.range``), runs the ego's filter (``sensors.ego_filter``) and one
+Kalman filter per perceived vehicle (``TrackBank``), and appends the filtered positions to
+position histories of ``sensors.history`` samples (what the predictor reads).  A vehicle not
+perceived for ``TRACK_TIMEOUT`` is forgotten.  Nothing here knows of SUMO: the true state comes
+in as a ``TrafficState`` and the ego's true z = [x, y, psi, v].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.config import SensorConfig
+from cosim.sensors import NoisySensors, TrackBank, make_ego_estimator
+from cosim.traffic import TrafficState
+from nnmpc.geometry import Polyline, norm2
+from nnmpc.interface import AgentEstimate
+from nnmpc.vehicle import BicycleParams
+
+TRACK_TIMEOUT = 1.0  # [s] a track not perceived this long is dropped
+
+
+class History:
+    """The last ``maxlen`` positions (2,) [m] appended, read as one (n, 2) array, oldest first.
+
+    Each sample is written twice, at ``k`` and ``k + maxlen`` of a (2 maxlen, 2) buffer, so
+    that the last ``maxlen`` are always one contiguous slice: reading costs one copy, not one
+    conversion per sample (``np.array`` of a deque of 60 rows took most of a planning input).
+    """
+
+    def __init__(self, maxlen: int) -> None:
+        self.maxlen = maxlen
+        self._buf = np.empty((2 * maxlen, 2))
+        self._n = 0
+
+    def append(self, xy: np.ndarray) -> None:
+        k = self._n % self.maxlen
+        self._buf[k] = self._buf[k + self.maxlen] = xy
+        self._n += 1
+
+    def __len__(self) -> int:
+        return min(self._n, self.maxlen)
+
+    def array(self) -> np.ndarray:
+        """A copy of the samples held, (len(self), 2), oldest first."""
+        if self._n <= self.maxlen:
+            return self._buf[: self._n].copy()
+        k = self._n % self.maxlen
+        return self._buf[k : k + self.maxlen].copy()
+
+
+@dataclass
+class Track:
+    """What the ego knows of a perceived vehicle besides its filter (``Perception.bank``)."""
+
+    length: float
+    width: float
+    last_seen: float
+    history: History
+
+
+class Perception:
+    """The ego's sensors and filters; ``start`` with the first fix, then ``observe`` per tick.
+
+    ``rng``: the sensors' noise generator; ``dt`` [s] the tick.
+    """
+
+    def __init__(
+        self, config: SensorConfig, vehicle: BicycleParams, rng: np.random.Generator, dt: float
+    ) -> None:
+        self.config = config
+        self.vehicle = vehicle
+        self.dt = dt
+        self.sensors = NoisySensors(config, rng)
+        self.bank = TrackBank(self.sensors, dt)
+        self.tracks: dict[str, Track] = {}
+        self.ego_history = History(config.history)
+        self.ego_filter = None  # the first fix makes it (start)
+        self._observed = 0
+
+    def start(self, z_true: np.ndarray, source_lane: Polyline) -> None:
+        """The ego's filter from a first fix of ``z_true``, its heading prior the source lane's
+        direction there (``sensors.heading_prior_std``)."""
+        first_fix = self.sensors.ego(z_true)
+        lane_psi = float(source_lane.heading_at(source_lane.project(first_fix[None, :2])[0])[0])
+        self.ego_filter = make_ego_estimator(
+            self.config.ego_filter,
+            first_fix,
+            self.vehicle,
+            self.sensors,
+            (lane_psi, self.config.heading_prior_std),
+        )
+
+    @property
+    def ego_estimate(self) -> np.ndarray:
+        """The ego's filtered (x, y, psi, v) (4,)."""
+        return self.ego_filter.state
+
+    def observe(self, st: TrafficState, ego_index: int, z_true: np.ndarray, u: np.ndarray) -> None:
+        """One tick's measurements of ``st`` (the ego at ``ego_index``, truly at ``z_true``,
+        applying ``u`` = (a, delta) since the last tick) through the filters."""
+        if self._observed > 0:
+            self.ego_filter.predict(u, self.dt)
+        self._observed += 1
+        self.ego_filter.update(self.sensors.ego(z_true))
+        self.ego_history.append(self.ego_filter.state[:2])
+        dist = norm2(st.xy - st.xy[ego_index])
+        seen = np.flatnonzero(dist <= self.config.range)
+        seen = seen[seen != ego_index]
+        meas = self.sensors.others(st.xy[seen, 0], st.xy[seen, 1], st.psi[seen])
+        bank = self.bank
+        known = np.array([st.ids[k] in bank.row for k in seen], dtype=bool)
+        for k, m in zip(seen[~known], meas[~known], strict=True):
+            vid = st.ids[k]
+            bank.add(vid, m)
+            self.tracks[vid] = Track(
+                float(st.length[k]), float(st.width[k]), st.t, History(self.config.history)
+            )
+        rows = np.array([bank.row[st.ids[k]] for k in seen[known]], dtype=int)
+        bank.step(rows, meas[known])
+        for k in seen:
+            vid = st.ids[k]
+            track = self.tracks[vid]
+            track.last_seen = st.t
+            track.history.append(bank.x[bank.row[vid], :2])
+        self.forget({v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT})
+
+    def forget(self, ids: set[str]) -> None:
+        """Drop the tracks (and their filters) of vehicles ``ids``, where there are any."""
+        gone = ids & self.tracks.keys()
+        for vid in gone:
+            del self.tracks[vid]
+        if gone:
+            self.bank.remove(gone)
+
+    def current_tracks(self, t: float) -> tuple[list[str], np.ndarray]:
+        """The vehicles perceived at time ``t``: their ids and filtered (x, y, psi, v) (n, 4)."""
+        now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= t]
+        return now, self.bank.pose_speed(np.array([self.bank.row[v] for v in now], int))
+
+    def agents(self, t: float) -> tuple[AgentEstimate, ...]:
+        """The vehicles perceived at ``t`` as the planner sees them, histories included."""
+        now, poses = self.current_tracks(t)
+        agents = []
+        for vid, (ax, ay, apsi, av) in zip(now, poses.tolist(), strict=True):
+            tr = self.tracks[vid]
+            agents.append(
+                AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, tr.history.array())
+            )
+        return tuple(agents)

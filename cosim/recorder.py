@@ -1,0 +1,213 @@
+"""What a run leaves behind: its logs, as frames, and its summary.
+
+Per tick the recorder keeps the true traffic (``trajectories.parquet``), the ego's row
+(``ego.parquet``: command applied from t, estimate and true state at t, lane, yielding drivers,
+the planner's diagnostics when it planned) and the planner's record of what it weighed
+(``plans.parquet``).  ``summary`` gathers ``summary.json``.  Columns and units:
+docs/outputs.md.  Frames are pandas DataFrames (pandas imported only when asked for).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.config import RunConfig
+from cosim.metrics import comfort_metrics, ride_metrics, time_to_merge
+from cosim.referee import Referee
+from cosim.traffic import TrafficState
+from cosim.versions import versions
+from nnmpc.interface import Planner, PlannerOutput, PlanRecord, RoadContext
+from nnmpc.vehicle import BicycleParams
+from sumo_scenarios import EGO_ID
+
+TRAJECTORY_COLUMNS = (
+    "t", "vehicle_id", "is_ego", "x", "y", "heading", "speed", "length", "width", "lane_index",
+)  # fmt: skip
+PLAN_COLUMNS = (
+    "t", "kind", "candidate", "feasible", "applied", "vehicle_id", "step", "step_dt", "x", "y",
+    "heading", "speed",
+)  # fmt: skip
+MAX_LISTED = 20  # collisions listed in summary.json
+
+
+class Recorder:
+    """The logs of one run, appended tick by tick."""
+
+    def __init__(self) -> None:
+        self.ego_rows: list[dict] = []
+        self.plan_records: list[tuple[float, PlanRecord]] = []  # (t, what the planner weighed)
+        self._traj: list[tuple] = []
+
+    def traffic(self, st: TrafficState) -> None:
+        """Every vehicle's true state at ``st.t``."""
+        self._traj.append(
+            (st.t, st.ids, st.xy.copy(), st.psi.copy(), st.v.copy(), st.length, st.width,
+             st.lane.copy())
+        )  # fmt: skip
+
+    def plan(self, t: float, out: PlannerOutput) -> None:
+        if out.record is not None:
+            self.plan_records.append((t, out.record))
+
+    def ego(
+        self,
+        st: TrafficState,
+        u: np.ndarray,
+        estimate: np.ndarray,
+        z_now: np.ndarray,
+        plan: PlannerOutput | None,
+        replanned: bool,
+        yielding: set[str],
+        plan_ms: float,
+    ) -> None:
+        """The ego's row at ``st.t``: ``u`` (a, delta) applied from t, its filtered
+        ``estimate`` and true ``z_now`` (x, y, psi, v), the ``plan`` it drives and whether it
+        was made now (``replanned``, in ``plan_ms``), the drivers yielding to it."""
+        i = st.index(EGO_ID)
+        row = {
+            "t": st.t,
+            "accel_cmd": float(u[0]),
+            "steer_cmd": float(u[1]),
+            "intention": plan.intention if plan else "",
+            "replanned": replanned,
+            "x_est": estimate[0], "y_est": estimate[1],
+            "heading_est": estimate[2], "speed_est": estimate[3],
+            "x_true": z_now[0], "y_true": z_now[1],
+            "heading_true": z_now[2], "speed_true": z_now[3],
+            "lane_index": int(st.lane[i]),
+            "yielding_drivers": len(yielding),
+            "yielding_ids": ",".join(sorted(yielding)),
+            "plan_ms": plan_ms if replanned else np.nan,
+        }  # fmt: skip
+        if replanned and plan is not None:
+            for key, value in plan.diagnostics.items():
+                row[f"diag_{key}"] = value
+        self.ego_rows.append(row)
+
+    # -- summary.json --------------------------------------------------------------------------
+
+    def summary(
+        self,
+        config: RunConfig,
+        planner: Planner,
+        referee: Referee,
+        vehicle: BicycleParams,
+        extra: dict,
+    ) -> dict:
+        """``summary.json``: who ran what, the outcome and its times, collisions (ours and, for
+        the ego, SUMO's), comfort and ride figures, planner step times, then ``extra``
+        (``yield_encounters``, ``sim_steps``, ``sim_time_s``, ...) in the order given."""
+        ego = self.ego_rows
+        t = np.array([r["t"] for r in ego])
+        in_target = np.array([r["lane_index"] == referee.target for r in ego], dtype=bool)
+        accel = np.array([r["accel_cmd"] for r in ego])
+        steer = np.array([r["steer_cmd"] for r in ego])
+        step_ms = np.array(planner.step_ms) if planner.step_ms else np.array([np.nan])
+        success = referee.outcome == "success"
+        out = {
+            "scenario": config.scenario.name,
+            "planner": planner.name,
+            "seed": config.scenario.seed,
+            "outcome": referee.outcome,
+            "detail": referee.detail,
+            "completion_time_s": referee.completion_time,
+            "time_to_merge_s": time_to_merge(t, in_target) if success else None,
+            "collided_with": list(referee.collided_with),
+            "collisions": referee.collisions[:MAX_LISTED],
+        }
+        head = ("sumo_collisions", "yield_encounters", "yield_encounters_yielded")
+        out.update({k: extra[k] for k in head})
+        out.update(comfort_metrics(accel, steer, config.sim.step_length, vehicle))
+        out.update(ride_metrics(t, steer, accel))
+        out["planner_step_ms_median"] = float(np.nanmedian(step_ms))
+        out["planner_step_ms_p99"] = float(np.nanpercentile(step_ms, 99))
+        out.update({k: v for k, v in extra.items() if k not in head})
+        out.update({f"version_{k}": v for k, v in versions().items()})
+        out["config"] = config.to_dict()
+        return out
+
+    # -- frames ----------------------------------------------------------------------------------
+
+    def trajectories(self):
+        """One row per vehicle per step (true states), as a pandas DataFrame."""
+        import pandas as pd
+
+        cols = {k: [] for k in TRAJECTORY_COLUMNS}
+        for t, ids, xy, psi, v, length, width, lane in self._traj:
+            n = len(ids)
+            cols["t"].append(np.full(n, t))
+            cols["vehicle_id"].append(np.array(ids, dtype=object))
+            cols["is_ego"].append(np.array([vid == EGO_ID for vid in ids]))
+            cols["x"].append(xy[:, 0])
+            cols["y"].append(xy[:, 1])
+            cols["heading"].append(psi)
+            cols["speed"].append(v)
+            cols["length"].append(length)
+            cols["width"].append(width)
+            cols["lane_index"].append(lane.astype(np.int64))
+        df = pd.DataFrame({k: np.concatenate(v) if v else [] for k, v in cols.items()})
+        df["vehicle_id"] = df["vehicle_id"].astype(str)
+        return df
+
+    def ego_log(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.ego_rows)
+
+    def plans_log(self):
+        """What the planner weighed at every planning step (``plans.parquet``; pandas).
+
+        One row per planning time ``t`` [s], ``candidate`` and horizon ``step`` (0 = now, one
+        per ``step_dt`` [s]), ``kind`` "ego" (x, y [m], heading [rad], speed [m/s] of that
+        candidate's planned state; ``feasible``, ``applied``) or "prediction" (the centre the
+        predictor gave vehicle ``vehicle_id`` under the applied plan; steps from 1).  Empty for
+        planners without such a record (keep-lane, sumo).
+        """
+        import pandas as pd
+
+        parts = []
+        for t, rec in self.plan_records:
+            n_c, n1 = rec.states.shape[:2]
+            ego = {
+                "t": t, "kind": "ego", "candidate": np.repeat(rec.names, n1),
+                "feasible": np.repeat(rec.feasible, n1),
+                "applied": np.repeat(np.arange(n_c) == rec.applied, n1), "vehicle_id": EGO_ID,
+                "step": np.tile(np.arange(n1), n_c), "step_dt": rec.dt,
+                "x": rec.states[..., 0].ravel(), "y": rec.states[..., 1].ravel(),
+                "heading": rec.states[..., 2].ravel(), "speed": rec.states[..., 3].ravel(),
+            }  # fmt: skip
+            parts.append(pd.DataFrame(ego))
+            n, n_a = rec.predictions.shape[:2]
+            if n_a:
+                pred = {
+                    "t": t, "kind": "prediction", "candidate": rec.names[rec.applied],
+                    "feasible": bool(rec.feasible[rec.applied]), "applied": True,
+                    "vehicle_id": np.tile(np.array(rec.agent_ids, dtype=object), n),
+                    "step": np.repeat(np.arange(1, n + 1), n_a), "step_dt": rec.dt,
+                    "x": rec.predictions[..., 0].ravel(), "y": rec.predictions[..., 1].ravel(),
+                    "heading": np.nan, "speed": np.nan,
+                }  # fmt: skip
+                parts.append(pd.DataFrame(pred))
+        if not parts:
+            return pd.DataFrame({c: [] for c in PLAN_COLUMNS})
+        df = pd.concat(parts, ignore_index=True)[list(PLAN_COLUMNS)]
+        df["vehicle_id"] = df["vehicle_id"].astype(str)
+        return df
+
+    def ego_path(self, context: RoadContext | None, every_s: float = 0.5):
+        """The ego's true path in the road frame, one row per ``every_s`` [s] (pandas).
+
+        Columns ``t`` [s]; ``s`` [m] along the source lane, 0 at the dead end (negative before
+        it); ``d`` [m] the lateral offset from the source lane's centre, positive towards the
+        target lane.  Comparable across seeds and road shapes (the report's sample paths).
+        """
+        import pandas as pd
+
+        if not self.ego_rows or context is None:
+            return pd.DataFrame({"t": [], "s": [], "d": []})
+        t = np.array([r["t"] for r in self.ego_rows])
+        keep = np.r_[True, np.diff(np.floor((t - t[0]) / every_s + 1e-9)) > 0]
+        keep[-1] = True
+        xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
+        s, d = context.road_frame(xy)
+        return pd.DataFrame({"t": t[keep], "s": s, "d": d})
