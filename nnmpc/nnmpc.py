@@ -45,12 +45,12 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from dataclasses import dataclass, fields
 
 import numpy as np
 
-from nnmpc import kernels
-from nnmpc.geometry import Polyline, boxes_on_road, norm2, wrap_angle
+from nnmpc import evaluation, kernels
+from nnmpc.evaluation import HEADING_SPEED, SLACK_TOLERANCE, Candidate, Evaluation
+from nnmpc.geometry import Polyline, wrap_angle
 from nnmpc.interface import (
     AgentEstimate,
     Planner,
@@ -60,15 +60,11 @@ from nnmpc.interface import (
     RoadContext,
 )
 from nnmpc.keep_lane import KeepLaneParams, lane_keeping_plan
-from nnmpc.prediction import ConstantVelocityPredictor, Predictor, resample_history
-from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
+from nnmpc.params import NNMPCParams
+from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 from nnmpc.spiral import spiral_solver
 from nnmpc.vehicle import BicycleParams, clamp, clamp1
 
-SLACK_TOLERANCE = 0.05  # [m] "not closer than now" tolerates the drift that noisy estimates of a
-# standing vehicle give its prediction; tighter, every candidate is rejected beside a stopped car
-HARD_GAP = 0.5  # [m] within this of anything, a candidate must not get any closer
-ROAD_EDGE_MARGIN = 0.1  # [m] a planned corner may overhang the outer lanes' edges this much
 STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
 HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
 # [m] a lane change taken by ``merge_first`` must end its horizon at least this much nearer the
@@ -78,187 +74,9 @@ MERGE_PROGRESS = 0.2
 # [m/s^2] the ego plans to brake for the waiting point no harder than this, so that braking at
 # ``decel`` with the jerk's build-up still stands there
 WAIT_DECEL = 1.0
-HEADING_SPEED = 0.5  # [m/s] predicted vehicles slower than this keep their heading
-MAX_YAW_STEP = 0.3  # [rad] per prediction step: 5 m/s at full lock over 0.3 s
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
-SPEED_RULES = ("hold", "faster", "slower", "keep")
 # Every rollout speed rule, in the order of its acceleration column in ``_rollout``.
 RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate", "brake")
-
-
-@dataclass(frozen=True)
-class NNMPCParams:
-    """Planner parameters; defaults from the authors' public code where it gives them."""
-
-    dt: float = 0.3  # [s] prediction / planning step
-    horizon: float = 2.4  # [s] (8 steps)
-    v_ref: float = 5.0  # [m/s]
-    lambda_v: float = 3000.0
-    lambda_div: float = 15000.0  # times 1 / (distance to the dead end [m])
-    lambda_delta: float = 3000.0
-    lambda_a: float = 1000.0
-    lambda_ddelta: float = 3000.0
-    lambda_da: float = 1000.0
-    discount: float = 0.9
-    eps_lng: float = 1.0  # [m] default buffer along the other vehicle's heading (front / rear)
-    eps_lat: float = 0.3  # [m] across it (not in the paper; a nudge needs it below 0.5)
-    ade_window: int = 8  # planning steps of real-time prediction error
-    ade_cap: float = 1.5  # [m] upper bound of each part of the adaptive margin
-    # [m] short / mid / long.  The 5 m path lets an ego that stands close behind the broken car
-    # still turn out: (5, 8, 12) succeeded in 95 % of the 80 preset runs, (8, 12, 18) in 87.5 %.
-    lane_change_lookaheads: tuple[float, ...] = (5.0, 8.0, 12.0)
-    # [m] > 0: the paper profile's one lane-change spiral ends no farther ahead than the dead
-    # end, and no nearer than this (a car standing before the dead end must turn out on a
-    # shorter path than the 12 m one, which no terminal set admits from standstill)
-    lane_change_min_lookahead: float = 0.0
-    # Speed rules of the lane-change paths: change now at the current speed, move forward
-    # (accelerate towards v_ref) and change, slow down and change (the paper's future work),
-    # change at the acceleration applied now (no jerk: mean |jerk| 1.07 -> 0.91 m/s^3 on 80 runs).
-    lane_change_speeds: tuple[str, ...] = ("hold", "faster", "slower", "keep")
-    # Lateral offsets [m] from the source lane's centre towards the target lane: edge near the
-    # boundary (zone B of the drivers there) and just across it (zone A).
-    nudge_offsets: tuple[float, ...] = (0.5, 0.9)
-    source_lookahead: float = 12.0  # [m]
-    accel: float = 1.0  # [m/s^2] the accelerate intention, and speed tracking of spirals
-    decel: float = 2.0  # [m/s^2] the decelerate intention, and the stop profile
-    # [m] terminal line this far before the dead end: with slope delta_max, a terminal point
-    # 2.5 m (centre) behind the broken car's rear needs 2 m of lateral displacement, clear of it.
-    terminal_setback: float = 6.5
-    # The paper profile's reading instead: the line through the terminal point on the target
-    # lane's boundary, ``terminal_setback`` before the dead end (at least half the ego's length
-    # plus the buffer, so that a car centred there clears the broken car's rear).
-    terminal_at_boundary: bool = False
-    # [m] Algorithm 1's loop condition: once the ego's centre is within this of the target
-    # lane's centre, the NNMPC hands over to lane keeping in the target lane (0: never).
-    handover: float = 0.0
-    # False: the rollouts apply each control at once, without the actuators' slew rates.
-    rollout_rate_limits: bool = True
-    switch_margin: float = 0.05  # relative cost advantage needed to leave last step's choice
-    # ... and to leave its path (its spiral, at any speed rule; module docstring, step 3)
-    path_margin: float = 0.1
-    # Near the dead end, before its centre is across, the ego takes the best feasible lane
-    # change that moves it towards the target lane over any candidate that is no lane change,
-    # and commitment never holds it farther from the target lane than the best candidate; once
-    # across, any feasible path in the target lane wins over backing out of it.  The paper's
-    # cost barely tells a lane change from driving on at low speed (speed tracking dominates;
-    # the spiral moves the ego little sideways within the horizon), so the tie went to the
-    # candidate without steering and the ego merged after the baselines (docs/results.md).
-    merge_first: bool = True
-    # [m] ... within this of the dead end (the ego's centre along the source lane); farther back
-    # the source lane may be the faster one (an on-ramp's free acceleration lane)
-    merge_room: float = 30.0
-    # [m] ... and while it waits there for a gap (no lane change taken, its centre not across)
-    # it stands this much farther back than the stop profile's point before the terminal line:
-    # the target lane flows past from behind, so every gap reaches a point farther back sooner
-    # (standing at the line, it merged 0.1-1 s after the baselines when the same driver let all
-    # three in; docs/results.md)
-    wait_setback: float = 4.0
-    soft_collision: bool = False  # paper §V: the safety constraint as a penalty
-    # The speed rule of the keep-the-source-lane spiral: "stop" (v_ref, but able to stand before
-    # the terminal line; ours) or "faster" (towards v_ref: the paper's speed tracking).
-    source_speed: str = "stop"
-    # Safety rules beyond the paper's (each False: as the paper writes it; see ``EXTENSIONS``).
-    box_gap: bool = True  # g with the corner deficit and the edge normals (else circles only)
-    brake_reference: bool = True  # never stricter than maximum braking, step by step
-    margin_recovery: bool = True  # inside the margin now: may stay, not get closer
-    hard_gap: bool = True  # within HARD_GAP of anything: not any closer
-    road_edge: bool = True  # every planned box on the road
-    standing_buffer: bool = True  # no front/rear buffer ahead of a vehicle predicted to stand
-    predicted_heading: bool = True  # predicted vehicles turn towards their predicted motion
-    terminal_cap: bool = True  # the terminal half-plane capped at the lane boundary
-    lambda_g: float = 1e6  # weight of the soft safety penalty
-    perception_radius: float = 40.0  # [m] vehicles considered
-    max_agents: int = 12
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool | tuple):
-                continue
-            if isinstance(value, str):
-                continue
-            if not math.isfinite(value) and not (f.name == "ade_cap" and value == math.inf):
-                raise ValueError(f"NNMPCParams.{f.name} must be finite, got {value!r}")
-            if f.name.startswith("lambda") and value < 0:
-                raise ValueError(f"NNMPCParams.{f.name} must be >= 0, got {value!r}")
-        for name in (
-            "dt",
-            "horizon",
-            "v_ref",
-            "accel",
-            "decel",
-            "perception_radius",
-            "source_lookahead",
-        ):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"NNMPCParams.{name} must be > 0, got {getattr(self, name)!r}")
-        steps = self.horizon / self.dt
-        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-            raise ValueError(
-                f"NNMPCParams.horizon ({self.horizon} s) must be a multiple of dt ({self.dt} s)"
-            )
-        if not 0 < self.discount <= 1:
-            raise ValueError(f"NNMPCParams.discount must be in (0, 1], got {self.discount!r}")
-        if min(self.eps_lng, self.eps_lat, self.ade_cap, self.terminal_setback, self.handover) < 0:
-            raise ValueError(
-                "NNMPCParams eps_lng, eps_lat, ade_cap, terminal_setback, handover must be >= 0"
-            )
-        for name in ("switch_margin", "path_margin"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"NNMPCParams.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not self.lane_change_lookaheads or min(self.lane_change_lookaheads) <= 0:
-            raise ValueError(
-                "NNMPCParams.lane_change_lookaheads must be positive, "
-                f"got {self.lane_change_lookaheads!r}"
-            )
-        unknown = set(self.lane_change_speeds) - set(SPEED_RULES)
-        if unknown:
-            raise ValueError(
-                f"NNMPCParams.lane_change_speeds: unknown {sorted(unknown)}; use {SPEED_RULES}"
-            )
-        if any(not 0 <= o < 3.0 for o in self.nudge_offsets):
-            raise ValueError(
-                f"NNMPCParams.nudge_offsets must be in [0, 3) m, got {self.nudge_offsets!r}"
-            )
-        if self.source_speed not in (*SPEED_RULES, "stop"):
-            raise ValueError(
-                f"NNMPCParams.source_speed must be one of {(*SPEED_RULES, 'stop')}, "
-                f"got {self.source_speed!r}"
-            )
-        if not isinstance(self.max_agents, int) or isinstance(self.max_agents, bool):
-            raise ValueError(f"NNMPCParams.max_agents must be an int, got {self.max_agents!r}")
-        if self.ade_window < 1 or self.max_agents < 1:
-            raise ValueError("NNMPCParams.ade_window and max_agents must be >= 1")
-
-    @property
-    def steps(self) -> int:
-        return int(round(self.horizon / self.dt))
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """A control sequence ``controls`` (N, 2) and the ego states ``states`` (N+1, 4) it produces."""
-
-    name: str
-    intention: str
-    controls: np.ndarray
-    states: np.ndarray
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Costs (C,), feasibility (C,), the rejecting constraint per candidate ('' if feasible),
-    the smallest safety slack g - margin over the horizon (C,), the predicted centres of every
-    agent under every candidate (C, N, A, 2) [m], the smallest slack now, and the predictions
-    under the brake reference (N, A, 2)."""
-
-    cost: np.ndarray
-    feasible: np.ndarray
-    reason: list[str]
-    min_slack: np.ndarray
-    predictions: np.ndarray
-    start_slack: float = np.inf  # smallest slack at the current positions
-    brake_predictions: np.ndarray | None = None
 
 
 def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
@@ -545,200 +363,20 @@ class NNMPCPlanner(Planner):
     def evaluate(
         self, inp: PlannerInput, cands: list[Candidate], agents: list[AgentEstimate]
     ) -> Evaluation:
-        """Cost and feasibility of every candidate against the predicted ``agents``.
+        """Cost and feasibility of every candidate against the predicted ``agents``
+        (``nnmpc.evaluation``).
 
         The maximum-brake rollout (the fallback) is evaluated alongside as a reference: the
         safety check is never stricter than braking, so that a violation braking cannot avoid
         either (a stopped driver predicted to creep up on the standing ego) rejects only the
         candidates that do worse than braking, step by step.
         """
-        p, veh, road = self.params, self.vehicle, inp.road
-        cands = [*cands, self._brake_candidate(inp)]
-        ref = len(cands) - 1
-        n_c, n = len(cands), p.steps
-        controls = np.stack([c.controls for c in cands])  # (C, N, 2)
-        states = np.stack([c.states for c in cands])  # (C, N+1, 4)
-        stride = max(1, int(round(p.dt / inp.history_dt)))
-        t_obs = self.predictor.t_obs
-        # Histories and what is predicted after them, one buffer each: the predictor's input at
-        # step k is the window [k, k + t_obs) of (C, t_obs + N, 2) and (C, A, t_obs + N, 2).
-        ego_buf = np.empty((n_c, t_obs + n, 2))
-        ego_buf[:, :t_obs] = resample_history(inp.ego.history, stride, t_obs)
-        ego_buf[:, t_obs - 1 :] = states[:, :, :2]
-        n_a = len(agents)
-        if n_a:
-            hist = np.stack([resample_history(a.history, stride, t_obs) for a in agents])
-            hist[:, -1] = [a.xy for a in agents]
-            agent_buf = np.empty((n_c, n_a, t_obs + n, 2))
-            agent_buf[:, :, :t_obs] = hist
-            agent_hist = agent_buf[:, :, :t_obs]
-            hl = np.array([a.length / 2 for a in agents])
-            hw = np.array([a.width / 2 for a in agents])
-            psi = np.broadcast_to(np.array([a.psi for a in agents]), (n_c, n_a)).copy()
-        eps_lng, eps_lat = self.adaptive_margin()
-        if n_a:
-            # Inside the margin already (a vehicle cut in close, or noise): a candidate may stay
-            # there but must not get closer, so that the ego can always back out.
-            g0, phi0 = three_circle_distance(
-                states[:, 0, :2], states[:, 0, 2], veh.length / 2, veh.width / 2,
-                agent_hist[:, :, -1], psi, hl, hw, p.box_gap,
-            )  # fmt: skip
-            standing0 = np.array([a.v < HEADING_SPEED for a in agents])
-            lng0 = self._lng_buffer(eps_lng, states[:, 0, :2], agent_hist[:, :, -1], psi, standing0)
-            slack0 = g0 - safety_margin(phi0, lng0, eps_lat)
-            # the paper: the margin at every step (no recovery from inside it)
-            allowed = np.minimum(0.0, slack0) - SLACK_TOLERANCE if p.margin_recovery else 0.0
-            g_now = g0 - SLACK_TOLERANCE
-        cost = np.zeros(n_c)
-        # The prediction is sequential (each step conditions on the last); the checks are not,
-        # so they run once on all N steps at the end: (C, N, ...) arrays, fewer numpy calls.
-        pred_xy = np.zeros((n_c, n, n_a, 2))
-        pred_psi = np.zeros((n_c, n, n_a))
-        pred_moving = np.zeros((n_c, n, n_a), dtype=bool)
-        for step in range(1, n + 1):
-            if n_a:
-                ego_hist = ego_buf[:, step - 1 : step - 1 + t_obs]
-                nxt = self.predictor.predict_next(agent_hist, ego_hist)
-                # A predicted vehicle turns towards its predicted motion, as far as a car can
-                # in one step; a near-standing one (a learnt model's few-cm drift) keeps its
-                # heading, else a drift sideways would swing its box into the ego.
-                moved = nxt - agent_hist[:, :, -1]
-                moving = norm2(moved) > HEADING_SPEED * p.dt
-                turn = clamp(
-                    wrap_angle(np.arctan2(moved[..., 1], moved[..., 0]) - psi),
-                    -MAX_YAW_STEP, MAX_YAW_STEP,
-                )  # fmt: skip
-                if p.predicted_heading:
-                    psi = np.where(moving, psi + turn, psi)
-                agent_buf[:, :, t_obs + step - 1] = nxt
-                agent_hist = agent_buf[:, :, step : step + t_obs]
-                pred_xy[:, step - 1], pred_psi[:, step - 1] = nxt, psi
-                pred_moving[:, step - 1] = moving
-        z = states[:, 1:]  # (C, N, 4)
-        flat = z.reshape(-1, 4)
-        on_road = np.ones((n_c, n), dtype=bool)
-        if p.road_edge:
-            on_road = boxes_on_road(
-                road.lanes, road.lane_width, flat[:, 0], flat[:, 1], flat[:, 2],
-                self.vehicle.length, self.vehicle.width, ROAD_EDGE_MARGIN,
-            ).reshape(n_c, n)  # fmt: skip
-        d = np.abs(road.target_line.project(flat[:, :2])[1]).reshape(n_c, n)
-        to_end = np.maximum(norm2(z[..., :2] - road.dead_end), 1.0)
-        w_step = p.discount ** np.arange(1, n + 1)
-        cost += np.sum(
-            w_step * (p.lambda_div / to_end * d + p.lambda_v * (z[..., 3] - p.v_ref) ** 2), axis=1
-        )
-        bad_step = np.zeros((n_c, n), dtype=bool)
-        min_slack = np.full(n_c, np.inf)
-        if n_a:
-            g, phi = three_circle_distance(
-                flat[:, :2], flat[:, 2], veh.length / 2, veh.width / 2,
-                pred_xy.reshape(n_c * n, n_a, 2), pred_psi.reshape(n_c * n, n_a), hl, hw, p.box_gap,
-            )  # fmt: skip
-            lng = self._lng_buffer(
-                eps_lng, flat[:, :2], pred_xy.reshape(n_c * n, n_a, 2),
-                pred_psi.reshape(n_c * n, n_a), (standing0 & ~pred_moving).reshape(n_c * n, n_a),
-            )  # fmt: skip
-            g, phi = g.reshape(n_c, n, n_a), phi.reshape(n_c, n, n_a)
-            slack = g - safety_margin(phi, lng.reshape(n_c, n, n_a), eps_lat)
-            min_slack = slack.min(axis=(1, 2))
-            ok_slack = np.broadcast_to(allowed, g0.shape)[:, None]
-            ok_gap = g_now[:, None]
-            if p.brake_reference:
-                ok_slack = np.minimum(ok_slack, slack[ref][None] - SLACK_TOLERANCE)
-                ok_gap = np.minimum(ok_gap, g[ref][None] - SLACK_TOLERANCE)
-            bad = slack < ok_slack  # (C, N, A)
-            if p.hard_gap:
-                bad |= (g < HARD_GAP) & (g < ok_gap)
-            if p.soft_collision:
-                cost += p.lambda_g * np.sum(np.where(bad, slack**2, 0.0), axis=(1, 2))
-            else:
-                bad_step = bad.any(axis=2)
-        # The first failing step names the reason; a collision before the road edge.
-        feasible = ~(bad_step.any(axis=1) | (~on_road).any(axis=1))
-        reason = [""] * n_c
-        infeasible = np.flatnonzero(~feasible)
-        if len(infeasible):
-            off = ~on_road
-            k_bad = np.where(bad_step.any(axis=1), bad_step.argmax(axis=1), n)[infeasible]
-            k_off = np.where(off.any(axis=1), off.argmax(axis=1), n)[infeasible]
-            hit = k_bad <= k_off
-            worst = np.zeros(len(infeasible), dtype=int)  # the vehicle of least slack then
-            if hit.any():
-                worst[hit] = slack[infeasible[hit], k_bad[hit]].argmin(axis=1)
-            rows = zip(infeasible.tolist(), k_bad.tolist(), k_off.tolist(), hit.tolist(),
-                       worst.tolist(), strict=True)  # fmt: skip
-            for c, kb, ko, h, k in rows:
-                if h:
-                    reason[c] = f"collision:{agents[k].agent_id}@{(kb + 1) * p.dt:.1f}s"
-                else:
-                    reason[c] = f"road-edge@{(ko + 1) * p.dt:.1f}s"
-        u_prev = np.concatenate(
-            [np.broadcast_to(self._u_prev, (n_c, 1, 2)), controls[:, :-1]], axis=1
-        )
-        du = controls - u_prev
-        w = p.discount ** np.arange(n)
-        cost += np.sum(
-            w
-            * (
-                p.lambda_a * controls[..., 0] ** 2
-                + p.lambda_delta * controls[..., 1] ** 2
-                + p.lambda_da * du[..., 0] ** 2
-                + p.lambda_ddelta * du[..., 1] ** 2
-            ),
-            axis=1,
-        )
-        bounds_ok = (
-            (controls[..., 0] >= veh.a_min - 1e-9).all(axis=1)
-            & (controls[..., 0] <= veh.a_max + 1e-9).all(axis=1)
-            & (np.abs(controls[..., 1]) <= veh.delta_max + 1e-9).all(axis=1)
-        )
-        side = 1.0 if road.target > road.source else -1.0
-        term_ok = terminal_feasible(
-            states[:, -1, :2], road.dead_end, road.road_heading, side, veh.delta_max,
-            self._terminal_line(road), road.lane_width / 2 if p.terminal_cap else np.inf,
-        )  # fmt: skip
-        for c in range(n_c):
-            if feasible[c] and not bounds_ok[c]:
-                reason[c] = "bounds"
-            elif feasible[c] and not term_ok[c]:
-                reason[c] = "terminal"
-        feasible &= bounds_ok & term_ok
-        feasible &= np.isfinite(cost) & ~np.isnan(min_slack)
-        start = float(slack0.min()) if n_a else np.inf
-        keep = slice(0, ref)  # the reference is not a candidate
-        return Evaluation(
-            cost[keep], feasible[keep], reason[keep], min_slack[keep], pred_xy[keep], start,
-            pred_xy[ref],
-        )  # fmt: skip
-
-    def _lng_buffer(
-        self,
-        eps_lng: float,
-        ego_xy: np.ndarray,
-        xy: np.ndarray,
-        psi: np.ndarray,
-        standing: np.ndarray,
-    ) -> np.ndarray:
-        """Longitudinal buffers (M, A): the ``eps_lng`` of the margin per ego pose and vehicle.
-
-        ``ego_xy`` (M, 2); ``xy`` (M, A, 2), ``psi`` (M, A) the vehicles' poses; ``standing``
-        (M, A) or (A,).  The buffer along a vehicle's heading stands for the gap its motion can
-        close beyond its prediction.  A vehicle that stands and is predicted to go on standing
-        closes no gap on an ego ahead of it: the ego can only drive away from it or across its
-        front.  Towards it the default buffer is the lateral one, ``eps_lat``; the measured
-        prediction error still widens it.  Without this, an ego that has stopped level with a
-        stopped driver (one yielding to it) can never turn out in front of it: the turning
-        ego's rear corner passes within ``eps_lng`` of the driver's front, and the driver waits
-        for the ego for good.
-        """
         p = self.params
-        if not p.standing_buffer:
-            return np.full(xy.shape[:-1], eps_lng)
-        relaxed = eps_lng - max(0.0, p.eps_lng - p.eps_lat)
-        rel = ego_xy[:, None, :] - xy
-        ahead = rel[..., 0] * np.cos(psi) + rel[..., 1] * np.sin(psi) > 0
-        return np.where(standing & ahead, relaxed, eps_lng)
+        return evaluation.evaluate(
+            [*cands, self._brake_candidate(inp)], agents, inp.ego.history, inp.road,
+            self.predictor, self.vehicle, self.adaptive_margin(), self._u_prev,
+            self._terminal_line(inp.road), max(1, int(round(p.dt / inp.history_dt))), p,
+        )  # fmt: skip
 
     # -- prediction error ---------------------------------------------------------------------
 

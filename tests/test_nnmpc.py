@@ -428,16 +428,17 @@ def test_chosen_candidate_respects_the_safety_bound_it_was_checked_against():
 
 
 def test_a_standing_driver_behind_the_ego_keeps_only_the_lateral_buffer():
-    planner = NNMPCPlanner()
-    p = planner.params
+    from nnmpc.evaluation import longitudinal_buffer
+
+    p = NNMPCParams()
     ego_xy = np.array([[150.0, 1.0], [150.0, 1.0]])
     xy = np.array([[[147.0, 3.2]], [[153.0, 3.2]]])  # a driver behind, then one ahead
     psi = np.zeros((2, 1))
     eps = p.eps_lng + 0.4  # the default plus a measured prediction error
-    lng = planner._lng_buffer(eps, ego_xy, xy, psi, np.array([True]))
+    lng = longitudinal_buffer(p, eps, ego_xy, xy, psi, np.array([True]))
     assert lng[0, 0] == pytest.approx(p.eps_lat + 0.4)  # behind and standing: relaxed
     assert lng[1, 0] == pytest.approx(eps)  # ahead: the ego could drive into it
-    moving = planner._lng_buffer(eps, ego_xy, xy, psi, np.array([False]))
+    moving = longitudinal_buffer(p, eps, ego_xy, xy, psi, np.array([False]))
     assert np.allclose(moving, eps)  # a moving driver closes gaps: the full buffer
 
 
