@@ -48,9 +48,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nnmpc.evaluation import Candidate, Evaluation
 from nnmpc.geometry import norm2
 from nnmpc.interface import AgentEstimate, PlannerInput
-from nnmpc.nnmpc import Candidate, Evaluation, NNMPCParams, NNMPCPlanner, least_cost
+from nnmpc.merge_first import least_cost
+from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
 from nnmpc.prediction import ConstantVelocityPredictor, resample_history
 
 

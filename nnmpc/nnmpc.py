@@ -44,12 +44,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 
 import numpy as np
 
 from nnmpc import evaluation, kernels
-from nnmpc.evaluation import HEADING_SPEED, SLACK_TOLERANCE, Candidate, Evaluation
+from nnmpc.evaluation import HEADING_SPEED, Candidate, Evaluation
 from nnmpc.geometry import Polyline, wrap_angle
 from nnmpc.interface import (
     AgentEstimate,
@@ -60,6 +59,15 @@ from nnmpc.interface import (
     RoadContext,
 )
 from nnmpc.keep_lane import KeepLaneParams, lane_keeping_plan
+from nnmpc.margin import AdaptiveMargin
+from nnmpc.merge_first import (
+    MERGE_PROGRESS,
+    least_cost,
+    merge_candidate,
+    merges_first,
+    target_offsets,
+    wait_candidate,
+)
 from nnmpc.params import NNMPCParams
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
 from nnmpc.spiral import spiral_solver
@@ -67,13 +75,6 @@ from nnmpc.vehicle import BicycleParams, clamp, clamp1
 
 STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
 HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
-# [m] a lane change taken by ``merge_first`` must end its horizon at least this much nearer the
-# target lane's centre than the ego is now (at standstill "hold" and "keep" do not move); and
-# commitment does not hold a candidate ending farther than this beyond the best one
-MERGE_PROGRESS = 0.2
-# [m/s^2] the ego plans to brake for the waiting point no harder than this, so that braking at
-# ``decel`` with the jerk's build-up still stands there
-WAIT_DECEL = 1.0
 INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
 # Every rollout speed rule, in the order of its acceleration column in ``_rollout``.
 RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate", "brake")
@@ -98,13 +99,6 @@ def lane_curvature(lane: Polyline, s: np.ndarray, ds: float = 2.0) -> np.ndarray
     return wrap_angle(lane.heading_at(s + ds) - lane.heading_at(s - ds)) / (2 * ds)
 
 
-def least_cost(cost: np.ndarray, feasible: np.ndarray) -> int | None:
-    """Index of the feasible entry of least ``cost`` (C,), or None when none is feasible."""
-    if not feasible.any():
-        return None
-    return int(np.argmin(np.where(feasible, cost, np.inf)))
-
-
 def path_family(name: str) -> str:
     """The path a candidate ``name`` steers along: a lane change's spiral whatever its speed
     rule (``target-8m-hold`` -> ``target-8m``), ``straight`` for the constant candidates, else
@@ -114,23 +108,6 @@ def path_family(name: str) -> str:
     if name in ("accelerate", "decelerate"):
         return "straight"
     return name
-
-
-def _mean_abs(values: list[float]) -> float:
-    """The mean of |v| over ``values``, as ``np.abs(values).mean()`` computes it (the same
-    number): up to 7 terms summed in order, 8 as numpy's pairwise tree; more through numpy.
-    A few microseconds instead of numpy's 15 for the adaptive margin's windows of 8."""
-    n = len(values)
-    if n > 8:
-        return float(np.abs(np.asarray(values, dtype=float)).mean())
-    x = [abs(v) for v in values]
-    if n == 8:
-        total = ((x[0] + x[1]) + (x[2] + x[3])) + ((x[4] + x[5]) + (x[6] + x[7]))
-    else:  # in order; not sum(), which compensates its rounding from Python 3.12 on
-        total = 0.0
-        for v in x:
-            total += v
-    return total / n
 
 
 def _blocks(a: AgentEstimate, road: RoadContext) -> bool:
@@ -167,10 +144,7 @@ class NNMPCPlanner(Planner):
         self._warm: dict[str, np.ndarray] = {}
         self._u_prev = np.zeros(2)
         self._chosen: str | None = None  # the candidate chosen at the last planning step
-        self._errors: dict[str, deque] = {}
-        self._margin: tuple[float, float] | None = None  # adaptive_margin() since the last errors
-        self._pred_error = (0.0, 0.0)  # [m] along / across: what adaptive_margin() adds
-        self._pending: list[tuple[float, dict[str, np.ndarray]]] = []
+        self.margin = AdaptiveMargin(self.params)
         self._lines: dict[tuple[int, float], Polyline] = {}
         self._handed_over = False  # Algorithm 1's loop has ended (``NNMPCParams.handover``)
         self._keep_lane = KeepLaneParams(
@@ -259,7 +233,7 @@ class NNMPCPlanner(Planner):
         )
         plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
         rules = p.lane_change_speeds
-        if self._merges_first(inp) and not self._target_offsets(inp, [])[1]:
+        if merges_first(inp, self.params) and not target_offsets(inp, [])[1]:
             rules = (*rules, "decelerate")  # across: following a slower leader in the lane
         for name, _, _ in targets:
             if sols[name] is not None:
@@ -374,47 +348,9 @@ class NNMPCPlanner(Planner):
         p = self.params
         return evaluation.evaluate(
             [*cands, self._brake_candidate(inp)], agents, inp.ego.history, inp.road,
-            self.predictor, self.vehicle, self.adaptive_margin(), self._u_prev,
+            self.predictor, self.vehicle, self.margin.margin(), self._u_prev,
             self._terminal_line(inp.road), max(1, int(round(p.dt / inp.history_dt))), p,
         )  # fmt: skip
-
-    # -- prediction error ---------------------------------------------------------------------
-
-    def adaptive_margin(self) -> tuple[float, float]:
-        """(eps_lng, eps_lat): the default buffers plus the largest recent prediction errors."""
-        if self._margin is not None:
-            return self._margin
-        p = self.params
-        e_lng = e_lat = 0.0
-        for errs in self._errors.values():
-            if errs:
-                e_lng = max(e_lng, _mean_abs([float(e[0]) for e in errs]))
-                e_lat = max(e_lat, _mean_abs([float(e[1]) for e in errs]))
-        self._pred_error = (e_lng, e_lat)
-        self._margin = (p.eps_lng + min(e_lng, p.ade_cap), p.eps_lat + min(e_lat, p.ade_cap))
-        return self._margin
-
-    def _update_errors(self, inp: PlannerInput) -> None:
-        """Compare predictions made ``dt`` ago with the vehicles' current estimates."""
-        now = {a.agent_id: a for a in inp.agents}
-        keep = []
-        for t_target, preds in self._pending:
-            if t_target > inp.t + 1e-6:
-                keep.append((t_target, preds))
-                continue
-            for vid, xy in preds.items():
-                a = now.get(vid)
-                if a is None:
-                    continue
-                err = a.xy - xy
-                c, s = math.cos(a.psi), math.sin(a.psi)
-                self._errors.setdefault(vid, deque(maxlen=self.params.ade_window)).append(
-                    (c * err[0] + s * err[1], -s * err[0] + c * err[1])
-                )
-        self._pending = keep
-        for vid in [v for v in self._errors if v not in now]:
-            del self._errors[vid]
-        self._margin = None
 
     # -- the step ------------------------------------------------------------------------------
 
@@ -431,11 +367,11 @@ class NNMPCPlanner(Planner):
         ev = self.evaluate(inp, cands, agents)
         best = least_cost(ev.cost, ev.feasible)
         names = [c.name for c in cands]
-        merge_first = self._merges_first(inp)
+        merge_first = merges_first(inp, self.params)
         if best is not None and self._chosen is not None:
             held_ok = ev.feasible
             if merge_first:  # commitment never holds the ego farther from the target lane
-                d_end, merging = self._target_offsets(inp, cands)  # than the best one takes it
+                d_end, merging = target_offsets(inp, cands)  # than the best one takes it
                 held_ok = held_ok & ((not merging) | (d_end <= d_end[best] + MERGE_PROGRESS))
             k = names.index(self._chosen) if self._chosen in names else None
             if k is not None and held_ok[k] and ev.cost[k] <= ev.cost[best] * (1 + p.switch_margin):
@@ -447,63 +383,12 @@ class NNMPCPlanner(Planner):
                 if k is not None and ev.cost[k] <= ev.cost[best] * (1 + p.path_margin):
                     best = k
         if best is not None and merge_first and cands[best].intention != "target":
-            k = self._merge_candidate(inp, cands, ev)
-            if k is None and self._target_offsets(inp, [])[1]:  # waiting, centre not across
-                k = self._wait_candidate(inp, cands, ev)
+            k = merge_candidate(inp, cands, ev)
+            if k is None and target_offsets(inp, [])[1]:  # waiting, centre not across
+                k = wait_candidate(inp, cands, ev, self._stand_s(inp.road))
             best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
-
-    def _merges_first(self, inp: PlannerInput) -> bool:
-        """Whether ``merge_first`` acts this step: on, and the ego's centre within
-        ``merge_room`` of the dead end along the source lane."""
-        p = self.params
-        if not p.merge_first:
-            return False
-        s = float(inp.road.source_line.project(inp.ego.xy[None])[0][0])
-        return inp.road.dead_end_s - s <= p.merge_room
-
-    def _target_offsets(self, inp: PlannerInput, cands: list[Candidate]) -> tuple[np.ndarray, bool]:
-        """(|offset| [m] of each candidate's horizon end from the target lane's centre (C,),
-        whether the ego's centre is not across yet)."""
-        tgt = inp.road.target_line
-        d_now = abs(float(tgt.project(inp.ego.xy[None])[1][0]))
-        if not cands:
-            return np.zeros(0), d_now > inp.road.lane_width / 2
-        ends = np.ascontiguousarray(np.stack([c.states[-1, :2] for c in cands]))
-        return np.abs(tgt.project(ends)[1]), d_now > inp.road.lane_width / 2
-
-    def _merge_candidate(
-        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation
-    ) -> int | None:
-        """The feasible lane change of least cost; before the ego's centre is across, only one
-        ending the horizon ``MERGE_PROGRESS`` nearer the target lane's centre than the ego is."""
-        d_end, merging = self._target_offsets(inp, cands)
-        ok = ev.feasible & np.array([c.intention == "target" for c in cands])
-        if merging:
-            d_now = abs(float(inp.road.target_line.project(inp.ego.xy[None])[1][0]))
-            ok &= d_end <= d_now - MERGE_PROGRESS
-        return least_cost(ev.cost, ok)
-
-    def _wait_candidate(
-        self, inp: PlannerInput, cands: list[Candidate], ev: Evaluation
-    ) -> int | None:
-        """No lane change taken: the feasible candidate of least cost that can still stand at
-        the waiting point (``_stand_s``), or no farther than the decelerate candidate stands
-        once past it; None when there is none.  After its first step (the next plan starts
-        there) a candidate can stand at s_1 + v_1^2 / (2 WAIT_DECEL), the arc length along the
-        source lane [m] plus the braking distance: so the ego approaches at speed, and brakes
-        for the waiting point only when it must."""
-        first = np.ascontiguousarray(np.stack([c.states[1, :2] for c in cands]))
-        v_first = np.array([c.states[1, 3] for c in cands])
-        stand = inp.road.source_line.project(first)[0] + v_first**2 / (2 * WAIT_DECEL)
-        names = [c.name for c in cands]
-        limit = self._stand_s(inp.road)
-        if "decelerate" in names:
-            limit = max(limit, float(stand[names.index("decelerate")]))
-        ok = ev.feasible & (stand <= limit + SLACK_TOLERANCE)
-        ok &= np.array([c.intention != "target" for c in cands])
-        return least_cost(ev.cost, ok)
 
     def _plan(self, inp: PlannerInput) -> PlannerOutput:
         p = self.params
@@ -520,7 +405,7 @@ class NNMPCPlanner(Planner):
                     out.waypoints, out.waypoint_dt, "lane-keeping",
                     {**out.diagnostics, "chosen": "lane-keeping", "target_offset_m": d},
                 )  # fmt: skip
-        self._update_errors(inp)
+        self.margin.update(inp.t, inp.agents)
         agents = self._agents(inp)
         diag: dict[str, float | str] = {}
         fallbacks = self.predictor.fallbacks
@@ -540,7 +425,7 @@ class NNMPCPlanner(Planner):
             diag[f"reject_{cand.name}"] = ev.reason[c]
         for name, why in self._rejected_early.items():
             diag[f"reject_{name}"] = why
-        eps_lng, eps_lat = self.adaptive_margin()
+        eps_lng, eps_lat = self.margin.margin()
         diag.update(
             {
                 "n_agents": len(agents),
@@ -548,8 +433,8 @@ class NNMPCPlanner(Planner):
                 "eps_lat": eps_lat,
                 # the real-time prediction error behind them: the largest over the vehicles of
                 # the mean |one-step error| over the last ade_window steps, along / across
-                "pred_error_lng_m": self._pred_error[0],
-                "pred_error_lat_m": self._pred_error[1],
+                "pred_error_lng_m": self.margin.error[0],
+                "pred_error_lat_m": self.margin.error[1],
                 "spiral_ms": self._spiral_ms,
                 "candidates_ms": (t1 - t0) * 1e3,
                 "evaluate_ms": (t2 - t1) * 1e3,
@@ -566,11 +451,8 @@ class NNMPCPlanner(Planner):
         diag["min_slack_m"] = float(ev.min_slack[best])
         diag["start_slack_m"] = ev.start_slack
         if agents:
-            self._pending.append(
-                (
-                    inp.t + p.dt,
-                    {a.agent_id: ev.predictions[best, 0, k] for k, a in enumerate(agents)},
-                )
+            self.margin.expect(
+                inp.t + p.dt, {a.agent_id: ev.predictions[best, 0, k] for k, a in enumerate(agents)}
             )
         self._u_prev = chosen.controls[0].copy()
         wps = np.column_stack([chosen.states[1:, :2], chosen.states[1:, 3]])

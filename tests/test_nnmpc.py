@@ -11,17 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nnmpc.evaluation import SLACK_TOLERANCE
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
+from nnmpc.margin import _mean_abs
+from nnmpc.merge_first import MERGE_PROGRESS, WAIT_DECEL, least_cost, target_offsets
 from nnmpc.nnmpc import (
-    MERGE_PROGRESS,
-    SLACK_TOLERANCE,
     STOP_MARGIN,
-    WAIT_DECEL,
     NNMPCParams,
     NNMPCPlanner,
-    _mean_abs,
-    least_cost,
     path_family,
 )  # fmt: skip
 from nnmpc.safety import terminal_feasible, three_circle_distance
@@ -285,7 +283,7 @@ def _commitment_scene():
     inp = _input(ego, agents)
     cands = planner.candidates(inp)
     best, ev = planner.select(inp, cands, agents, {})
-    d_end, merging = planner._target_offsets(inp, cands)
+    d_end, merging = target_offsets(inp, cands)
     assert merging
     holdable = ev.feasible & (d_end <= d_end[best] + MERGE_PROGRESS)
     return inp, agents, [c.name for c in cands], best, ev, holdable
@@ -306,13 +304,14 @@ def test_the_last_choice_is_kept_while_it_is_nearly_as_good():
         assert got == expected
 
 
-def test_commitment_never_holds_the_ego_farther_from_the_target_lane_than_the_best():
+def test_commitment_never_holds_the_ego_farther_from_the_target_lane_than_the_best(monkeypatch):
     inp, agents, names, best, ev, holdable = _commitment_scene()
     assert names[best].startswith("target-")
     far = names.index("source")  # its path ends a lane away from the target lane's centre
     assert ev.feasible[far] and not holdable[far]
     keeper = NNMPCPlanner(NNMPCParams(switch_margin=1e9, path_margin=1e9, merge_first=True))
-    keeper._merge_candidate = lambda *_: None  # commitment alone, not the lane-change rule
+    # commitment alone, not the lane-change rule
+    monkeypatch.setattr("nnmpc.nnmpc.merge_candidate", lambda *_: None)
     keeper._chosen = names[far]
     got, _ = keeper.select(inp, keeper.candidates(inp), agents, {})
     assert got == best
