@@ -62,12 +62,14 @@ class BicycleEgo:
         return self.tracker.anchor(estimate, self.u, dt)
 
     def tracked_command(
-        self, t: float, ego: AgentEstimate, plan: PlannerOutput, plan_t: float, dt: float
-    ) -> tuple[np.ndarray, bool]:
-        """The trackers' (a, delta) (2,) for ``plan`` (made at ``plan_t``) from ``ego`` at time
-        ``t``, clipped (the emergency brake admitted), and whether it is an emergency (the
-        planner found nothing safe: "brake").  Once per tick: the trackers keep state."""
-        a, delta = self.tracker.command(t, ego, plan, plan_t, dt, applied=self.u)
+        self, t: float, ego: AgentEstimate, plan: PlannerOutput, plan_t: float, dt: float,
+        new_plan: bool,
+    ) -> tuple[np.ndarray, bool]:  # fmt: skip
+        """The trackers' (a, delta) (2,) for ``plan`` (made at ``plan_t``; ``new_plan``: just
+        now) from ``ego`` at time ``t``, clipped (the emergency brake admitted), and whether it
+        is an emergency (the planner found nothing safe: "brake").  Once per tick: the trackers
+        keep state."""
+        a, delta = self.tracker.command(t, ego, plan, plan_t, dt, applied=self.u, new_plan=new_plan)
         cmd = clip_input(np.array([a, delta]), self.vehicle, emergency=True)
         return cmd, plan.intention == "brake"
 

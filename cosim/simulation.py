@@ -145,10 +145,8 @@ class Simulation:
             self.road, self.source, self.target, self.config.sim, self._coop_rng
         )
         self._traffic_changes(*self.bridge.step(first=True))  # inserts who departs at t = 0
-        present = self.bridge.present()
-        for vid in (EGO_ID, BROKEN_ID):
-            if vid not in present:
-                raise RuntimeError(f"SUMO did not insert {vid!r}")
+        for vid in sorted({EGO_ID, BROKEN_ID} - set(self.bridge.present())):
+            raise RuntimeError(f"SUMO did not insert {vid!r}")
         st = self.state = self.bridge.snapshot(self.road)
         # The dead end is the broken car's rear, the goal the generator's point on the target
         # lane; both as SUMO places them (true geometry, bends included).
@@ -161,6 +159,8 @@ class Simulation:
             lanes=lanes, source=self.source, target=self.target,
             lane_width=self.road.lane_width, dead_end=rear, road_heading=heading, goal=goal,
         )  # fmt: skip
+        self.planner.reset()
+        self.planner.initialize(self.context)
         i = st.index(EGO_ID)
         self.ego.start(np.array([*st.xy[i], st.psi[i], st.v[i]]), self.bridge)
         self.perception.start(self.ego.z_true, lanes[self.source])
@@ -252,7 +252,7 @@ class Simulation:
                 x, y, psi, v = self.perception.ego_estimate
                 ego = AgentEstimate(EGO_ID, float(x), float(y), float(psi), float(max(v, 0.0)))
             self._command = self.ego.tracked_command(
-                self.state.t, ego, self.plan_out, self.plan_t, self.dt
+                self.state.t, ego, self.plan_out, self.plan_t, self.dt, self._replanned
             )
         return self._command
 

@@ -155,6 +155,15 @@ class Planner(ABC):
     def __init__(self) -> None:
         self._step_ms: list[float] = []
 
+    def initialize(self, road: RoadContext) -> None:
+        """Before the first plan on ``road`` (the simulation calls it once it knows the road):
+        per-road work done once.  The default has none."""
+        return None
+
+    def reset(self) -> None:
+        """As new, for another run: whatever was kept from plan to plan is dropped."""
+        self._step_ms = []
+
     def plan(self, inp: PlannerInput) -> PlannerOutput:
         """Plan from ``inp``; the wall time of the call is recorded in :attr:`step_ms`."""
         t0 = time.perf_counter()

@@ -84,7 +84,7 @@ def rollout(
     """Controls (C, N, 2) and states (C, N + 1, 4) of C candidates from the state ``z0`` (4,)
     (x, y, psi, v) and the applied input ``u0`` (2,) (a, delta): ``NNMPCPlanner._rollout``.
 
-    Per candidate c: speed rule ``rule[c]`` (a column of ``nnmpc.nnmpc.RULE_COLUMNS``), spiral
+    Per candidate c: speed rule ``rule[c]`` (a column of ``nnmpc.candidates.RULE_COLUMNS``), spiral
     curvature K(s) = coef[c] . (1, s, s^2, s^3) up to ``sf[c]``, then ``k_end[c]`` (``straight``:
     a straight wheel instead).  ``line``: the source lane's (points, seg_dir, seg_len, s_knots);
     ``s_stop`` [m]: where on it the ``stop`` rule must stand; rule 7 is the emergency brake

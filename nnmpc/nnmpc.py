@@ -47,9 +47,9 @@ import time
 
 import numpy as np
 
-from nnmpc import evaluation, kernels
+from nnmpc import evaluation
+from nnmpc.candidates import INTENTIONS, CandidateMaker, stand_s, terminal_line
 from nnmpc.evaluation import HEADING_SPEED, Candidate, Evaluation
-from nnmpc.geometry import Polyline, wrap_angle
 from nnmpc.interface import (
     AgentEstimate,
     Planner,
@@ -70,14 +70,9 @@ from nnmpc.merge_first import (
 )
 from nnmpc.params import NNMPCParams
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
-from nnmpc.spiral import spiral_solver
-from nnmpc.vehicle import BicycleParams, clamp, clamp1
+from nnmpc.vehicle import BicycleParams, clamp
 
-STOP_MARGIN = 0.5  # [m] the speed profile stops this far before the terminal line
 HANDOVER_HEADWAY = 1.0  # [s] time gap of the lane keeping after the hand-over
-INTENTIONS = ("target", "nudge", "source", "accelerate", "decelerate")
-# Every rollout speed rule, in the order of its acceleration column in ``_rollout``.
-RULE_COLUMNS = ("hold", "slower", "faster", "stop", "accelerate", "keep", "decelerate", "brake")
 
 
 def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
@@ -86,17 +81,6 @@ def curvature_to_steer(kappa: np.ndarray, vehicle: BicycleParams) -> np.ndarray:
     beta = np.arcsin(sin_beta)
     delta = np.arctan(np.tan(beta) * (vehicle.l_f + vehicle.l_r) / vehicle.l_r)
     return clamp(delta, -vehicle.delta_max, vehicle.delta_max)
-
-
-def steer_to_curvature(delta: float, vehicle: BicycleParams) -> float:
-    beta = math.atan(vehicle.l_r / (vehicle.l_f + vehicle.l_r) * math.tan(delta))
-    return math.sin(beta) / vehicle.l_r
-
-
-def lane_curvature(lane: Polyline, s: np.ndarray, ds: float = 2.0) -> np.ndarray:
-    """Curvature [1/m] of a lane centre line around arc lengths ``s`` (n,), by finite
-    differences of its heading ``ds`` [m] either side -> (n,)."""
-    return wrap_angle(lane.heading_at(s + ds) - lane.heading_at(s - ds)) / (2 * ds)
 
 
 def path_family(name: str) -> str:
@@ -140,12 +124,10 @@ class NNMPCPlanner(Planner):
             raise ValueError(
                 f"predictor dt {self.predictor.dt} s differs from the planner dt {self.params.dt} s"
             )
-        self.spiral = spiral_solver(self.vehicle.delta_max)
-        self._warm: dict[str, np.ndarray] = {}
+        self.maker = CandidateMaker(self.params, self.vehicle)
         self._u_prev = np.zeros(2)
         self._chosen: str | None = None  # the candidate chosen at the last planning step
         self.margin = AdaptiveMargin(self.params)
-        self._lines: dict[tuple[int, float], Polyline] = {}
         self._handed_over = False  # Algorithm 1's loop has ended (``NNMPCParams.handover``)
         self._keep_lane = KeepLaneParams(
             v_ref=self.params.v_ref, horizon=self.params.horizon, headway=HANDOVER_HEADWAY
@@ -153,168 +135,24 @@ class NNMPCPlanner(Planner):
 
     # -- candidates ----------------------------------------------------------------------------
 
-    def _spiral_ends(
-        self, ego: AgentEstimate, requests: list[tuple[str, Polyline, float]]
-    ) -> dict[str, tuple[np.ndarray, float] | None]:
-        """Per request (name, lane, look-ahead): (end pose in the ego's frame (3,), end
-        curvature) of the spiral to the lane's centre that far ahead of the ego's projection,
-        or None when that end is behind the ego.  One set of lane queries per lane."""
-        by_lane: dict[int, list[int]] = {}
-        for i, (_, lane, _) in enumerate(requests):
-            by_lane.setdefault(id(lane), []).append(i)
-        c, s = math.cos(ego.psi), math.sin(ego.psi)
-        ends: dict[str, tuple[np.ndarray, float] | None] = {}
-        for idx in by_lane.values():
-            lane = requests[idx[0]][1]
-            s_end = float(lane.project(ego.xy)[0][0]) + np.array([requests[i][2] for i in idx])
-            end_xy = lane.point_at(s_end)
-            end_psi = lane.heading_at(s_end)
-            kappa = lane_curvature(lane, s_end)
-            for j, i in enumerate(idx):
-                name = requests[i][0]
-                rel = end_xy[j] - ego.xy
-                local = np.array([
-                    c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1],
-                    wrap_angle(float(end_psi[j]) - ego.psi),
-                ])  # fmt: skip
-                if local[0] <= 0.5:
-                    self._rejected_early[name] = "spiral:end behind the ego"
-                    ends[name] = None
-                else:
-                    ends[name] = (local, float(kappa[j]))
-        return {name: ends[name] for name, _, _ in requests}
+    def initialize(self, road: RoadContext) -> None:
+        """Before the first plan on ``road``: the candidates' offset lines."""
+        self.maker.initialize(road)
 
-    def _solve_spirals(self, ego: AgentEstimate, requests: list[tuple[str, Polyline, float]]):
-        """Solutions (None where there is none) of the spirals ``requests`` = (name, lane,
-        look-ahead), all warm-started from the last step's solution of the same name."""
-        ends = self._spiral_ends(ego, requests)
-        names = [name for name, end in ends.items() if end is not None]
-        sols: dict[str, object] = dict.fromkeys(ends)
-        if not names:
-            return sols
-        p0 = clamp1(float(steer_to_curvature(self._u_prev[1], self.vehicle)), -0.4, 0.4)
-        solved = self.spiral.solve_many(
-            np.array([ends[n][0] for n in names]),
-            np.full(len(names), p0),
-            np.array([ends[n][1] for n in names]),
-            [self._warm.get(n) for n in names],
-        )
-        for name, sol in zip(names, solved, strict=True):
-            self._spiral_ms += sol.solve_ms
-            if not sol.success:
-                self._warm.pop(name, None)
-                self._rejected_early[name] = f"spiral:{sol.status}"
-                continue
-            self._warm[name] = np.array([sol.p[1], sol.p[2], sol.sf])
-            sols[name] = sol
-        return sols
+    def reset(self) -> None:
+        """As new: no warm start, no last choice, no prediction errors, no hand-over."""
+        super().reset()
+        self.maker.warm = {}
+        self._u_prev = np.zeros(2)
+        self._chosen = None
+        self.margin = AdaptiveMargin(self.params)
+        self._handed_over = False
 
     def candidates(self, inp: PlannerInput) -> list[Candidate]:
-        """Every candidate of this planning step (intentions in ``INTENTIONS``)."""
-        p, road, ego = self.params, inp.road, inp.ego
+        """Every candidate of this planning step (``nnmpc.candidates``)."""
         if inp.ego_command is not None:  # rollouts and rate costs start from what is applied
             self._u_prev = np.asarray(inp.ego_command, dtype=float).copy()
-        self._spiral_ms = 0.0
-        self._rejected_early = {}
-        looks = p.lane_change_lookaheads
-        if p.lane_change_min_lookahead > 0:
-            room = road.dead_end_s - float(road.source_line.project(ego.xy[None])[0][0])
-            looks = tuple(clamp1(room, p.lane_change_min_lookahead, look) for look in looks)
-        targets = [
-            (f"target-{name:g}m", road.target_line, look)
-            for name, look in zip(p.lane_change_lookaheads, looks, strict=True)
-        ]
-        nudges = [
-            (f"nudge-{offset:g}m", self._offset_line(road, offset), p.source_lookahead)
-            for offset in p.nudge_offsets
-        ]
-        sols = self._solve_spirals(
-            ego, [*targets, *nudges, ("source", road.source_line, p.source_lookahead)]
-        )
-        plans: list[tuple[str, str, object, str]] = []  # name, intention, spiral, speed rule
-        rules = p.lane_change_speeds
-        if merges_first(inp, self.params) and not target_offsets(inp, [])[1]:
-            rules = (*rules, "decelerate")  # across: following a slower leader in the lane
-        for name, _, _ in targets:
-            if sols[name] is not None:
-                plans += [(f"{name}-{r}", "target", sols[name], r) for r in rules]
-        for name, _, _ in nudges:
-            if sols[name] is not None:
-                plans.append((name, "nudge", sols[name], "stop"))
-        if sols["source"] is not None:
-            plans.append(("source", "source", sols["source"], p.source_speed))
-        plans.append(("accelerate", "accelerate", None, "accelerate"))
-        plans.append(("decelerate", "decelerate", None, "decelerate"))
-        controls, states = self._rollout(inp, [pl[2] for pl in plans], [pl[3] for pl in plans])
-        return [
-            Candidate(name, intention, controls[c], states[c])
-            for c, (name, intention, _, _) in enumerate(plans)
-        ]
-
-    def _rollout(self, inp: PlannerInput, spirals: list, rules: list[str]):
-        """Controls (C, N, 2) and states (C, N+1, 4) of all candidates at once.
-
-        Each control is reached at the end of its step, ramping from the previous one
-        (``nnmpc.vehicle.ramp_step``).  A spiral candidate steers towards the spiral's
-        curvature at the arc length the step ends at, then its end curvature; a constant
-        candidate towards a straight wheel.
-        Speed rules: ``hold`` (a = 0), ``faster`` (towards v_ref), ``slower`` (-accel),
-        ``keep`` (the applied acceleration, a braking one ending at standstill),
-        ``stop`` (v_ref, but able to stop at the terminal line), ``accelerate`` / ``decelerate``,
-        ``brake`` (a_min at the emergency jerk, a straight wheel; the fallback).
-        """
-        p, veh, ego, src = self.params, self.vehicle, inp.ego, inp.road.source_line
-        n_c, n = len(spirals), p.steps
-        coef = np.zeros((n_c, 4))
-        sf = np.full(n_c, np.inf)
-        k_end = np.zeros(n_c)
-        straight = np.ones(n_c, dtype=bool)
-        for c, sol in enumerate(spirals):
-            if sol is not None:
-                coef[c] = sol.coefficients()
-                sf[c], k_end[c], straight[c] = sol.sf, sol.p[3], False
-        rule_idx = np.array([RULE_COLUMNS.index(r) for r in rules])
-        s_stop = self._stand_s(inp.road)
-        rates = (veh.jerk_max, veh.steer_rate_max, veh.jerk_emergency)
-        if not p.rollout_rate_limits:  # each control reached within its step (the emergency
-            rates = (math.inf, math.inf, veh.jerk_emergency)  # brake's build-up is physics)
-        ego_z = np.array([ego.x, ego.y, ego.psi, ego.v])
-        if not np.isfinite(ego_z).all():  # no pose to plan from: brake where the last plan was
-            ego_z = np.nan_to_num(ego_z, nan=0.0)
-        return kernels.rollout(
-            ego_z, np.asarray(self._u_prev, dtype=float), n, rule_idx, coef, sf, k_end,
-            straight, src.arrays, s_stop, np.array([p.dt, p.v_ref, p.accel, p.decel]),
-            np.array([veh.l_f, veh.l_r, veh.a_min, veh.a_max, *rates[:2], veh.delta_max,
-                      rates[2]]),
-        )  # fmt: skip
-
-    def _stand_s(self, road: RoadContext) -> float:
-        """Where [m along the source lane] the ``stop`` rule stands: ``STOP_MARGIN`` before the
-        terminal line, and ``wait_setback`` farther back with ``merge_first``."""
-        p = self.params
-        back = STOP_MARGIN + (p.wait_setback if p.merge_first else 0.0)
-        return road.dead_end_s - self._terminal_line(road) - back
-
-    def _terminal_line(self, road: RoadContext) -> float:
-        """How far [m] before the dead end the terminal line crosses the source lane's centre
-        (``nnmpc.safety.terminal_feasible``'s setback)."""
-        p = self.params
-        if p.terminal_at_boundary:  # through the terminal point on the lane boundary
-            return p.terminal_setback + road.lane_width / 2 / self.vehicle.delta_max
-        return p.terminal_setback
-
-    def _offset_line(self, road: RoadContext, offset: float) -> Polyline:
-        """The source lane's centre line shifted ``offset`` towards the target lane (cached)."""
-        key = (id(road), offset)
-        if key not in self._lines:
-            src = road.source_line
-            pts = src.points
-            psi = src.heading_at(src.project(pts)[0])
-            side = 1.0 if road.target > road.source else -1.0
-            normal = side * np.column_stack([-np.sin(psi), np.cos(psi)])
-            self._lines = {k: v for k, v in self._lines.items() if k[0] == id(road)}
-            self._lines[key] = Polyline(pts + offset * normal)
-        return self._lines[key]
+        return self.maker.make(inp, self._u_prev)
 
     # -- evaluation ----------------------------------------------------------------------------
 
@@ -349,7 +187,7 @@ class NNMPCPlanner(Planner):
         return evaluation.evaluate(
             [*cands, self._brake_candidate(inp)], agents, inp.ego.history, inp.road,
             self.predictor, self.vehicle, self.margin.margin(), self._u_prev,
-            self._terminal_line(inp.road), max(1, int(round(p.dt / inp.history_dt))), p,
+            terminal_line(inp.road, p, self.vehicle), max(1, int(round(p.dt / inp.history_dt))), p,
         )  # fmt: skip
 
     # -- the step ------------------------------------------------------------------------------
@@ -385,7 +223,7 @@ class NNMPCPlanner(Planner):
         if best is not None and merge_first and cands[best].intention != "target":
             k = merge_candidate(inp, cands, ev)
             if k is None and target_offsets(inp, [])[1]:  # waiting, centre not across
-                k = wait_candidate(inp, cands, ev, self._stand_s(inp.road))
+                k = wait_candidate(inp, cands, ev, stand_s(inp.road, self.params, self.vehicle))
             best = best if k is None else k
         self._chosen = names[best] if best is not None else None
         return best, ev
@@ -423,7 +261,7 @@ class NNMPCPlanner(Planner):
         for c, cand in enumerate(cands):
             diag[f"cost_{cand.name}"] = float(ev.cost[c]) if ev.feasible[c] else float("nan")
             diag[f"reject_{cand.name}"] = ev.reason[c]
-        for name, why in self._rejected_early.items():
+        for name, why in self.maker.rejected.items():
             diag[f"reject_{name}"] = why
         eps_lng, eps_lat = self.margin.margin()
         diag.update(
@@ -435,7 +273,7 @@ class NNMPCPlanner(Planner):
                 # the mean |one-step error| over the last ade_window steps, along / across
                 "pred_error_lng_m": self.margin.error[0],
                 "pred_error_lat_m": self.margin.error[1],
-                "spiral_ms": self._spiral_ms,
+                "spiral_ms": self.maker.spiral_ms,
                 "candidates_ms": (t1 - t0) * 1e3,
                 "evaluate_ms": (t2 - t1) * 1e3,
                 # horizon steps predicted by constant velocity instead (non-finite input)
@@ -466,8 +304,7 @@ class NNMPCPlanner(Planner):
 
     def _brake_candidate(self, inp: PlannerInput) -> Candidate:
         """Maximum brake, zero steering, from the ego's estimate (paper Fig. 5)."""
-        u, z = self._rollout(inp, [None], ["brake"])
-        return Candidate("brake", "brake", u[0], z[0])
+        return self.maker.brake(inp, self._u_prev)
 
     def _fallback(
         self,

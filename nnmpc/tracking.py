@@ -213,7 +213,7 @@ class WaypointTracker:
         self._prev_error: float | None = None
         self._delta_prev = 0.0
         self._a_prev = 0.0
-        self._plan_key: tuple[int, float] | None = None
+        self._has_plan = False  # a plan has been started (``command(new_plan=True)``)
         self._v0 = 0.0  # [m/s] the speed estimate when the current plan arrived
         self._seen = np.zeros(4)  # (x, y, psi, v) the trackers see
         # The current plan's input knots (n + 1, 2) at the times ``_knot_t`` (n + 1,), and its
@@ -230,10 +230,12 @@ class WaypointTracker:
         plan_t: float,
         dt: float,
         applied: np.ndarray | None = None,
+        new_plan: bool = False,
     ) -> tuple[float, float]:
         """``(a, delta)`` for the step ``[t, t + dt]`` from the plan made at ``plan_t``.
 
-        Called once per tick.  ``applied``: the (a, delta) the actuators applied over the last
+        Called once per tick; ``new_plan`` on the first tick of a plan (the first call is one
+        whatever it says).  ``applied``: the (a, delta) the actuators applied over the last
         tick (they lag the commands); the dead reckoning integrates it, the lateral MPC's rate
         term is taken against it, and a new plan's references start from it."""
         u_applied = np.array([self._a_prev, self._delta_prev]) if applied is None else applied
@@ -241,9 +243,8 @@ class WaypointTracker:
         if len(wp) == 0:
             return self.vehicle.a_min, 0.0
         estimate = np.array([ego.x, ego.y, ego.psi, ego.v], dtype=float)
-        key = (id(plan), plan_t)
-        if key != self._plan_key:  # a new plan: it starts where the estimate is now
-            self._plan_key = key
+        if new_plan or not self._has_plan:  # a new plan: it starts where the estimate is now
+            self._has_plan = True
             self._seen = estimate
             self._v0 = float(ego.v)
             self._start_plan(estimate, u_applied, plan, plan_t)
@@ -286,7 +287,7 @@ class WaypointTracker:
         """
         estimate = np.asarray(estimate, dtype=float)
         p = self.params
-        if self._plan_key is None or len(self._plan_states) == 0 or not p.dead_reckon:
+        if not self._has_plan or len(self._plan_states) == 0 or not p.dead_reckon:
             return estimate
         pred = bicycle_step(self._seen, applied, dt, self.vehicle)
         dev = estimate - pred

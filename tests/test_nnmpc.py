@@ -11,13 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nnmpc.candidates import STOP_MARGIN
 from nnmpc.evaluation import SLACK_TOLERANCE
 from nnmpc.geometry import Polyline, box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
 from nnmpc.margin import _mean_abs
 from nnmpc.merge_first import MERGE_PROGRESS, WAIT_DECEL, least_cost, target_offsets
 from nnmpc.nnmpc import (
-    STOP_MARGIN,
     NNMPCParams,
     NNMPCPlanner,
     path_family,

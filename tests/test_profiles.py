@@ -9,6 +9,7 @@ import pytest
 from cosim.config import RunConfig, apply_overrides
 from cosim.planners import make_planner, nnmpc_params
 from cosim.simulation import Simulation
+from nnmpc.candidates import terminal_line
 from nnmpc.nnmpc import NNMPCParams
 from nnmpc.profiles import (
     EXTENSIONS,
@@ -21,6 +22,7 @@ from nnmpc.profiles import (
     switched_off,
 )
 from nnmpc.safety import three_circle_distance
+from nnmpc.vehicle import BicycleParams
 from sumo_scenarios import get_scenario
 
 
@@ -146,7 +148,8 @@ def test_the_paper_terminal_point_lies_on_the_target_lanes_boundary():
 
     planner = _paper_planner()
     p, road = planner.params, _road()
-    line = planner._terminal_line(road)  # where the line crosses the source lane's centre
+    # where the line crosses the source lane's centre
+    line = terminal_line(road, planner.params, planner.vehicle)
     assert line == pytest.approx(p.terminal_setback + 1.6 / planner.vehicle.delta_max)
     dead_end, slope = road.dead_end, planner.vehicle.delta_max
 
@@ -158,9 +161,7 @@ def test_the_paper_terminal_point_lies_on_the_target_lanes_boundary():
     assert ok(30.0, 1.6) and not ok(30.0, 1.5)  # capped after it: anywhere in the target lane
     assert ok(-line - 0.01, 0.0) and not ok(-line + 0.01, 0.0)
     # the extended profile's line through the source lane's centre, 6.5 m before the dead end
-    from nnmpc.nnmpc import NNMPCPlanner
-
-    assert NNMPCPlanner()._terminal_line(road) == 6.5
+    assert terminal_line(road, NNMPCParams(), BicycleParams()) == 6.5
 
 
 def test_the_paper_lane_change_ends_by_the_dead_end():
@@ -173,7 +174,7 @@ def test_the_paper_lane_change_ends_by_the_dead_end():
         assert target.name == "target-12m-faster"
         # its spiral's length s_f (in the warm start): at least the look-ahead, at most a
         # little more than the chord to the target lane's centre there
-        assert look <= planner._warm["target-12m"][2] <= 1.15 * math.hypot(look, 3.2)
+        assert look <= planner.maker.warm["target-12m"][2] <= 1.15 * math.hypot(look, 3.2)
 
 
 def test_algorithm_1_hands_over_to_lane_keeping_in_the_target_lane():

@@ -65,7 +65,7 @@ def _lane_change(params: TrackerParams, seed: int, seconds: float = 7.0) -> dict
             plan = planner.plan(PlannerInput(t, ego, (broken,), road, dt, ego_command=act.u))
             plan_t, est = t, start
         ego_now = _agent("ego", est[0], est[1], max(est[3], 0.0), psi=est[2])
-        cmd = tracker.command(t, ego_now, plan, plan_t, dt, applied=act.u)
+        cmd = tracker.command(t, ego_now, plan, plan_t, dt, applied=act.u, new_plan=k % 2 == 0)
         u = act.apply(clip_input(np.array(cmd), VEH, emergency=True), dt, standing=z[3] <= 0.0)
         log.append((t, u[1], u[0], z[1]))
         z = bicycle_step(z, u, dt, VEH)
@@ -103,7 +103,7 @@ def test_anchor_blends_towards_the_estimate_within_the_band_and_resets_outside()
     assert np.array_equal(tracker.anchor(z, act.u, 0.05), z)  # no plan yet: the estimate
     ego = _agent("ego", *z[:2], z[3])
     plan = planner.plan(PlannerInput(0.0, ego, (), road, 0.05, ego_command=act.u))
-    tracker.command(0.0, ego, plan, 0.0, 0.05, applied=act.u)
+    tracker.command(0.0, ego, plan, 0.0, 0.05, applied=act.u, new_plan=True)
     pred = bicycle_step(z, act.u, 0.05, VEH)
     near = pred + np.array([0.0, 0.1, 0.0, 0.0])
     k = TrackerParams().anchor_gain
