@@ -108,7 +108,9 @@ class ResponsePredictor(ConstantVelocityPredictor):
         self.focus: int | None = None
         self.mode = "not-yield"
 
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray) -> np.ndarray:
+    def predict_next(
+        self, agents: np.ndarray, ego: np.ndarray, road_heading: float | None = None
+    ) -> np.ndarray:
         out = super().predict_next(agents, ego)
         if self.focus is not None and self.mode == "yield":
             k = self.focus

@@ -89,12 +89,14 @@ def predict(
     states: np.ndarray,
     agents: list[AgentEstimate],
     stride: int,
+    road_heading: float,
     s: NNMPCParams,
 ) -> Prediction:
     """``agents`` predicted under each candidate's ego ``states`` (C, N+1, 4), from the ego's
     ``ego_history`` (H, 2) and theirs, resampled every ``stride`` samples to the predictor's
-    ``t_obs``.  The predictor's input at step k is the window [k, k + t_obs) of one
-    (C, t_obs + N, 2) buffer of the ego and one (C, A, t_obs + N, 2) of the vehicles."""
+    ``t_obs``, the road's direction ``road_heading`` [rad] given to the predictor.  The
+    predictor's input at step k is the window [k, k + t_obs) of one (C, t_obs + N, 2) buffer of
+    the ego and one (C, A, t_obs + N, 2) of the vehicles."""
     n_c, n = states.shape[0], states.shape[1] - 1
     t_obs, n_a = predictor.t_obs, len(agents)
     ego_buf = np.empty((n_c, t_obs + n, 2))
@@ -112,7 +114,7 @@ def predict(
     pred_moving = np.zeros((n_c, n, n_a), dtype=bool)
     for step in range(1, n + 1):
         ego_hist = ego_buf[:, step - 1 : step - 1 + t_obs]
-        nxt = predictor.predict_next(agent_hist, ego_hist)
+        nxt = predictor.predict_next(agent_hist, ego_hist, road_heading)
         # A predicted vehicle turns towards its predicted motion, as far as a car can in one
         # step; a near-standing one (a learnt model's few-cm drift) keeps its heading, else a
         # drift sideways would swing its box into the ego.
@@ -314,10 +316,12 @@ def evaluate(
     u_applied: np.ndarray,
     terminal_line: float,
     stride: int,
+    road_heading: float,
     s: NNMPCParams,
 ) -> Evaluation:
     """Cost and feasibility of ``cands``, whose last is the brake reference (not returned as a
-    candidate; its predictions are ``brake_predictions``), against the predicted ``agents``."""
+    candidate; its predictions are ``brake_predictions``), against the predicted ``agents``
+    (``road_heading`` [rad]: the road's direction at the ego, for the predictor)."""
     ref = len(cands) - 1
     controls = np.stack([c.controls for c in cands])  # (C, N, 2)
     states = np.stack([c.states for c in cands])  # (C, N+1, 4)
@@ -327,7 +331,7 @@ def evaluate(
     min_slack, start, slack = np.full(n_c, np.inf), np.inf, None
     cost = tracking_cost(states, road, s)
     if agents:
-        pred = predict(predictor, ego_history, states, agents, stride, s)
+        pred = predict(predictor, ego_history, states, agents, stride, road_heading, s)
         pred_xy = pred.xy
         safe = safety(states, pred, vehicle, margins, ref, s)
         min_slack, start, slack = safe.min_slack, safe.start_slack, safe.slack

@@ -183,11 +183,13 @@ class NNMPCPlanner(Planner):
         either (a stopped driver predicted to creep up on the standing ego) rejects only the
         candidates that do worse than braking, step by step.
         """
-        p = self.params
+        p, src = self.params, inp.road.source_line
+        heading = float(src.heading_at(src.project(inp.ego.xy[None])[0])[0])
         return evaluation.evaluate(
             [*cands, self._brake_candidate(inp)], agents, inp.ego.history, inp.road,
             self.predictor, self.vehicle, self.margin.margin(), self._u_prev,
-            terminal_line(inp.road, p, self.vehicle), max(1, int(round(p.dt / inp.history_dt))), p,
+            terminal_line(inp.road, p, self.vehicle), max(1, int(round(p.dt / inp.history_dt))),
+            heading, p,
         )  # fmt: skip
 
     # -- the step ------------------------------------------------------------------------------
@@ -247,8 +249,6 @@ class NNMPCPlanner(Planner):
         agents = self._agents(inp)
         diag: dict[str, float | str] = {}
         fallbacks = self.predictor.fallbacks
-        src = inp.road.source_line
-        self.predictor.road_heading = float(src.heading_at(src.project(inp.ego.xy[None])[0])[0])
         try:
             cands = self.candidates(inp)
             t1 = time.perf_counter()

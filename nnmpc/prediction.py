@@ -27,7 +27,6 @@ class Predictor(ABC):
 
     name: str = "predictor"
     fallbacks: int = 0  # calls answered by a simpler model because the input was unusable
-    road_heading: float | None = None  # [rad] set by the planner every step, for learnt models
 
     def __init__(self, dt: float = 0.3, t_obs: int = 8) -> None:
         if not dt > 0:
@@ -38,8 +37,11 @@ class Predictor(ABC):
         self.t_obs = t_obs  # samples of history the predictor looks at
 
     @abstractmethod
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
-        """Next centres (n_cand, n_agents, 2); see the module docstring for the shapes."""
+    def predict_next(
+        self, agents: np.ndarray, ego: np.ndarray | None, road_heading: float | None = None
+    ) -> np.ndarray:
+        """Next centres (n_cand, n_agents, 2); see the module docstring for the shapes.
+        ``road_heading`` [rad]: the road's direction, for models that predict in its frame."""
 
 
 class ConstantVelocityPredictor(Predictor):
@@ -51,7 +53,9 @@ class ConstantVelocityPredictor(Predictor):
     name = "cv"
     VELOCITY_WINDOW = 2
 
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
+    def predict_next(
+        self, agents: np.ndarray, ego: np.ndarray | None, road_heading: float | None = None
+    ) -> np.ndarray:
         m = min(self.VELOCITY_WINDOW, agents.shape[2] - 1)
         vel = (agents[:, :, -1] - agents[:, :, -1 - m]) / m
         return agents[:, :, -1] + vel
@@ -63,6 +67,7 @@ def rollout(
     ego: np.ndarray | None,
     ego_future: np.ndarray | None = None,
     steps: int | None = None,
+    road_heading: float | None = None,
 ) -> np.ndarray:
     """Predicted centres (n_cand, n_agents, steps, 2) [m] over a horizon, as the planner makes them.
 
@@ -71,7 +76,8 @@ def rollout(
     newest positions, and the ego's history ends with its planned centres ``ego_future``
     (n_cand, >= steps, 2) up to step k.  ``agents`` (n_cand, n_agents, >= t_obs, 2) and ``ego``
     (n_cand, >= t_obs, 2) are the observed centres, oldest first; ``ego=None``: no ego, nothing
-    to condition on.  ``steps`` defaults to the plan's length.
+    to condition on.  ``steps`` defaults to the plan's length; ``road_heading`` [rad] goes to
+    every call.
     """
     if steps is None:
         if ego_future is None:
@@ -84,7 +90,7 @@ def rollout(
     ego_hist = None if ego is None else np.array(ego[:, -t:], dtype=float)
     out = []
     for k in range(steps):
-        nxt = predictor.predict_next(hist, ego_hist)
+        nxt = predictor.predict_next(hist, ego_hist, road_heading)
         out.append(nxt)
         hist = np.concatenate([hist[:, :, 1:], nxt[:, :, None]], axis=2)
         if ego_hist is not None:

@@ -596,7 +596,7 @@ class SGANPredictor(Predictor):
     Each candidate is one scene: the ego (its past and planned centres) and the ``max_agents``
     first tracked vehicles (the planner orders them nearest first), C scenes in one batch; the
     vehicles beyond them, too far to interact, are predicted by constant velocity.  Scenes are
-    turned into the road's frame, ``road_heading`` (set by the planner every step).  The decoder
+    turned into the road's frame, ``road_heading`` (the planner's, every call).  The decoder
     noise is z = 0, the centre of its distribution, so that a plan is deterministic.
     Non-finite histories make that call fall back to constant velocity; ``fallbacks`` counts
     such calls.  ``ego=None`` (``training eval``): the scene is the agents alone.  On the CPU
@@ -650,7 +650,9 @@ class SGANPredictor(Predictor):
         with torch.inference_mode():
             return self.generator(obs, mask, steps=steps, heading=head)[:, first:].cpu().numpy()
 
-    def predict_next(self, agents: np.ndarray, ego: np.ndarray | None) -> np.ndarray:
+    def predict_next(
+        self, agents: np.ndarray, ego: np.ndarray | None, road_heading: float | None = None
+    ) -> np.ndarray:
         out = self._fallback.predict_next(agents, ego)
         near = agents[:, : self.max_agents]
         cached, self._cached = self._cached, None
@@ -665,7 +667,7 @@ class SGANPredictor(Predictor):
             self.fallbacks += 1
             return out
         steps = PLANNING_CALL_STEPS if self.two_step else 1
-        pred = self.forward(scene, self.road_heading, steps, first)
+        pred = self.forward(scene, road_heading, steps, first)
         self.calls += 1
         out[:, : near.shape[1]] = pred[:, :, 0]
         if self.two_step:

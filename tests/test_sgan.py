@@ -277,15 +277,14 @@ def test_two_step_calls_halve_the_generator_calls_and_keep_the_first_step():
     agents = base + rng.normal(0, 0.05, (5, 4, 8, 2)) + np.array([0.0, 3.2])
     ego = base + rng.normal(0, 0.05, (5, 8, 2))
     one, two = SGANPredictor("default", two_step=False), SGANPredictor("default")
-    one.road_heading = two.road_heading = 0.0
     ha, he = agents.copy(), ego.copy()
     first = None
     for step in range(8):  # as the planner iterates: predictions become history
-        nxt = two.predict_next(ha, he)
+        nxt = two.predict_next(ha, he, 0.0)
         if step == 0:
             first = nxt
         ha = np.concatenate([ha[:, :, 1:], nxt[:, :, None]], axis=2)
         he = np.concatenate([he[:, 1:], he[:, -1:] + [1.0, 0.0]], axis=1)
     assert two.calls == 4
-    np.testing.assert_allclose(first, one.predict_next(agents, ego), atol=1e-5)
+    np.testing.assert_allclose(first, one.predict_next(agents, ego, 0.0), atol=1e-5)
     assert one.calls == 1

@@ -143,7 +143,6 @@ def test_eval_rollout_is_the_planners_prediction_path():
         xy += rng.normal(0.0, 0.1, xy.shape)  # noisy, as the data
     gen, cfg, _ = load_generator("default")
     pred = SGANPredictor("default", threads=None, max_agents=12)
-    pred.road_heading = 0.0
 
     class Split:  # the fields of ``Sequences`` that the rollout reads
         xy = np.stack([s[0] for s in seqs])
@@ -155,10 +154,13 @@ def test_eval_rollout_is_the_planners_prediction_path():
     assert np.isnan(got[0, 0]).all() and np.isfinite(got[0, 1:]).all()
     calls = pred.calls
     xy = Split.xy
-    direct = rollout(pred, xy[:1, 1:, :T_OBS], xy[0:1, 0, :T_OBS], xy[0:1, 0, T_OBS:], STEPS)
+    direct = rollout(
+        pred, xy[:1, 1:, :T_OBS], xy[0:1, 0, :T_OBS], xy[0:1, 0, T_OBS:], STEPS, road_heading=0.0
+    )
     assert pred.calls - calls == STEPS // 2  # two-step calls, as in the planner
     np.testing.assert_allclose(got[0, 1:], direct[0])
-    np.testing.assert_allclose(got[1], rollout(pred, xy[1:, :, :T_OBS], None, steps=STEPS)[0])
+    alone = rollout(pred, xy[1:, :, :T_OBS], None, steps=STEPS, road_heading=0.0)
+    np.testing.assert_allclose(got[1], alone[0])
     obs = torch.as_tensor(xy[:, :, :T_OBS], dtype=torch.float32)
     fut = torch.as_tensor(xy[:, :, T_OBS:], dtype=torch.float32)
     with torch.inference_mode():

@@ -66,8 +66,8 @@ def planner_rollout(
 
     Each sequence is one scene: its ego (``seq.ego``) is conditioned on its true centres, the
     other real agents are predicted; their entries hold the prediction, the ego's and padding's
-    NaN.  Sequences are batched by agent count, ego or none, and road heading (the predictor's
-    ``road_heading``).
+    NaN.  Sequences are batched by agent count, ego or none, and road heading (given to the
+    predictor).
     """
     if seq.xy.shape[2] < t_obs + steps:
         raise ValueError(
@@ -90,8 +90,9 @@ def planner_rollout(
                 slot = seq.ego[idx].argmax(axis=1)
                 ego = seq.xy[idx, slot, :t_obs]
                 ego_future = seq.xy[idx, slot, t_obs : t_obs + steps]
-            predictor.road_heading = float(key[2])
-            out[idx[:, None], cols] = rollout(predictor, agents, ego, ego_future, steps)
+            out[idx[:, None], cols] = rollout(
+                predictor, agents, ego, ego_future, steps, road_heading=float(key[2])
+            )
     return out
 
 
