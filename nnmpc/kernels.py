@@ -74,6 +74,32 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return min(max(x, lo), hi)
 
 
+@njit(F(INT, F, F, F, F, F, F), cache=True)
+def _rule_accel(
+    r: int, v: float, a_now: float, dt: float, v_ref: float, accel: float, decel: float
+) -> float:
+    """The acceleration [m/s^2] speed rule ``r`` asks for at speed ``v`` (every rule but the
+    brake, 7, and ``stop``, 3, which needs the lane): ``rollout``'s docstring."""
+    if r == 0:  # hold
+        return 0.0
+    if r == 1:  # slower
+        return -min(accel, v / dt)
+    if r == 2:  # faster
+        return _clamp((v_ref - v) / dt, -decel, accel)
+    if r == 4:  # accelerate
+        return accel
+    if r == 5:  # keep: the applied acceleration, a braking one ending at standstill
+        return -min(-a_now, v / dt) if a_now < 0 else a_now
+    return -decel  # decelerate
+
+
+@njit(F(F, F, F, F), cache=True)
+def _steer_for(kappa: float, l_f: float, l_r: float, delta_max: float) -> float:
+    """The steering [rad] whose steady state holds path curvature ``kappa`` [1/m], bounded."""
+    beta = math.asin(_clamp(kappa * l_r, -0.999, 0.999))
+    return _clamp(math.atan(math.tan(beta) * (l_f + l_r) / l_r), -delta_max, delta_max)
+
+
 @njit(types.UniTuple(T3, 2)(V, V, INT, INT[:], M, V, V, B[:], types.Tuple((M, M, V, V)), F, V, V),
       cache=True)  # fmt: skip
 def rollout(
@@ -82,7 +108,7 @@ def rollout(
     plan: np.ndarray, vehicle: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Controls (C, N, 2) and states (C, N + 1, 4) of C candidates from the state ``z0`` (4,)
-    (x, y, psi, v) and the applied input ``u0`` (2,) (a, delta): ``NNMPCPlanner._rollout``.
+    (x, y, psi, v) and the applied input ``u0`` (2,) (a, delta): ``CandidateMaker.rollout``.
 
     Per candidate c: speed rule ``rule[c]`` (a column of ``nnmpc.candidates.RULE_COLUMNS``), spiral
     curvature K(s) = coef[c] . (1, s, s^2, s^3) up to ``sf[c]``, then ``k_end[c]`` (``straight``:
@@ -115,23 +141,13 @@ def rollout(
         jerk = jerk_emergency if r == 7 else jerk_max
         for k in range(n_steps):
             if r == 7:  # the brake: straight to a_min, at the emergency rate
-                a, delta = a_min, 0.0
-            elif r == 0:  # hold
-                a = 0.0
-            elif r == 1:  # slower
-                a = -min(accel, v / dt)
-            elif r == 2:  # faster
-                a = _clamp((v_ref - v) / dt, -decel, accel)
+                a = a_min
             elif r == 3:  # stop: v_ref, but able to stand at s_stop
                 room = s_stop - project_point(points, seg_dir, seg_len, s_knots, x, y)[0]
                 v_cap = math.sqrt(2 * decel * max(room, 0.0))
                 a = _clamp((min(v_ref, v_cap) - v) / dt, -decel, accel)
-            elif r == 4:  # accelerate
-                a = accel
-            elif r == 5:  # keep: the applied acceleration, a braking one ending at standstill
-                a = -min(-a_now, v / dt) if a_now < 0 else a_now
-            else:  # decelerate
-                a = -decel
+            else:
+                a = _rule_accel(r, v, a_now, dt, v_ref, accel, decel)
             if r != 7:
                 a = _clamp(a, a_min, a_max)
                 a = _clamp(a, a_last - jerk_max * dt, a_last + jerk_max * dt)
@@ -140,12 +156,10 @@ def rollout(
             if straight[c] or r == 7:
                 delta = 0.0
             else:
+                kappa = k_end[c]
                 if end < sf[c]:
                     kappa = coef[c, 0] + end * (coef[c, 1] + end * (coef[c, 2] + end * coef[c, 3]))
-                else:
-                    kappa = k_end[c]
-                beta = math.asin(_clamp(kappa * l_r, -0.999, 0.999))
-                delta = _clamp(math.atan(math.tan(beta) * (l_f + l_r) / l_r), -delta_max, delta_max)
+                delta = _steer_for(kappa, l_f, l_r, delta_max)
             # the applied input after dt, at the actuators' rates
             a_k = a_last + _clamp(a - a_last, -jerk * dt, jerk * dt)
             d_k = d_last + _clamp(delta - d_last, -rate_max * dt, rate_max * dt)

@@ -61,3 +61,22 @@ def test_the_environment_drives_the_simulation_only_through_its_one_step():
         and node.func.value.id == "sim"
     }
     assert called and called <= {"start", "step", "close", "planned_command", "summary"}, called
+
+
+MAX_CLASS_LINES = 250
+MAX_FUNCTION_LINES = 80
+PARSER_BUILDERS = {"_build_parser"}  # argument-parser builders: one statement per option
+
+
+def test_no_class_over_250_lines_and_no_function_over_80():
+    long = []
+    for package in ("cosim", "nnmpc"):
+        for path, tree in _modules(package):
+            for node in ast.walk(tree):
+                size = (node.end_lineno or 0) - getattr(node, "lineno", 0) + 1
+                if isinstance(node, ast.ClassDef) and size > MAX_CLASS_LINES:
+                    long.append(f"{path.relative_to(ROOT)}: class {node.name}, {size} lines")
+                is_function = isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+                if is_function and size > MAX_FUNCTION_LINES and node.name not in PARSER_BUILDERS:
+                    long.append(f"{path.relative_to(ROOT)}: {node.name}(), {size} lines")
+    assert not long

@@ -775,19 +775,13 @@ def _ablation_section(df: pd.DataFrame) -> list[str]:
     return lines
 
 
-def write_report(folder: Path) -> Path:
-    """Write ``report.md`` and its figures into ``folder``; ``ValueError`` if it holds no batch."""
-    folder = Path(folder)
-    df = read_results(folder)
-    paths = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else pd.DataFrame()
-    extra = varied_columns(df)
-    t1 = table_one(df)
-    t3 = table_three(df, extra)
+def _table_one_section(folder: Path, df: pd.DataFrame, t1: pd.DataFrame, extra: list) -> list:
+    """The report's head and its Table I: outcomes, comfort and ride, and the bar figures."""
     table_outcomes, table_comfort, table_ride = _table_one_md(t1, extra)
     wall = pd.to_numeric(df["wall_time_s"], errors="coerce").sum() if "wall_time_s" in df else 0
     seeds = f"{int(df['seed'].min())}-{int(df['seed'].max())}"
     counts = df["outcome"].value_counts().to_dict()
-    lines = [
+    return [
         f"# Batch report: {folder.name}",
         "",
         f"{len(df)} runs, seeds {seeds}; outcomes: "
@@ -819,6 +813,17 @@ def write_report(folder: Path) -> Path:
         "![completion time](time.png)",
         "",
     ]
+
+
+def write_report(folder: Path) -> Path:
+    """Write ``report.md`` and its figures into ``folder``; ``ValueError`` if it holds no batch."""
+    folder = Path(folder)
+    df = read_results(folder)
+    paths = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else pd.DataFrame()
+    extra = varied_columns(df)
+    t1 = table_one(df)
+    t3 = table_three(df, extra)
+    lines = _table_one_section(folder, df, t1, extra)
     lines += [*_paired_section(df), *_ablation_section(df)]
     if t3 is not None:
         lines += [
