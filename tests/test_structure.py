@@ -73,7 +73,9 @@ def test_no_class_over_250_lines_and_no_function_over_80():
     for package in ("cosim", "nnmpc"):
         for path, tree in _modules(package):
             for node in ast.walk(tree):
-                size = (node.end_lineno or 0) - getattr(node, "lineno", 0) + 1
+                if not isinstance(node, ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef):
+                    continue
+                size = node.end_lineno - node.lineno + 1
                 if isinstance(node, ast.ClassDef) and size > MAX_CLASS_LINES:
                     long.append(f"{path.relative_to(ROOT)}: class {node.name}, {size} lines")
                 is_function = isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
