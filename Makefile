@@ -151,7 +151,7 @@ table3-raw: $(STAMP)
 	$(BIN)/cosim report studies/table3
 
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
-# Social-GAN, a merge after 11 s of waiting for a gap; cosim figures picks the planning step 1 s
+# Social-GAN, a merge at 12.8 s after waiting for a gap; cosim figures picks the planning step 1 s
 # before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
 figures: $(STAMP)
 	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
