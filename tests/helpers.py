@@ -40,13 +40,11 @@ HANG_GUARD = 600.0  # [s] only a hung test waits this long: the tests wait on ev
 
 def wait_until(condition: Callable[[], bool], going: Callable[[], bool] = lambda: True) -> bool:
     """Poll ``condition`` until it holds (True) or ``going`` stops holding (False, e.g. the
-    process watched has ended), however slow the machine; ``AssertionError`` only after
-    :data:`HANG_GUARD`, for a hung test."""
-    deadline = time.monotonic() + HANG_GUARD
+    process watched has ended), however slow the machine: no deadline of its own (a hung
+    process is caught by ``going``, or by CI's own limit)."""
     while not condition():
         if not going():
             return False
-        assert time.monotonic() < deadline, "hung"
         time.sleep(0.05)
     return True
 

@@ -139,13 +139,14 @@ def test_a_folder_that_stops_accepting_writes_ends_the_batch_with_the_rows_intac
     assert len(rows) == 1 and rows["outcome"].iloc[0] != "error"
 
 
-def _kill_children(slot: WorkerSlot, count: int) -> threading.Thread:
-    """Kill the first ``count`` children ``slot`` starts, while they import."""
+def _kill_children(slot: WorkerSlot, count: int) -> tuple[threading.Thread, threading.Event]:
+    """Kill the first ``count`` children ``slot`` starts, while they import; the watcher ends
+    once it has, or when the test sets the event it returns (the run is over)."""
+    done = threading.Event()
 
     def watch() -> None:
         killed: set[int] = set()
-        deadline = time.time() + 120
-        while len(killed) < count and time.time() < deadline:
+        while len(killed) < count and not done.is_set():
             proc = slot._proc
             if proc is not None and proc.pid not in killed and proc.poll() is None:
                 os.kill(proc.pid, signal.SIGKILL)
@@ -154,20 +155,22 @@ def _kill_children(slot: WorkerSlot, count: int) -> threading.Thread:
 
     thread = threading.Thread(target=watch, daemon=True)
     thread.start()
-    return thread
+    return thread, done
 
 
 def test_a_worker_killed_while_starting_is_replaced_once_then_reported_by_its_signal(tmp_path):
     spec = RunSpec("coop-sparse", "keep-lane", 0, ("sim.time_limit=1", "sim.fcd_output=false"))
     slot = WorkerSlot(tmp_path / "batch.log")
     try:
-        watcher = _kill_children(slot, 1)
+        watcher, done = _kill_children(slot, 1)
         row, _ = slot.run(spec, timeout=120)
+        done.set()
         watcher.join()
         assert row["outcome"] != "error", row  # the spec ran, on the second child
         slot.close()
-        watcher = _kill_children(slot, 2)
+        watcher, done = _kill_children(slot, 2)
         row, _ = slot.run(spec, timeout=120)
+        done.set()
         watcher.join()
         assert row["outcome"] == "error"
         assert "failed to start 2 times" in row["detail"] and "SIGKILL" in row["detail"], row
