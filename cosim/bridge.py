@@ -126,6 +126,7 @@ class SumoBridge:
             )
 
     def present(self) -> list[str]:
+        """The ids of the vehicles in the simulation now."""
         return list(libsumo.vehicle.getIDList())
 
     def snapshot(self, road: RoadGeometry) -> TrafficState:

@@ -145,8 +145,8 @@ class Simulation:
             self.road, self.source, self.target, self.config.sim, self._coop_rng
         )
         self._traffic_changes(*self.bridge.step(first=True))  # inserts who departs at t = 0
-        for vid in sorted({EGO_ID, BROKEN_ID} - set(self.bridge.present())):
-            raise RuntimeError(f"SUMO did not insert {vid!r}")
+        if missing := sorted({EGO_ID, BROKEN_ID} - set(self.bridge.present())):
+            raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
         st = self.state = self.bridge.snapshot(self.road)
         # The dead end is the broken car's rear, the goal the generator's point on the target
         # lane; both as SUMO places them (true geometry, bends included).
