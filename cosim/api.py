@@ -15,7 +15,6 @@ Example::
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -25,8 +24,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from cosim.config import RunConfig, apply_overrides, apply_values, load_toml
-from sumo_scenarios import ScenarioSpec, get_scenario
+from cosim.config import RunConfig, apply_values
+from cosim.config import resolve_config as _resolve
+from sumo_scenarios import ScenarioSpec
 
 
 @dataclass(frozen=True)
@@ -59,19 +59,13 @@ def resolve_config(
     ``["section.field=value", ...]``).  ``ValueError`` / ``KeyError`` name a bad value,
     ``TypeError`` an argument of the wrong type."""
     _check_types(scenario, planner, seed, overrides, config)
-    spec = get_scenario(scenario, seed) if isinstance(scenario, str) else scenario
-    if isinstance(config, RunConfig):
-        cfg = dataclasses.replace(config, scenario=spec)
+    if overrides is None or isinstance(overrides, Mapping):
+        values, assignments = overrides, ()
     else:
-        cfg = RunConfig(scenario=spec)
-        if config is not None:
-            cfg = load_toml(cfg, Path(config))
-    cfg = apply_values(cfg, {"planner.name": planner, "scenario.seed": seed})
-    if overrides is None:
-        return cfg
-    if isinstance(overrides, Mapping):
-        return apply_values(cfg, dict(overrides))
-    return apply_overrides(cfg, list(overrides))
+        values, assignments = None, list(overrides)
+    return _resolve(
+        scenario, planner=planner, seed=seed, base=config, values=values, assignments=assignments
+    )
 
 
 def _check_types(scenario, planner, seed, overrides, config, out=None) -> None:

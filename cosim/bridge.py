@@ -149,6 +149,16 @@ class SumoBridge:
 
     # -- the ego -------------------------------------------------------------------------------
 
+    def size_ego(self, length: float, width: float) -> None:
+        """The ego's length and width [m] in SUMO, so that its drivers keep clear of its real
+        box (``vehicle.length`` / ``vehicle.width``); its front stays where SUMO put it."""
+        if (length, width) != (
+            libsumo.vehicle.getLength(EGO_ID), libsumo.vehicle.getWidth(EGO_ID)
+        ):  # fmt: skip
+            libsumo.vehicle.setLength(EGO_ID, length)
+            libsumo.vehicle.setWidth(EGO_ID, width)
+            libsumo.vehicle.subscribe(EGO_ID, _VARS)  # the next snapshot reads the new size
+
     def take_ego(self) -> None:
         """SUMO stops driving the ego (speed and lane-change modes 0); we move it."""
         libsumo.vehicle.setSpeedMode(EGO_ID, 0)

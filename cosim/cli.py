@@ -18,16 +18,16 @@ import sys
 from pathlib import Path
 
 from cosim.config import (
-    PLANNER_NAMES,
+    PLANNERS,
     SECTIONS,
     RunConfig,
-    apply_overrides,
-    apply_values,
-    load_toml,
+    config_keys,
+    resolve_config,
+    toml_values,
 )
 from cosim.usage import OneLineParser, exit_status, report_usage_error, terminate_as_interrupt
 from cosim.versions import versions
-from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, get_scenario
+from sumo_scenarios import PRESETS, ScenarioError, ScenarioSpec, TrafficSpec
 from sumo_scenarios.presets import PRESET_DESCRIPTIONS, scenario_names
 
 EXIT_RUN_FAILED = 1  # cosim run: the simulator failed at run time (outcome "error")
@@ -45,6 +45,9 @@ class _Version(argparse.Action):
         print(f"cosim {v['package']} ({v['git_commit'] or 'no git checkout'}; "
               f"SUMO {v['sumo']}, torch {v['torch']})")  # fmt: skip
         parser.exit()
+
+
+CONFIG_HELP = "TOML file with [road], [traffic], [planner], [nnmpc], ... tables"
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -67,16 +70,14 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--planner", default=None,
-        help=f"{', '.join(PLANNER_NAMES)} or module:factory (default: nnmpc)",
+        help=f"{', '.join(PLANNERS)} or module:factory (default: nnmpc)",
     )  # fmt: skip
     run.add_argument("--seed", type=int, default=None, help="scenario seed (default 0)")
     run.add_argument(
         "--out", type=Path, required=True,
         help="output folder (an earlier run's folder there is replaced; anything else is refused)",
     )  # fmt: skip
-    run.add_argument(
-        "--config", type=Path, help="TOML file with [road], [traffic], [sensors], ... tables"
-    )
+    run.add_argument("--config", type=Path, help=CONFIG_HELP)
     run.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help=f"override a configuration field; sections: {', '.join(SECTIONS)}",
@@ -91,7 +92,7 @@ def _build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--scenarios", required=True, help="comma-separated presets")
     batch.add_argument(
         "--planners", required=True,
-        help=f"comma-separated: {', '.join(PLANNER_NAMES)} or module:factory",
+        help=f"comma-separated: {', '.join(PLANNERS)} or module:factory",
     )  # fmt: skip
     batch.add_argument(
         "--runs", type=int, default=20, help="seeds per scenario, planner, grid point (default 20)"
@@ -106,6 +107,7 @@ def _build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--retry-errors", action="store_true", help="rerun runs that ended in error")
     batch.add_argument("-v", "--verbose", action="store_true", help="log each run as it ends")
     batch.add_argument("--out", type=Path, required=True, help="batch folder (resumed if present)")
+    batch.add_argument("--config", type=Path, help=CONFIG_HELP + " for every run")
     batch.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help=f"override a configuration field for every run; sections: {', '.join(SECTIONS)}",
@@ -180,20 +182,14 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
             raise UserError("--closed-lane, --closure-pos and --target-lane need --net")
         if not args.scenario:
             raise UserError("give --scenario NAME or --net FILE")
-        try:
-            spec = get_scenario(args.scenario, seed)
-        except KeyError as exc:
-            raise UserError(exc.args[0]) from None
-    config = RunConfig(scenario=spec)
-    if args.config:
-        config = load_toml(config, args.config)
-    flags = {}
-    if args.planner:
-        flags["planner.name"] = args.planner
-    if args.seed is not None:
-        flags["scenario.seed"] = args.seed
-    config = apply_values(config, flags)
-    return apply_overrides(config, args.overrides)
+        spec = args.scenario
+    try:
+        return resolve_config(
+            spec, planner=args.planner, seed=args.seed, base=args.config,
+            assignments=args.overrides,
+        )  # fmt: skip
+    except KeyError as exc:  # an unknown preset
+        raise UserError(exc.args[0]) from None
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -278,10 +274,12 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     if not timeout > 0:
         raise UserError(f"--run-timeout must be > 0 s, got {args.run_timeout}")
     grid = parse_grid(args.grid)
-    for key in [item.partition("=")[0].strip() for item in args.overrides] + [k for k, _ in grid]:
+    base = toml_values(args.config) if args.config else {}
+    keys = [item.partition("=")[0].strip() for item in args.overrides]
+    for key in [*keys, *(k for k, _ in grid), *base]:
         if key in RESERVED_KEYS:
             raise UserError(f"{key} is set by the batch itself ({RESERVED_KEYS[key]})")
-    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid)
+    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid, base)
     check_batch(specs[:: args.runs])
     try:
         df = run_batch(
@@ -301,6 +299,10 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return 0
 
 
+# The sections a planner is built from (``cosim.planners``).
+PLANNER_SECTIONS = ("planner", "nnmpc", "vehicle")
+
+
 def check_batch(specs) -> None:
     """Everything the runs of a batch need, before anything is written: for one seed of every
     scenario x planner x grid point, the configuration resolves, its planner is built (a
@@ -311,15 +313,17 @@ def check_batch(specs) -> None:
     from sumo_scenarios import build
 
     built: set[str] = set()
-    planners: set = set()  # a planner is built from the planner section: once per distinct one
+    planners: set[str] = set()  # built once per distinct planner, nnmpc and vehicle sections
     for spec in specs:
         config = spec.config()
-        if config.planner not in planners:
+        sections = config.to_dict()
+        planner = json.dumps([sections.get(k) for k in PLANNER_SECTIONS], sort_keys=True)
+        if planner not in planners:
             try:
                 make_planner(config)
             except KeyError as exc:
                 raise UserError(exc.args[0]) from None
-            planners.add(config.planner)
+            planners.add(planner)
         digest = config.scenario.digest()
         if digest not in built:
             build(config.scenario)
@@ -366,29 +370,29 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    defaults = RunConfig()
-    params = {}
-    for section, path in SECTIONS.items():
-        obj = defaults
-        for attr in path:
-            obj = getattr(obj, attr)
-        for f in dataclasses.fields(obj):
-            value = getattr(obj, f.name)
-            if not dataclasses.is_dataclass(value):
-                params[f"{section}.{f.name}"] = value
+    keys = config_keys()
     if args.json:
-        print(json.dumps({"presets": PRESET_DESCRIPTIONS, "parameters": params}, indent=1))
+        doc = {
+            "presets": PRESET_DESCRIPTIONS,
+            "parameters": {key: k.default for key, k in keys.items()},
+            "help": {key: {"unit": k.unit, "meaning": k.meaning} for key, k in keys.items()},
+        }
+        print(json.dumps(doc, indent=1))
         return 0
     print("Presets:")
     for name in scenario_names():
         print(f"  {name:12s} {PRESET_DESCRIPTIONS[name]}")
-    print("\nParameters (cosim run --set KEY=VALUE), with their defaults:")
-    for key, value in params.items():
-        print(f"  {key:32s} {value!r}")
+    print(
+        "\nParameters (--set KEY=VALUE, a --config TOML file's [section] tables, --grid), with "
+        "their defaults\n(nnmpc.*: the default profile's; planner.profile=paper changes some), "
+        "units (- for none) and meanings:"
+    )
+    for key, k in keys.items():
+        print(f"  {key:34s} {k.default!r:14s} {k.unit:8s} {k.meaning}")
     overrides = {
         name: {
             k: v for k, v in dataclasses.asdict(spec.traffic).items()
-            if v != dataclasses.asdict(defaults.scenario.traffic)[k]
+            if v != dataclasses.asdict(TrafficSpec())[k]
         }
         for name, spec in PRESETS.items()
     }  # fmt: skip

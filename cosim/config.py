@@ -8,20 +8,33 @@ file with the same sections is the file form of the same configuration.
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import functools
 import math
 import re
 import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
-from nnmpc.profiles import enabled_extensions
-from sumo_scenarios import ScenarioSpec
+from nnmpc.params import NNMPCParams, TrackerParams
+from nnmpc.profiles import enabled_extensions, switched_off
+from nnmpc.vehicle import BicycleParams
+from sumo_scenarios import ScenarioSpec, get_scenario
+from sumo_scenarios.keys import NO_UNIT, param
 
 PREDICTORS = ("cv", "sgan")
-# the registered planners (cosim.planners.PLANNERS; named here for help texts that must not
-# import the planners)
-PLANNER_NAMES = ("nnmpc", "game-tree", "probabilistic", "keep-lane", "sumo")
+# The registered planners, by name -> the ``module:factory`` that builds one from a RunConfig
+# (``cosim.planners.planner_factory``); a user's own ``module:factory`` is resolved the same way.
+# Kept as text so that naming them (help texts, validation) imports no planner.
+PLANNERS: dict[str, str] = {
+    "nnmpc": "cosim.planners:nnmpc_planner",
+    "game-tree": "cosim.planners:game_tree_planner",
+    "probabilistic": "cosim.planners:probabilistic_planner",
+    "keep-lane": "cosim.planners:keep_lane_planner",
+    "sumo": "cosim.planners:sumo_planner",
+}
 ZONE_A_MODES = ("lane", "path")  # see cosim.cooperation
 EGO_FILTERS = ("ekf", "none")  # see cosim.sensors
 
@@ -43,21 +56,30 @@ class SensorConfig:
     A scale of 0 switches that noise off (Table III's protocol varies one source at a time).
     """
 
-    localization_scale: float = 1.0
-    perception_scale: float = 1.0
-    localization_std_lon: float = 0.3  # [m] ego position, along its heading
-    localization_std_lat: float = 0.1  # [m] across its heading
-    localization_std_heading: float = 0.08  # [rad]
-    odometry_std_speed: float = 0.05  # [m/s] ego wheel speed (not in the paper: a choice)
-    perception_std_lon: float = 0.1  # [m] other vehicles' position
-    perception_std_lat: float = 0.1  # [m]
-    perception_std_heading: float = 0.08  # [rad]
-    range: float = 60.0  # [m] other vehicles farther than this are not perceived
-    history: int = 60  # samples of each track's history handed to the planner (3 s at 20 Hz)
-    ego_filter: str = "ekf"  # "ekf" or "none" (see above)
-    # [rad] the ego starts aligned with its lane to within this (1 sigma): the EKF fuses its
-    # first heading fix with the lane's heading (inf: from the fix alone, as the paper does)
-    heading_prior_std: float = 0.05
+    localization_scale: float = param(1.0, NO_UNIT, "multiplies every std of the ego's own fixes")
+    perception_scale: float = param(
+        1.0, NO_UNIT, "multiplies every std of the other vehicles' fixes"
+    )
+    localization_std_lon: float = param(0.3, "m", "std of the ego's position fix along its heading")
+    localization_std_lat: float = param(
+        0.1, "m", "std of the ego's position fix across its heading"
+    )
+    localization_std_heading: float = param(0.08, "rad", "std of the ego's heading fix")
+    # not in the paper: a choice
+    odometry_std_speed: float = param(0.05, "m/s", "std of the ego's wheel speed")
+    perception_std_lon: float = param(
+        0.1, "m", "std of other vehicles' position along their heading"
+    )
+    perception_std_lat: float = param(0.1, "m", "std of other vehicles' position across it")
+    perception_std_heading: float = param(0.08, "rad", "std of other vehicles' heading")
+    range: float = param(60.0, "m", "other vehicles farther than this are not perceived")
+    history: int = param(60, NO_UNIT, "samples of each track's history given to the planner (3 s)")
+    ego_filter: str = param("ekf", NO_UNIT, "the ego's state estimate: ekf or none (raw fixes)")
+    # the EKF fuses its first heading fix with the lane's heading (inf: from the fix alone, as
+    # the paper does)
+    heading_prior_std: float = param(
+        0.05, "rad", "1-sigma alignment of the ego with its lane at the start (inf: none)"
+    )
 
     def __post_init__(self) -> None:
         if self.ego_filter not in EGO_FILTERS:
@@ -102,26 +124,29 @@ TRACKERS = ("preview", "one-step")
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    name: str = "nnmpc"  # see ``cosim.planners.PLANNERS``
-    predictor: str = "sgan"  # prediction model of the NNMPC: sgan (shipped weights) or cv
-    # Social-GAN checkpoint: a shipped one by name ("default" = "compact", "paper-size";
-    # nnmpc.sgan.MODELS) or a path to a .pt
-    model: str = "default"
-    device: str = "cpu"  # torch device of the Social-GAN
-    v_ref: float = 5.0  # [m/s] reference speed
-    # NNMPC: "extended" (every extension of ``nnmpc.profiles``) or "paper" (none: the method as
-    # the paper writes it); ``add`` / ``drop`` switch single extensions on / off over it.
-    profile: str = "extended"
-    add: tuple[str, ...] = ()
-    drop: tuple[str, ...] = ()
-    soft_collision: bool = False  # NNMPC: safety as a penalty instead of a constraint
-    # [m] NNMPC: the default buffer eps_0, in every direction without the lateral_buffer
-    # extension, front and rear with it (0: the profile's, nnmpc.profiles)
-    eps0: float = 0.0
-    max_vehicles: int = 0  # NNMPC: N_veh, the nearest vehicles considered (0: 12)
-    rollout_rate_limits: bool = True  # NNMPC: False: rollouts without the actuators' slew rates
-    # the low-level control: "preview" (ours) or "one-step" (the paper's PID and one-step MPC)
-    tracker: str = "preview"
+    name: str = param("nnmpc", NO_UNIT, "the planner (cosim.planners.PLANNERS) or module:factory")
+    predictor: str = param("sgan", NO_UNIT, "the NNMPC's prediction model: sgan or cv")
+    # a shipped checkpoint by name ("default" = "compact", "paper-size"; nnmpc.sgan.MODELS)
+    model: str = param("default", NO_UNIT, "Social-GAN checkpoint: a shipped name or a .pt path")
+    device: str = param("cpu", NO_UNIT, "torch device of the Social-GAN")
+    v_ref: float = param(5.0, "m/s", "reference speed of every planner")
+    # "extended": every extension of ``nnmpc.profiles``; "paper": none, the method as the paper
+    # writes it
+    profile: str = param("extended", NO_UNIT, "the NNMPC's profile: extended or paper")
+    add: tuple[str, ...] = param((), NO_UNIT, "extensions switched on over the profile")
+    drop: tuple[str, ...] = param((), NO_UNIT, "extensions switched off over the profile")
+    soft_collision: bool = param(
+        False, NO_UNIT, "NNMPC: safety as a penalty instead of a constraint"
+    )
+    # in every direction without the lateral_buffer extension, front and rear with it
+    eps0: float = param(0.0, "m", "NNMPC: the default buffer eps_0 (0: the profile's)")
+    max_vehicles: int = param(0, NO_UNIT, "NNMPC: N_veh, the nearest vehicles considered (0: 12)")
+    rollout_rate_limits: bool = param(
+        True, NO_UNIT, "NNMPC: rollouts with the actuators' slew rates"
+    )
+    tracker: str = param(
+        "preview", NO_UNIT, "low-level control: preview (ours) or one-step (the paper's)"
+    )
 
     def __post_init__(self) -> None:
         if self.predictor not in PREDICTORS:
@@ -151,15 +176,15 @@ MAX_STEPS = 1e6  # ticks per run: beyond, a run would take hours and its logs gi
 
 @dataclass(frozen=True)
 class SimConfig:
-    step_length: float = 0.05  # [s] SUMO step; trackers run at this rate
-    time_limit: float = 80.0  # [s] of simulated time
-    lateral_resolution: float = 0.8  # [m] SUMO sublane width (sublane model on)
-    yield_range: float = 20.0  # [m] how far ahead a driver looks for merging vehicles
-    zone_b_base: float = 0.4  # [m] zone B band beyond the lane boundary, before eta_p
-    zone_a: str = "path"  # zone A is the driver's own path, or "lane" its whole lane corridor
-    zone_a_clearance: float = 0.3  # [m] with zone_a="path": the driver's width plus this
-    encounter_release: float = 1.0  # [s] out of both zones this long ends an encounter
-    fcd_output: bool = True  # write fcd.xml
+    step_length: float = param(0.05, "s", "SUMO's step; the trackers run at this rate")
+    time_limit: float = param(80.0, "s", "simulated time before a run is a timeout")
+    lateral_resolution: float = param(0.8, "m", "SUMO's sublane width (sublane model on)")
+    yield_range: float = param(20.0, "m", "how far ahead a driver looks for merging vehicles")
+    zone_b_base: float = param(0.4, "m", "zone B's band beyond the lane boundary, before eta_p")
+    zone_a: str = param("path", NO_UNIT, "zone A: the driver's own path, or lane (its corridor)")
+    zone_a_clearance: float = param(0.3, "m", "with zone_a=path: the driver's width plus this")
+    encounter_release: float = param(1.0, "s", "out of both zones this long ends an encounter")
+    fcd_output: bool = param(True, NO_UNIT, "write fcd.xml (SUMO's trajectories, for replay)")
 
     def __post_init__(self) -> None:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
@@ -182,20 +207,135 @@ class SimConfig:
                 raise ValueError(f"sim.{name} must be a finite number >= 0, got {value!r}")
 
 
-@dataclass(frozen=True)
+# Sections of parameters set over what the planner section resolves: section -> (the class whose
+# fields are its keys, {field: the key that sets it instead}).
+PARAMETER_SECTIONS: dict[str, tuple[type, dict[str, str]]] = {
+    "nnmpc": (
+        NNMPCParams,
+        {
+            "v_ref": "planner.v_ref",
+            "soft_collision": "planner.soft_collision",
+            "rollout_rate_limits": "planner.rollout_rate_limits",
+            "max_agents": "planner.max_vehicles",
+        },
+    ),
+    "tracker": (TrackerParams, {"one_step": "planner.tracker"}),
+    "vehicle": (BicycleParams, {}),
+}
+
+
+@dataclass(frozen=True, eq=True)
 class RunConfig:
+    """One run's whole configuration.
+
+    ``nnmpc``, ``tracker`` and ``vehicle`` hold only the values set explicitly (``{field:
+    value}``), applied over what the planner section chooses (:func:`nnmpc_params`,
+    :func:`tracker_params`, :func:`vehicle_params`); :meth:`to_dict` leaves them out while
+    empty, so a run's ``summary.json`` and its batch key read as before they existed.
+    """
+
     scenario: ScenarioSpec = field(default_factory=ScenarioSpec)
     sensors: SensorConfig = field(default_factory=SensorConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    nnmpc: dict[str, Any] = field(default_factory=dict)
+    tracker: dict[str, Any] = field(default_factory=dict)
+    vehicle: dict[str, Any] = field(default_factory=dict)
+
+    __hash__ = None  # the parameter sections are dicts
+
+    def __post_init__(self) -> None:
+        for section, (schema, owned) in PARAMETER_SECTIONS.items():
+            values = getattr(self, section)
+            if not isinstance(values, dict):
+                raise ValueError(f"{section} must be a table of fields, got {values!r}")
+            names = {f.name for f in fields(schema)}
+            for name in values:
+                key = f"{section}.{name}"
+                if name in owned or name not in names:
+                    raise ValueError(unknown_key_message(key))
+        # Valid now, not when the planner or the ego is built; a value the section would have
+        # anyway is dropped, so that equal configurations read (and are keyed) alike.
+        bare = None
+        for section, resolve in _RESOLVERS.items():
+            resolve(self)
+            values = getattr(self, section)
+            if values:
+                bare = bare or dataclasses.replace(self, nnmpc={}, tracker={}, vehicle={})
+                without = resolve(bare)
+                kept = {k: v for k, v in values.items() if getattr(without, k) != v}
+                object.__setattr__(self, section, kept)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        data = dataclasses.asdict(self)
+        for section in PARAMETER_SECTIONS:
+            if not data[section]:
+                del data[section]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict) -> RunConfig:
-        return _from_dict(cls, data)
+        if not isinstance(data, dict):
+            raise ValueError(f"expected a table for RunConfig, got {data!r}")
+        data = dict(data)
+        sections = {}
+        for section, (schema, _) in PARAMETER_SECTIONS.items():
+            values = data.pop(section, {})
+            if not isinstance(values, dict):
+                raise ValueError(f"{section} must be a table of fields, got {values!r}")
+            defaults = schema()
+            sections[section] = {
+                name: _parse_like(getattr(defaults, name, None), value, f"{section}.{name}")
+                for name, value in values.items()
+            }
+        return dataclasses.replace(_from_dict(cls, data), **sections)
 
+
+def nnmpc_params(config: RunConfig) -> NNMPCParams:
+    """The NNMPC's parameters: its profile and extension switches (``nnmpc.profiles``), the
+    planner section's values, then every ``nnmpc.*`` key set."""
+    pc = config.planner
+    enabled = enabled_extensions(pc.profile, pc.add, pc.drop)
+    values = switched_off(enabled)
+    if pc.eps0 > 0:
+        values["eps_lng"] = pc.eps0
+        if "lateral_buffer" not in enabled:
+            values["eps_lat"] = pc.eps0
+    if pc.max_vehicles > 0:
+        values["max_agents"] = pc.max_vehicles
+    values.update(config.nnmpc)
+    try:
+        return NNMPCParams(
+            v_ref=pc.v_ref, soft_collision=pc.soft_collision,
+            rollout_rate_limits=pc.rollout_rate_limits, **values,
+        )  # fmt: skip
+    except ValueError as exc:
+        raise _in_keys(exc, "NNMPCParams", "nnmpc") from None
+
+
+def tracker_params(config: RunConfig) -> TrackerParams:
+    """The low-level control's parameters: ``planner.tracker``'s set, then ``tracker.*``."""
+    base = TrackerParams.paper() if config.planner.tracker == "one-step" else TrackerParams()
+    try:
+        return dataclasses.replace(base, **config.tracker)
+    except ValueError as exc:
+        raise _in_keys(exc, "TrackerParams", "tracker") from None
+
+
+def vehicle_params(config: RunConfig) -> BicycleParams:
+    """The ego's bicycle model and actuators: the defaults, then ``vehicle.*``."""
+    try:
+        return BicycleParams(**config.vehicle)
+    except ValueError as exc:
+        raise _in_keys(exc, "BicycleParams", "vehicle") from None
+
+
+def _in_keys(exc: ValueError, cls: str, section: str) -> ValueError:
+    """``exc``'s message with ``cls.field`` named as the key ``section.field``."""
+    return ValueError(str(exc).replace(f"{cls}.", f"{section}.").replace(f"{cls} ", f"{section} "))
+
+
+_RESOLVERS = {"nnmpc": nnmpc_params, "tracker": tracker_params, "vehicle": vehicle_params}
 
 # Section name in ``--set`` keys -> path of attributes from RunConfig.
 SECTIONS: dict[str, tuple[str, ...]] = {
@@ -205,6 +345,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "sensors": ("sensors",),
     "planner": ("planner",),
     "sim": ("sim",),
+    **{section: (section,) for section in PARAMETER_SECTIONS},
 }
 
 
@@ -219,7 +360,11 @@ def _from_dict(cls: type, data: dict) -> Any:
     kwargs = {}
     for name, value in data.items():
         default = getattr(defaults, name)
-        kwargs[name] = _from_dict(type(default), value) if is_dataclass(default) else value
+        if is_dataclass(default):
+            value = _from_dict(type(default), value)
+        elif isinstance(default, tuple) and isinstance(value, list):  # from JSON
+            value = tuple(value)
+        kwargs[name] = value
     return cls(**kwargs)
 
 
@@ -267,15 +412,76 @@ def _parse_like(template: Any, value: Any, key: str) -> Any:
     return text
 
 
-def _resolve(key: str) -> tuple[str, ...]:
-    """Attribute path of ``section.field`` (or a full path such as ``scenario.road.length``)."""
-    section, _, rest = key.partition(".")
-    if section not in SECTIONS or not rest:
-        raise ValueError(f"unknown configuration key {key!r} (sections: {', '.join(SECTIONS)})")
-    return SECTIONS[section] + tuple(rest.split("."))
+@dataclass(frozen=True)
+class Key:
+    """One configuration key: where it lives, its default, its unit and its meaning."""
+
+    path: tuple[str, ...]  # attributes from RunConfig (a parameter section: (section, field))
+    default: Any
+    unit: str
+    meaning: str
 
 
-def apply_values(config: RunConfig, values: dict[str, Any]) -> RunConfig:
+@functools.cache
+def config_keys() -> dict[str, Key]:
+    """Every key ``section.field`` of the configuration, in section order.  The ``nnmpc.*``
+    defaults are the default profile's (``planner.profile=paper`` changes some)."""
+    defaults = RunConfig()
+    keys: dict[str, Key] = {}
+    for section, path in SECTIONS.items():
+        if section in PARAMETER_SECTIONS:
+            continue
+        obj = functools.reduce(getattr, path, defaults)
+        for f in fields(obj):
+            value = getattr(obj, f.name)
+            if not is_dataclass(value):
+                keys[f"{section}.{f.name}"] = Key(
+                    (*path, f.name),
+                    value,
+                    f.metadata.get("unit", ""),
+                    f.metadata.get("meaning", ""),
+                )
+    resolved = {
+        "nnmpc": nnmpc_params(defaults),
+        "tracker": tracker_params(defaults),
+        "vehicle": vehicle_params(defaults),
+    }
+    for section, (schema, owned) in PARAMETER_SECTIONS.items():
+        for f in fields(schema):
+            if f.name not in owned:
+                keys[f"{section}.{f.name}"] = Key(
+                    (section, f.name), getattr(resolved[section], f.name),
+                    f.metadata.get("unit", ""), f.metadata.get("meaning", ""),
+                )  # fmt: skip
+    return keys
+
+
+def _canonical(key: str) -> str:
+    """``scenario.road.length`` (the nested form of ``summary.json``) -> ``road.length``."""
+    for section in ("road", "traffic"):
+        if key.startswith(f"scenario.{section}."):
+            return key.removeprefix("scenario.")
+    return key
+
+
+def unknown_key_message(key: str) -> str:
+    """Why ``key`` is no configuration key, with the nearest one if there is one."""
+    section, _, name = key.partition(".")
+    owned = PARAMETER_SECTIONS.get(section, (None, {}))[1]
+    if name in owned:
+        return f"{key} is set by {owned[name]}, not by a key of its own"
+    keys = config_keys()
+    close = difflib.get_close_matches(key, keys, n=1, cutoff=0.75)
+    if not close:  # the right field in the wrong section: planner.lambda_v -> nnmpc.lambda_v
+        close = [k for k in keys if name and k.partition(".")[2] == name][:1]
+    if not close:
+        close = difflib.get_close_matches(key, keys, n=1, cutoff=0.6)
+    if close:
+        return f"unknown configuration key {key!r}; did you mean {close[0]!r}?"
+    return f"unknown configuration key {key!r} (sections: {', '.join(SECTIONS)})"
+
+
+def apply_values(config: RunConfig, values: Mapping[str, Any]) -> RunConfig:
     """A copy of ``config`` with every ``key -> value`` set, validated once at the end.
 
     Keys are ``section.field`` (``--set`` style); values are text or TOML values parsed as the
@@ -284,33 +490,38 @@ def apply_values(config: RunConfig, values: dict[str, Any]) -> RunConfig:
     eta_c_max, say, may both move past each other's old value).
     """
     data = config.to_dict()
+    keys = config_keys()
     for key, value in values.items():
-        path = _resolve(key)
-        node, template = data, config
-        for attr in path[:-1]:
-            if not isinstance(node.get(attr), dict):
-                raise ValueError(f"unknown configuration key {key!r}")
-            node, template = node[attr], getattr(template, attr)
-        if path[-1] not in node or isinstance(node[path[-1]], dict):
-            raise ValueError(f"unknown configuration key {key!r}")
-        node[path[-1]] = _parse_like(getattr(template, path[-1]), value, key)
+        info = keys.get(_canonical(key))
+        if info is None:
+            raise ValueError(unknown_key_message(key))
+        node = data
+        for attr in info.path[:-1]:
+            node = node.setdefault(attr, {})
+        node[info.path[-1]] = _parse_like(info.default, value, key)
     return RunConfig.from_dict(data)
 
 
-def apply_overrides(config: RunConfig, assignments: list[str]) -> RunConfig:
-    """Apply ``key=value`` strings (``--set``)."""
+def parse_assignments(assignments: Sequence[str]) -> dict[str, str]:
+    """``["key=value", ...]`` (``--set``) as ``{key: value}``; the last of a key wins."""
     values: dict[str, str] = {}
     for item in assignments:
         key, sep, value = item.partition("=")
         if not sep:
             raise ValueError(f"--set expects key=value, got {item!r}")
         values[key.strip()] = value.strip()
-    return apply_values(config, values)
+    return values
 
 
-def load_toml(config: RunConfig, path: Path) -> RunConfig:
-    """Apply a TOML file: tables ``[road]``, ``[sensors]``, ... or the nested form of
-    ``summary.json``'s ``config`` (``[scenario.road]``, ...)."""
+def apply_overrides(config: RunConfig, assignments: Sequence[str]) -> RunConfig:
+    """Apply ``key=value`` strings (``--set``)."""
+    return apply_values(config, parse_assignments(assignments))
+
+
+def toml_values(path: str | Path) -> dict[str, Any]:
+    """The keys of a TOML file: tables ``[road]``, ``[nnmpc]``, ... or the nested form of
+    ``summary.json``'s ``config`` (``[scenario.road]``, ...), as ``{section.field: value}``
+    with lists as tuples."""
     try:
         data = tomllib.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
@@ -325,7 +536,44 @@ def load_toml(config: RunConfig, path: Path) -> RunConfig:
             elif not prefix:
                 raise ValueError(f"{path}: {name!r} must be a table such as [road]")
             else:
-                values[key] = value
+                values[key] = tuple(value) if isinstance(value, list) else value
 
     walk("", data)
-    return apply_values(config, values)
+    return values
+
+
+def resolve_config(
+    scenario: str | ScenarioSpec,
+    *,
+    planner: str | None = None,
+    seed: int | None = None,
+    base: RunConfig | str | Path | Mapping[str, Any] | None = None,
+    values: Mapping[str, Any] | None = None,
+    assignments: Sequence[str] = (),
+) -> RunConfig:
+    """The configuration of a run, as the CLI, the API, batches and the environment resolve
+    it, lowest precedence first:
+
+    1. the preset ``scenario`` (at ``seed``, else 0) or a :class:`ScenarioSpec`;
+    2. ``base``: a :class:`RunConfig` (its scenario replaced by 1), a TOML file
+       (:func:`toml_values`) or the ``{key: value}`` a TOML file gives;
+    3. ``planner`` and ``seed``;
+    4. ``values`` (``{key: value}``), then ``assignments`` (``["key=value", ...]``).
+
+    ``KeyError`` for an unknown preset, ``ValueError`` naming any other bad key or value.
+    """
+    spec = get_scenario(scenario, seed or 0) if isinstance(scenario, str) else scenario
+    if isinstance(base, RunConfig):
+        config = dataclasses.replace(base, scenario=spec)
+    else:
+        config = RunConfig(scenario=spec)
+        if isinstance(base, str | Path):
+            config = apply_values(config, toml_values(base))
+        elif base:
+            config = apply_values(config, base)
+    flags: dict[str, Any] = {}
+    if planner is not None:
+        flags["planner.name"] = planner
+    if seed is not None:
+        flags["scenario.seed"] = seed
+    return apply_values(config, {**flags, **(values or {}), **parse_assignments(assignments)})

@@ -65,13 +65,12 @@ import numpy as np
 from gymnasium import spaces
 
 from cosim.api import resolve_config
-from cosim.config import RunConfig
+from cosim.config import RunConfig, vehicle_params
 from cosim.planners import make_planner
 from cosim.runner import prepare
 from cosim.simulation import Simulation
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
-from nnmpc.vehicle import BicycleParams
 from sumo_scenarios import EGO_ID, ScenarioSpec, build
 
 ENV_ID = "cosim/LaneChange-v0"
@@ -143,7 +142,7 @@ class LaneChangeEnv(gym.Env):
             )
         self.n_vehicles = n_vehicles
         self.weights = reward or RewardWeights()
-        self.vehicle = v = BicycleParams()  # what ``Simulation`` drives
+        self.vehicle = v = vehicle_params(cfg)  # what ``Simulation`` drives
         self.action_space = spaces.Box(
             np.array([v.a_emergency, -v.delta_max], dtype=np.float32),
             np.array([v.a_max, v.delta_max], dtype=np.float32),

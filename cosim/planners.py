@@ -1,4 +1,4 @@
-"""Planners by name, as ``cosim run --planner NAME`` knows them."""
+"""Planners by name, as ``cosim run --planner NAME`` knows them (``cosim.config.PLANNERS``)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cosim.config import RunConfig
+from cosim.config import PLANNERS, RunConfig, nnmpc_params, vehicle_params
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
-from nnmpc.keep_lane import KeepLaneParams, KeepLanePlanner
-from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
 from nnmpc.prediction import ConstantVelocityPredictor, Predictor
-from nnmpc.profiles import enabled_extensions, switched_off
 
 
 class SumoPlanner(Planner):
@@ -41,58 +38,48 @@ def make_predictor(config: RunConfig, dt: float) -> Predictor:
     raise KeyError(f"unknown predictor {name!r}; choose cv or sgan")
 
 
-def nnmpc_params(config: RunConfig) -> NNMPCParams:
-    """The NNMPC's parameters: its profile and extension switches (``nnmpc.profiles``)."""
-    pc = config.planner
-    enabled = enabled_extensions(pc.profile, pc.add, pc.drop)
-    values = switched_off(enabled)
-    if pc.eps0 > 0:
-        values["eps_lng"] = pc.eps0
-        if "lateral_buffer" not in enabled:
-            values["eps_lat"] = pc.eps0
-    if pc.max_vehicles > 0:
-        values["max_agents"] = pc.max_vehicles
-    return NNMPCParams(
-        v_ref=pc.v_ref, soft_collision=pc.soft_collision,
-        rollout_rate_limits=pc.rollout_rate_limits, **values,
-    )  # fmt: skip
+def nnmpc_planner(config: RunConfig) -> Planner:
+    """The NNMPC (``planner=nnmpc``) with ``config``'s predictor, parameters and vehicle."""
+    from nnmpc.nnmpc import NNMPCPlanner
 
-
-def _nnmpc(config: RunConfig) -> Planner:
     params = nnmpc_params(config)
-    return NNMPCPlanner(params, make_predictor(config, params.dt))
+    return NNMPCPlanner(params, make_predictor(config, params.dt), vehicle_params(config))
 
 
-def _game_tree(config: RunConfig) -> Planner:
+def game_tree_planner(config: RunConfig) -> Planner:
+    """The game-theoretic baseline on the NNMPC's candidates and safety rules."""
     from nnmpc.baselines import GameTreePlanner
 
-    return GameTreePlanner(nnmpc_params(config))
+    return GameTreePlanner(nnmpc_params(config), vehicle=vehicle_params(config))
 
 
-def _probabilistic(config: RunConfig) -> Planner:
+def probabilistic_planner(config: RunConfig) -> Planner:
+    """The probabilistic baseline on the NNMPC's candidates and safety rules."""
     from nnmpc.baselines import ProbabilisticPlanner
 
-    return ProbabilisticPlanner(nnmpc_params(config))
+    return ProbabilisticPlanner(nnmpc_params(config), vehicle=vehicle_params(config))
 
 
-PLANNERS: dict[str, Callable[[RunConfig], Planner]] = {
-    "nnmpc": _nnmpc,
-    "game-tree": _game_tree,
-    "probabilistic": _probabilistic,
-    "keep-lane": lambda cfg: KeepLanePlanner(KeepLaneParams(v_ref=cfg.planner.v_ref)),
-    "sumo": lambda cfg: SumoPlanner(),
-}
+def keep_lane_planner(config: RunConfig) -> Planner:
+    """Lane keeping at ``planner.v_ref``: never changes lane (a sanity baseline)."""
+    from nnmpc.keep_lane import KeepLaneParams, KeepLanePlanner
+
+    return KeepLanePlanner(KeepLaneParams(v_ref=config.planner.v_ref))
+
+
+def sumo_planner(config: RunConfig) -> Planner:
+    """SUMO's own driver models drive the ego (:class:`SumoPlanner`)."""
+    return SumoPlanner()
 
 
 def planner_factory(name: str) -> Callable[[RunConfig], Planner]:
-    """The factory of planner ``name``: a registered name, or ``module:attribute`` naming a
-    callable ``RunConfig -> Planner`` of your own (importable where the runs happen).
+    """The factory of planner ``name``: a registered name (``cosim.config.PLANNERS``), or
+    ``module:attribute`` naming a callable ``RunConfig -> Planner`` of your own (importable
+    where the runs happen).
 
     Unknown names raise ``KeyError`` listing the known ones.
     """
-    if name in PLANNERS:
-        return PLANNERS[name]
-    module, sep, attr = name.partition(":")
+    module, sep, attr = PLANNERS.get(name, name).partition(":")
     if sep and module and attr:
         try:
             factory = getattr(importlib.import_module(module), attr)

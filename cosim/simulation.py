@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.bridge import SumoBridge
-from cosim.config import RunConfig
+from cosim.config import RunConfig, tracker_params, vehicle_params
 from cosim.cooperation import CooperationLayer
 from cosim.ego import BicycleEgo, SumoEgo
 from cosim.perception import Perception
@@ -44,8 +44,7 @@ from cosim.recorder import Recorder
 from cosim.referee import Referee
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
-from nnmpc.tracking import TrackerParams, WaypointTracker
-from nnmpc.vehicle import BicycleParams
+from nnmpc.tracking import WaypointTracker
 from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build
 
 
@@ -60,18 +59,14 @@ class Simulation:
         planner: Planner,
         files: ScenarioFiles | None = None,
         fcd_file: Path | None = None,
-        vehicle: BicycleParams | None = None,
     ) -> None:
         self.config = config
         self.planner = planner
         self.files = files or build(config.scenario)
-        self.vehicle = vehicle or BicycleParams()
+        self.vehicle = vehicle_params(config)
         self.dt = config.sim.step_length
         seed = config.scenario.seed
-        paper_control = config.planner.tracker == "one-step"
-        self.tracker = WaypointTracker(
-            self.vehicle, TrackerParams.paper() if paper_control else TrackerParams()
-        )
+        self.tracker = WaypointTracker(self.vehicle, tracker_params(config))
         self.bridge = SumoBridge(config, self.files, fcd_file)
         self.perception = Perception(
             config.sensors, self.vehicle, np.random.default_rng([seed, 1]), self.dt
@@ -147,6 +142,7 @@ class Simulation:
         self._traffic_changes(*self.bridge.step(first=True))  # inserts who departs at t = 0
         if missing := sorted({EGO_ID, BROKEN_ID} - set(self.bridge.present())):
             raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
+        self.bridge.size_ego(self.vehicle.length, self.vehicle.width)
         st = self.state = self.bridge.snapshot(self.road)
         # The dead end is the broken car's rear, the goal the generator's point on the target
         # lane; both as SUMO places them (true geometry, bends included).

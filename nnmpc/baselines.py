@@ -54,6 +54,7 @@ from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.merge_first import least_cost
 from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
 from nnmpc.prediction import ConstantVelocityPredictor, resample_history
+from nnmpc.vehicle import BicycleParams
 
 
 @dataclass(frozen=True)
@@ -171,12 +172,13 @@ class GameTreePlanner(NNMPCPlanner):
         params: NNMPCParams | None = None,
         game: GameTreeParams | None = None,
         interaction: InteractionParams | None = None,
+        vehicle: BicycleParams | None = None,
     ) -> None:
         params = _own_choice(params)
         self.game = game or GameTreeParams()
         self.interaction = interaction or InteractionParams()
         self.response = ResponsePredictor(params.dt, self.game.yield_decel)
-        super().__init__(params, self.response)
+        super().__init__(params, self.response, vehicle)
         self.belief: dict[str, float] = {}
         self._last_update = -math.inf
 
@@ -279,9 +281,10 @@ class ProbabilisticPlanner(NNMPCPlanner):
         params: NNMPCParams | None = None,
         prob: ProbabilisticParams | None = None,
         interaction: InteractionParams | None = None,
+        vehicle: BicycleParams | None = None,
     ) -> None:
         params = _own_choice(params)
-        super().__init__(params, ConstantVelocityPredictor(dt=params.dt))
+        super().__init__(params, ConstantVelocityPredictor(dt=params.dt), vehicle)
         self.prob = prob or ProbabilisticParams()
         self.interaction = interaction or InteractionParams()
         self.skipped: set[str] = set()

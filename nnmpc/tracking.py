@@ -43,13 +43,13 @@ no rate term).  A plan without controls is followed along its path as above.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from nnmpc.geometry import wrap_angle
 from nnmpc.interface import AgentEstimate, PlannerOutput
+from nnmpc.params import TrackerParams
 from nnmpc.spiral import newton_steps, quiet_sqp_options
 from nnmpc.vehicle import BicycleParams, bicycle_step, clamp1, ramp_step, steer_servo_lead
 
@@ -57,59 +57,6 @@ STANDSTILL_SPEED = 0.05  # [m/s] below this reference the car is held
 HOLD_DECEL = 0.0  # [m/s^2] at most this when told to stand (a standing car cannot brake)
 NEWTON_STEPS = 3  # Newton steps of the lateral MPC from the last tick's correction
 NEWTON_TOLERANCE = 1e-9  # [rad] largest last Newton step of a kept correction
-
-
-@dataclass(frozen=True)
-class TrackerParams:
-    k_p: float = 1.5  # [1/s]
-    k_i: float = 0.3  # [1/s^2]
-    k_d: float = 0.0  # [-]
-    integral_limit: float = 2.0  # [m/s] bound of the integral of the speed error
-    preview: float = 0.6  # [s] T_p of the lateral MPC
-    preview_min_distance: float = 2.0  # [m] the preview point is at least this far ahead
-    substeps: int = 4  # M Euler steps over the preview
-    lambda_psi: float = 2.0  # [m^2/rad^2]
-    lambda_rate: float = 0.05  # [m^2/rad^2]
-    dead_reckon: bool = True  # between plans, track the dead-reckoned state (class docstring)
-    # A new plan starts from the dead-reckoned state pulled this fraction of the way towards the
-    # estimate (1: from the estimate itself), unless they differ by more than anchor_band:
-    # (along [m], across [m], heading [rad], speed [m/s]).
-    anchor_gain: float = 0.3
-    anchor_band: tuple[float, float, float, float] = (1.0, 0.5, 0.1, 0.5)
-    # The paper's low-level control instead (module docstring, "One step"); use
-    # :meth:`TrackerParams.paper` for its whole set of values.
-    one_step: bool = False
-
-    @classmethod
-    def paper(cls) -> TrackerParams:
-        """The paper's controllers: PID on speed without the plan's acceleration, and the
-        one-step MPC on the estimate at each tick, without a rate term."""
-        return cls(substeps=1, lambda_rate=0.0, dead_reckon=False, one_step=True)
-
-    def __post_init__(self) -> None:
-        for name in (
-            "k_p",
-            "k_i",
-            "k_d",
-            "integral_limit",
-            "lambda_psi",
-            "lambda_rate",
-            "preview_min_distance",
-        ):
-            if getattr(self, name) < 0:
-                raise ValueError(f"TrackerParams.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not 0 < self.anchor_gain <= 1:
-            raise ValueError(
-                f"TrackerParams.anchor_gain must be in (0, 1], got {self.anchor_gain!r}"
-            )
-        if len(self.anchor_band) != 4 or min(self.anchor_band) <= 0:
-            raise ValueError(
-                f"TrackerParams.anchor_band needs 4 positive bounds, got {self.anchor_band!r}"
-            )
-        if not self.preview > 0 or self.substeps < 1:
-            raise ValueError("TrackerParams.preview must be > 0 and substeps >= 1")
-        if self.one_step and self.substeps != 1:
-            raise ValueError("TrackerParams.one_step takes substeps = 1 (one Euler step)")
 
 
 class LateralMPC:

@@ -31,24 +31,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sumo_scenarios.keys import param
+
 
 @dataclass(frozen=True)
 class BicycleParams:
     """Geometry and actuator bounds of the ego."""
 
-    l_f: float = 1.4  # [m] centre to front axle (wheelbase 2.8 m, a mid-size car)
-    l_r: float = 1.4  # [m] centre to rear axle
-    length: float = 4.0  # [m]
-    width: float = 1.8  # [m]
-    delta_max: float = 0.5  # [rad]
-    a_min: float = -5.0  # [m/s^2] service brake
-    a_max: float = 3.0  # [m/s^2]
-    a_emergency: float = -9.0  # [m/s^2]
-    # [rad/s] road-wheel slew of the steering actuator (about 690 deg/s at a 15:1 steering wheel)
-    steer_rate_max: float = 0.8
-    jerk_max: float = 2.0  # [m/s^3] comfort limit of throttle and brake changes
-    jerk_emergency: float = 15.0  # [m/s^3] brake build-up of an emergency stop
-    steer_accel_max: float = 4.0  # [rad/s^2] how fast the steering motor changes the wheel's rate
+    l_f: float = param(1.4, "m", "centre to front axle (wheelbase 2.8 m, a mid-size car)")
+    l_r: float = param(1.4, "m", "centre to rear axle")
+    length: float = param(4.0, "m", "length of the ego")
+    width: float = param(1.8, "m", "width of the ego")
+    delta_max: float = param(0.5, "rad", "largest front steering angle, either way")
+    a_min: float = param(
+        -5.0, "m/s^2", "service brake: the lowest acceleration outside an emergency"
+    )
+    a_max: float = param(3.0, "m/s^2", "largest acceleration")
+    a_emergency: float = param(
+        -9.0, "m/s^2", "emergency brake: the lowest acceleration, admitted in an emergency only"
+    )
+    steer_rate_max: float = param(
+        0.8, "rad/s", "road-wheel slew of the steering (about 690 deg/s at a 15:1 steering wheel)"
+    )
+    jerk_max: float = param(2.0, "m/s^3", "comfort limit of throttle and brake changes")
+    jerk_emergency: float = param(15.0, "m/s^3", "brake build-up of an emergency stop")
+    steer_accel_max: float = param(
+        4.0, "rad/s^2", "how fast the steering motor changes the wheel's rate"
+    )
 
     def __post_init__(self) -> None:
         for name in (

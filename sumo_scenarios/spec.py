@@ -21,6 +21,8 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 
+from sumo_scenarios.keys import NO_UNIT, param
+
 VEHICLE_LENGTH = 4.0  # [m] every vehicle (half length h = 2)
 VEHICLE_WIDTH = 1.8  # [m] every vehicle (half width w = 0.9)
 
@@ -47,14 +49,18 @@ KINDS = ("closure", "onramp")
 class RoadSpec:
     """Generated road: ``lanes`` parallel lanes of ``lane_width`` along the reference line."""
 
-    length: float = 300.0  # [m]
-    lanes: int = 2
-    lane_width: float = 3.2  # [m]
-    heading_deg: float = 0.0  # [deg] direction of the road at its start, CCW from +x
-    curvature: float = 0.0  # [1/m] constant, positive bends left
-    speed_limit: float = 13.89  # [m/s] lane speed; drivers' desired speeds are below it
-    segment_length: float = 100.0  # [m] the road is split into edges of about this length
-    accel_length: float = 100.0  # [m] an on-ramp's acceleration lane (scenario.kind = onramp)
+    length: float = param(300.0, "m", "length of the generated road")
+    lanes: int = param(2, NO_UNIT, "number of parallel lanes")
+    lane_width: float = param(3.2, "m", "width of every lane")
+    heading_deg: float = param(0.0, "deg", "direction of the road at its start, CCW from +x")
+    curvature: float = param(0.0, "1/m", "constant curvature of the road; positive bends left")
+    speed_limit: float = param(
+        13.89, "m/s", "lane speed limit; drivers' desired speeds are below it"
+    )
+    segment_length: float = param(100.0, "m", "the road is split into edges of about this length")
+    accel_length: float = param(
+        100.0, "m", "length of an on-ramp's acceleration lane (kind onramp)"
+    )
 
     def __post_init__(self) -> None:
         _check_range("road.length", self.length, 100.0, 5000.0)
@@ -83,20 +89,30 @@ class TrafficSpec:
     family instead uses the paper's U(1, 2) by setting headway 1.5 and spread 1/3.
     """
 
-    mean_gap: float = 10.0  # [m] initial gap in the open lanes, mean
-    gap_std: float = 1.0  # [m] spread of the initial gaps (normal, clipped to >= min_gap_m)
-    headway: float = 1.75  # [s] centre of the IDM time headway
-    headway_spread: float = 0.2  # relative half-width of the headway distribution
-    speed: float = 3.0  # [m/s] initial speed of the traffic
-    desired_speed_min: float = 2.0  # [m/s] IDM desired speed ~ U(min, max)
-    desired_speed_max: float = 5.0
-    eta_c_min: float = 0.6  # cooperativeness ~ U(min, max), within [0, 1]
-    eta_c_max: float = 1.0
-    eta_p_min: float = -0.15  # [m] vertical perception range ~ U(min, max)
-    eta_p_max: float = 0.15
-    closed_lane_vehicles: bool = False  # training family: SUMO-driven vehicles merge themselves
-    closed_lane_gap: float = 25.0  # [m] mean gap of those vehicles
-    lane_changes: bool = False  # let open-lane drivers change lanes (MOBIL-like) for speed
+    mean_gap: float = param(10.0, "m", "mean initial bumper-to-bumper gap in the open lanes")
+    gap_std: float = param(1.0, "m", "standard deviation of the initial gaps (normal, clipped)")
+    headway: float = param(1.75, "s", "centre of the drivers' IDM time headway")
+    headway_spread: float = param(0.2, NO_UNIT, "relative half-width of the headway distribution")
+    speed: float = param(3.0, "m/s", "initial speed of the traffic")
+    desired_speed_min: float = param(
+        2.0, "m/s", "lower end of the drivers' desired speed U(min, max)"
+    )
+    desired_speed_max: float = param(5.0, "m/s", "upper end of the drivers' desired speed")
+    eta_c_min: float = param(
+        0.6, NO_UNIT, "lower end of the cooperativeness eta_c ~ U(min, max) in [0, 1]"
+    )
+    eta_c_max: float = param(1.0, NO_UNIT, "upper end of the cooperativeness eta_c")
+    eta_p_min: float = param(
+        -0.15, "m", "lower end of the lateral perception range eta_p ~ U(min, max)"
+    )
+    eta_p_max: float = param(0.15, "m", "upper end of the lateral perception range eta_p")
+    closed_lane_vehicles: bool = param(
+        False, NO_UNIT, "SUMO-driven cars in the closed lane merge themselves (training)"
+    )
+    closed_lane_gap: float = param(25.0, "m", "mean gap of the closed lane's SUMO-driven cars")
+    lane_changes: bool = param(
+        False, NO_UNIT, "open-lane drivers change lanes for speed (SUMO's LC2013)"
+    )
 
     def __post_init__(self) -> None:
         _check_range("traffic.mean_gap", self.mean_gap, 0.5, 200.0)
@@ -133,21 +149,27 @@ class ScenarioSpec:
     metres ahead of the ego start, on the target lane.
     """
 
-    name: str = "custom"
-    kind: str = "closure"  # "closure" or "onramp" (generated road)
+    name: str = param("custom", NO_UNIT, "the scenario's name (a preset's, or your own label)")
+    kind: str = param("closure", NO_UNIT, "generated road: closure (a broken car) or onramp")
     road: RoadSpec = field(default_factory=RoadSpec)
     traffic: TrafficSpec = field(default_factory=TrafficSpec)
-    closed_lane: int = 0  # lane index of the source lane (generated road)
-    target_lane: int = -1  # lane index of the target lane; -1: the lane left of the source
-    ego_start: float = 150.0  # [m] ego centre along the source lane (generated road)
-    ego_gap: float = 30.0  # [m] ego start to broken car, centre to centre
-    goal_offset: float = 50.0  # [m] goal ahead of the ego start, on the target lane
-    ego_speed: float = -1.0  # [m/s] initial ego speed; -1: the traffic speed
-    seed: int = 0
-    net_file: str = ""  # bring-your-own network (.net.xml); empty: generate
-    closed_lane_id: str = ""  # SUMO lane id to close (brought network)
-    closure_pos: float = -1.0  # [m] along closed_lane_id (brought network)
-    target_lane_id: str = ""  # SUMO lane id of the target lane; empty: the lane to the left
+    closed_lane: int = param(0, NO_UNIT, "lane index of the source (closed) lane, 0 the rightmost")
+    target_lane: int = param(
+        -1, NO_UNIT, "lane index of the target lane; -1: the lane left of the source"
+    )
+    ego_start: float = param(150.0, "m", "the ego's start (centre) along the source lane")
+    ego_gap: float = param(30.0, "m", "ego start to broken car, centre to centre")
+    goal_offset: float = param(
+        50.0, "m", "the goal's distance ahead of the ego start, on the target lane"
+    )
+    ego_speed: float = param(-1.0, "m/s", "initial ego speed; -1: the traffic's")
+    seed: int = param(0, NO_UNIT, "random seed of the traffic, the drivers and the noise")
+    net_file: str = param("", NO_UNIT, "a SUMO network (.net.xml) of your own; empty: generate one")
+    closed_lane_id: str = param("", NO_UNIT, "SUMO lane id to close (brought network)")
+    closure_pos: float = param(-1.0, "m", "where the broken car stands along closed_lane_id")
+    target_lane_id: str = param(
+        "", NO_UNIT, "SUMO lane id of the target lane; empty: the lane to the left"
+    )
 
     def __post_init__(self) -> None:
         _check_range("scenario.ego_gap", self.ego_gap, VEHICLE_LENGTH + 0.5, 500.0)

@@ -104,10 +104,12 @@ def test_defaults_are_the_paper_world_and_a_raw_ego_fix_is_recorded(tmp_path):
 
 
 def test_the_help_texts_name_every_registered_planner():
-    from cosim.config import PLANNER_NAMES
-    from cosim.planners import PLANNERS
+    from cosim.config import PLANNERS, resolve_config
+    from cosim.planners import make_planner
 
-    assert tuple(PLANNERS) == PLANNER_NAMES
+    for name in PLANNERS:  # every registered name builds its planner
+        config = resolve_config("coop-sparse", planner=name, values={"planner.predictor": "cv"})
+        assert make_planner(config).name == name
     text = " ".join(cosim("batch", "--help").stdout.split()).replace("- ", "-")  # unwrapped
     assert all(name in text for name in PLANNERS)
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim.config import RunConfig, apply_overrides
-from cosim.planners import make_planner, nnmpc_params
+from cosim.config import RunConfig, apply_overrides, nnmpc_params
+from cosim.planners import make_planner
 from cosim.simulation import Simulation
 from nnmpc.candidates import terminal_line
 from nnmpc.nnmpc import NNMPCParams

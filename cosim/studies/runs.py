@@ -5,32 +5,34 @@ assignments, keyed by its resolved configuration), the grid that expands into th
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import hashlib
 import itertools
 import json
 from dataclasses import dataclass
+from typing import Any
 
 import pandas as pd
 
-from cosim.config import RunConfig, apply_overrides
-from sumo_scenarios import get_scenario
+from cosim.config import RunConfig, parse_assignments, resolve_config
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run: a preset, a planner, a scenario seed and ``--set`` assignments."""
+    """One run: a preset, a planner, a scenario seed, ``--set`` assignments and the values of
+    the batch's ``--config`` file (``((key, value), ...)``, below planner and seed)."""
 
     scenario: str
     planner: str
     seed: int
     overrides: tuple[str, ...] = ()
+    base: tuple[tuple[str, Any], ...] = ()
 
     def config(self) -> RunConfig:
-        cfg = RunConfig(scenario=get_scenario(self.scenario, self.seed))
-        cfg = dataclasses.replace(cfg, planner=dataclasses.replace(cfg.planner, name=self.planner))
-        return apply_overrides(cfg, list(self.overrides))
+        return resolve_config(
+            self.scenario, planner=self.planner, seed=self.seed, base=dict(self.base),
+            assignments=self.overrides,
+        )  # fmt: skip
 
     @functools.cached_property
     def key(self) -> str:
@@ -57,9 +59,9 @@ class RunSpec:
         sensors = self.config().sensors
         row["localization_scale"] = sensors.localization_scale
         row["perception_scale"] = sensors.perception_scale
-        for item in self.overrides:
-            key, _, value = item.partition("=")
-            row[key.strip()] = value.strip()
+        for key, value in self.base:
+            row[key] = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
+        row.update(parse_assignments(self.overrides))
         return row
 
 
@@ -84,15 +86,17 @@ def expand(
     seed: int,
     overrides: list[str] | tuple[str, ...] = (),
     grid: list[tuple[str, list[str]]] = (),
+    base: dict[str, Any] | None = None,
 ) -> list[RunSpec]:
     """Every scenario x planner x grid point x run; run k has seed ``seed + k`` everywhere.
 
     ``grid`` values multiply (two keys of three values each make nine points); a grid value
-    is applied after ``overrides``.
+    is applied after ``overrides``; ``base`` (a ``--config`` file's values) before both.
     """
     points = list(itertools.product(*[[f"{k}={v}" for v in vals] for k, vals in grid]))
+    pairs = tuple((base or {}).items())
     return [
-        RunSpec(sc, pl, seed + k, (*overrides, *point))
+        RunSpec(sc, pl, seed + k, (*overrides, *point), pairs)
         for sc in scenarios
         for pl in planners
         for point in points
