@@ -5,7 +5,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
-	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp
+	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
+	env-compare
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -153,6 +154,12 @@ table3-raw: $(STAMP)
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
 # Social-GAN, a merge at 12.8 s after waiting for a gap; cosim figures picks the planning step 1 s
 # before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
+# The learning environment beside HighwayEnv's merge-v0 (random actions, one core, five rounds
+# of 60 simulated seconds each): docs/env_speed.png and docs/env_speed.json.
+env-compare: $(STAMP)
+	$(BIN)/pip install --quiet -e '.[compare]'
+	$(BIN)/python -m cosim.studies.env_compare --out docs/env_speed.png | tee docs/env_speed.json
+
 figures: $(STAMP)
 	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
 	$(BIN)/cosim figures runs/figures --out docs/figures

@@ -9,6 +9,8 @@ libsumo runs one simulation per process: starting a second one raises ``RuntimeE
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +19,7 @@ import libsumo
 import numpy as np
 import sumo
 
+from cosim import ssm
 from cosim.config import RunConfig
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline
@@ -51,6 +54,13 @@ def sumo_state_time() -> float:
     return round(libsumo.simulation.getTime() - libsumo.simulation.getDeltaT(), 6)
 
 
+def close_active() -> None:
+    """Close the libsumo simulation running in this process, if there is one: an environment's
+    ``reset`` takes libsumo over from an earlier environment (whose next step then says so)."""
+    if _active is not None:
+        _active.close()
+
+
 class SumoBridge:
     """One libsumo simulation of ``files`` (SUMO's options from ``config``), stepped by ``dt``."""
 
@@ -62,6 +72,9 @@ class SumoBridge:
         self.running = False
         self.ego_arrived = False  # SUMO's driver took the ego to the end of its route
         self.collisions: list[dict] = []  # SUMO's own collision reports
+        # SUMO's SSM device's encounters of the ego (cosim.ssm), read when the simulation closes
+        self.ssm_conflicts: list[tuple[str, str, float, float | None]] = []
+        self._ssm_dir: Path | None = None
 
     def start(self) -> None:
         global _active
@@ -85,7 +98,14 @@ class SumoBridge:
         ]  # fmt: skip
         if self.fcd_file is not None:
             cmd += ["--fcd-output", str(self.fcd_file)]
-        libsumo.start(cmd)
+        if cfg.sim.ssm:  # SUMO writes the device's file when the simulation closes
+            self._ssm_dir = Path(tempfile.mkdtemp(prefix="cosim-ssm-"))
+            cmd += ssm.sumo_options(self._ssm_dir / "ssm.xml", EGO_ID)
+        try:
+            libsumo.start(cmd)
+        except BaseException:
+            self._drop_ssm_dir()
+            raise
         _active = self
         self.running = True
 
@@ -95,6 +115,14 @@ class SumoBridge:
             self.running = False
             _active = None
             libsumo.close()
+            if self._ssm_dir is not None:
+                self.ssm_conflicts = ssm.read_conflicts(self._ssm_dir / "ssm.xml")
+        self._drop_ssm_dir()
+
+    def _drop_ssm_dir(self) -> None:
+        if self._ssm_dir is not None:
+            shutil.rmtree(self._ssm_dir, ignore_errors=True)
+            self._ssm_dir = None
 
     def chain_lines(self) -> tuple[Polyline, ...]:
         """Each lane chain of the layout as one polyline of its lanes' shapes, as SUMO has them."""

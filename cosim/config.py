@@ -80,6 +80,9 @@ class SensorConfig:
     heading_prior_std: float = param(
         0.05, "rad", "1-sigma alignment of the ego with its lane at the start (inf: none)"
     )
+    truth: bool = param(
+        False, NO_UNIT, "switch: planner and agent see true states, no noise, no filters"
+    )
 
     def __post_init__(self) -> None:
         if self.ego_filter not in EGO_FILTERS:
@@ -185,6 +188,7 @@ class SimConfig:
     zone_a_clearance: float = param(0.3, "m", "with zone_a=path: the driver's width plus this")
     encounter_release: float = param(1.0, "s", "out of both zones this long ends an encounter")
     fcd_output: bool = param(True, NO_UNIT, "write fcd.xml (SUMO's trajectories, for replay)")
+    ssm: bool = param(True, NO_UNIT, "SUMO's SSM device on the ego: min TTC, max DRAC, min PET")
 
     def __post_init__(self) -> None:
         _positive("sim", self, "step_length", "time_limit", "lateral_resolution", "yield_range")
@@ -222,6 +226,11 @@ PARAMETER_SECTIONS: dict[str, tuple[type, dict[str, str]]] = {
     "tracker": (TrackerParams, {"one_step": "planner.tracker"}),
     "vehicle": (BicycleParams, {}),
 }
+
+
+# Keys added after batch stores were keyed by the configuration (``RunConfig.key_dict``), with
+# the value that changes nothing a run computes (``sim.ssm`` only adds columns).
+KEY_NEUTRAL = {"sensors.truth": False, "sim.ssm": True}
 
 
 @dataclass(frozen=True, eq=True)
@@ -271,6 +280,16 @@ class RunConfig:
         for section in PARAMETER_SECTIONS:
             if not data[section]:
                 del data[section]
+        return data
+
+    def key_dict(self) -> dict:
+        """:meth:`to_dict` without the keys of ``KEY_NEUTRAL`` at their neutral values: what a
+        batch keys a run by, so that a study stored before those keys existed resumes."""
+        data = self.to_dict()
+        for key, value in KEY_NEUTRAL.items():
+            section, name = key.split(".")
+            if data[section].get(name) == value:
+                del data[section][name]
         return data
 
     @classmethod

@@ -10,6 +10,7 @@ in as a ``TrafficState`` and the ego's true z = [x, y, psi, v].
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,6 +143,10 @@ class Perception:
         now = [vid for vid, tr in self.tracks.items() if tr.last_seen >= t]
         return now, self.bank.pose_speed(np.array([self.bank.row[v] for v in now], int))
 
+    def track_lengths(self, ids: list[str]) -> list[float]:
+        """The lengths [m] of perceived vehicles ``ids``."""
+        return [self.tracks[vid].length for vid in ids]
+
     def agents(self, t: float) -> tuple[AgentEstimate, ...]:
         """The vehicles perceived at ``t`` as the planner sees them, histories included."""
         now, poses = self.current_tracks(t)
@@ -151,4 +156,53 @@ class Perception:
             agents.append(
                 AgentEstimate(vid, ax, ay, apsi, av, tr.length, tr.width, tr.history.array())
             )
+        return tuple(agents)
+
+
+class GroundTruth(Perception):
+    """``sensors.truth``: the ego and the vehicles within ``sensors.range`` as they truly are,
+    no noise and no filters (a world for learning agents and oracle studies, not the paper's
+    setting).  The same interface as :class:`Perception`.  Each tick costs one snapshot kept in
+    a ring of ``sensors.history``; the vehicles' position histories are read from it only when
+    a planner asks (:meth:`agents`)."""
+
+    def start(self, z_true: np.ndarray, source_lane: Polyline) -> None:
+        self._ego = np.asarray(z_true, dtype=float).copy()
+        self._ring: deque[tuple[dict[str, int], np.ndarray]] = deque(maxlen=self.config.history)
+        self._ids: list[str] = []
+        self._poses = np.zeros((0, 4))
+        self._sizes = np.zeros((0, 2))
+
+    @property
+    def ego_estimate(self) -> np.ndarray:
+        return self._ego
+
+    def observe(self, st: TrafficState, ego_index: int, z_true: np.ndarray, u: np.ndarray) -> None:
+        self._ego = np.asarray(z_true, dtype=float).copy()
+        self.ego_history.append(self._ego[:2])
+        seen = np.flatnonzero(norm2(st.xy - st.xy[ego_index]) <= self.config.range)
+        seen = seen[seen != ego_index]
+        self._ids = [st.ids[k] for k in seen]
+        self._poses = np.column_stack([st.xy[seen], st.psi[seen], st.v[seen]])
+        self._sizes = np.column_stack([st.length[seen], st.width[seen]])
+        self._ring.append(({vid: r for r, vid in enumerate(self._ids)}, self._poses[:, :2]))
+
+    def forget(self, ids: set[str]) -> None:
+        """Nothing to drop: only the vehicles in range now are perceived."""
+
+    def current_tracks(self, t: float) -> tuple[list[str], np.ndarray]:
+        """The vehicles within range at the last observation: ids and true (x, y, psi, v)."""
+        return list(self._ids), self._poses.copy()
+
+    def track_lengths(self, ids: list[str]) -> list[float]:
+        rows = {vid: r for r, vid in enumerate(self._ids)}
+        return [float(self._sizes[rows[vid], 0]) for vid in ids]
+
+    def agents(self, t: float) -> tuple[AgentEstimate, ...]:
+        """The vehicles in range with their true positions over the ring, oldest first."""
+        agents = []
+        for r, vid in enumerate(self._ids):
+            hist = np.array([xy[rows[vid]] for rows, xy in self._ring if vid in rows])
+            (ax, ay, apsi, av), (length, width) = self._poses[r].tolist(), self._sizes[r]
+            agents.append(AgentEstimate(vid, ax, ay, apsi, av, float(length), float(width), hist))
         return tuple(agents)

@@ -35,11 +35,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim import ssm
 from cosim.bridge import SumoBridge
 from cosim.config import RunConfig, tracker_params, vehicle_params
 from cosim.cooperation import CooperationLayer
 from cosim.ego import BicycleEgo, SumoEgo
-from cosim.perception import Perception
+from cosim.perception import GroundTruth, Perception
 from cosim.recorder import Recorder
 from cosim.referee import Referee
 from cosim.traffic import RoadGeometry, TrafficState
@@ -68,7 +69,7 @@ class Simulation:
         seed = config.scenario.seed
         self.tracker = WaypointTracker(self.vehicle, tracker_params(config))
         self.bridge = SumoBridge(config, self.files, fcd_file)
-        self.perception = Perception(
+        self.perception = (GroundTruth if config.sensors.truth else Perception)(
             config.sensors, self.vehicle, np.random.default_rng([seed, 1]), self.dt
         )
         self.ego = (
@@ -288,6 +289,7 @@ class Simulation:
         mine = [c for c in self.bridge.collisions if EGO_ID in (c["collider"], c["victim"])]
         extra = {
             "sumo_collisions": mine[:20],
+            **ssm.run_measures(self.bridge.ssm_conflicts, self.referee.collided_with),
             "yield_encounters": len(encounters),
             "yield_encounters_yielded": sum(e.yields or e.forced for e in encounters),
             "sim_steps": self.steps,

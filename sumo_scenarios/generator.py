@@ -19,6 +19,7 @@ eta_p, stored as vehicle ``<param>`` entries.
 from __future__ import annotations
 
 import gzip
+import hashlib
 import json
 import math
 import os
@@ -28,6 +29,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 import xml.sax
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -128,21 +130,41 @@ def build(spec: ScenarioSpec, cache: Path | None = None) -> ScenarioFiles:
         raise ScenarioError(f"network file {spec.net_file!r} does not exist")
     root = cache or cache_root()
     folder = root / f"{spec.digest()}-v{LAYOUT_VERSION}"
-    if not (folder / "layout.json").exists():
-        root.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
-        try:
-            _write_all(spec, tmp)
-            try:
-                tmp.rename(folder)
-            except OSError:  # another process built it first
-                shutil.rmtree(tmp, ignore_errors=True)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+    _build_once(folder, "layout.json", lambda tmp: _write_all(spec, tmp))
     layout = json.loads((folder / "layout.json").read_text())
     net = folder / layout["net_file"] if spec.net_file else folder / "road.net.xml"
     return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout)
+
+
+def _build_once(folder: Path, marker: str, write: Callable[[Path], None]) -> None:
+    """``write`` the files of ``folder`` (done once ``marker`` is in it) into a temporary
+    sibling, renamed into place: concurrent builders never see half a folder."""
+    if (folder / marker).exists():
+        return
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=folder.parent))
+    try:
+        write(tmp)
+        try:
+            tmp.rename(folder)
+        except OSError:  # another process built it first
+            shutil.rmtree(tmp, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _generated_network(spec: ScenarioSpec, folder: Path) -> Path:
+    """The generated road's files (``_write_network``) copied into ``folder``.  They depend on
+    the road section and the kind only, not on the traffic or the seed: netconvert runs once
+    per road, into ``networks/`` beside the scenarios (a new seed cost 0.16 s of netconvert)."""
+    key = json.dumps([spec.kind, spec.to_dict()["road"]], sort_keys=True)
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    cached = folder.parent / "networks" / f"{digest}-v{LAYOUT_VERSION}"
+    _build_once(cached, "road.net.xml", lambda tmp: _write_network(spec, tmp))
+    for path in cached.iterdir():
+        shutil.copyfile(path, folder / path.name)
+    return folder / "road.net.xml"
 
 
 # -- network -----------------------------------------------------------------------------------
@@ -856,7 +878,7 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     if spec.net_file.endswith(".gz"):  # SUMO and sumolib read the plain copy in the cache
         net = _inflate(Path(spec.net_file), folder / INFLATED_NET, MAX_NET_BYTES)
     else:
-        net = Path(spec.net_file) if spec.net_file else _write_network(spec, folder)
+        net = Path(spec.net_file) if spec.net_file else _generated_network(spec, folder)
     layout = _layout(spec, net)
     if net.parent == folder:  # the build folder is renamed into the cache: a relative name
         layout["net_file"] = net.name

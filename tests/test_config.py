@@ -193,3 +193,12 @@ def test_the_cli_the_api_batch_specs_and_the_env_resolve_through_one_function(mo
     calls = _calls(ROOT / module)
     assert {"resolve_config", "_resolve"} & calls
     assert not {"RunConfig", "apply_overrides", "get_scenario"} & calls
+
+
+def test_keys_added_later_leave_a_stored_runs_key_as_it_was_at_their_neutral_value():
+    plain = RunSpec("coop-dense", "nnmpc", 4)
+    assert "truth" not in plain.config().key_dict()["sensors"]
+    assert "ssm" not in plain.config().key_dict()["sim"]
+    assert plain.key == RunSpec("coop-dense", "nnmpc", 4, ("sim.ssm=true",)).key
+    assert plain.key != RunSpec("coop-dense", "nnmpc", 4, ("sensors.truth=true",)).key
+    assert plain.config().to_dict()["sim"]["ssm"] is True  # summary.json still says it

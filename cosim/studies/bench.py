@@ -228,6 +228,45 @@ def sim_scaling(sizes: tuple[int, ...], ticks: int) -> list[dict]:
     return rows
 
 
+# The learning world of the env benchmark: true states (no sensors, no filters), no SSM device.
+ENV_OVERRIDES = {"sensors.truth": True, "sim.ssm": False}
+
+
+def env_rate(ticks: int, seed: int = 0) -> dict:
+    """The Gymnasium environment (``ENV_OVERRIDES``, its default 0.2 s decisions) under
+    uniformly random actions until ``ticks`` SUMO steps are done, episodes' resets included:
+    ``env_ticks_per_s`` (ticks per wall second), ``env_realtime_factor`` (simulated seconds per
+    wall second), the ticks per second between resets and the episodes run."""
+    from cosim.env import LaneChangeEnv
+
+    env = LaneChangeEnv(BENCH_SCENARIO, overrides=ENV_OVERRIDES)
+    env.action_space.seed(seed)
+    done = episodes = 0
+    stepping = 0.0  # [s] wall time inside step(), resets excluded
+    t0 = time.perf_counter()
+    while done < ticks:
+        env.reset(seed=seed + episodes)
+        episodes += 1
+        sim = env.simulation
+        while True:
+            t1 = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            stepping += time.perf_counter() - t1
+            if terminated or truncated or sim.steps + done >= ticks:
+                break
+        done += sim.steps
+    wall = time.perf_counter() - t0
+    env.close()
+    dt = env.decision_period / env.ticks
+    return {
+        "env_ticks_per_s": done / wall,
+        "env_realtime_factor": done * dt / wall,
+        "env_ticks_per_s_between_resets": done / stepping,
+        "episodes": episodes,
+        "ticks": done,
+    }
+
+
 def run_bench(quick: bool = False) -> dict:
     """Every measurement of the module docstring, as the JSON object docs/results.md documents."""
     cpu = pin_to_one_core()
@@ -241,6 +280,8 @@ def run_bench(quick: bool = False) -> dict:
             "bare_sumo": bare_sumo(loop["steps"]),
         },
         "paper_arch_step_ms": paper_arch_step(5 if quick else 20),
+        "env_ticks_per_s": (env := env_rate(1000 if quick else 5000))["env_ticks_per_s"],
+        "env": env,
         "scaling": {
             "planner_step_ms": planner_scaling((3, 6, 12, 24), 10 if quick else 30),
             "sim_step_ms": sim_scaling((50, 200, 800), 40 if quick else 200),
@@ -261,6 +302,10 @@ def format_bench(res: dict) -> str:
         f"scipy {sp['scipy_end_error_m']:.2e}   ({sp['problems']} problems)",
         f"real-time factor      closed loop {res['realtime_factor']['closed_loop']:.1f}x   "
         f"bare SUMO {res['realtime_factor']['bare_sumo']:.1f}x",
+        f"learning env          {res['env_ticks_per_s']:.0f} ticks/s "
+        f"({res['env']['env_realtime_factor']:.0f}x real time, resets included; "
+        f"{res['env']['env_ticks_per_s_between_resets']:.0f} between them; "
+        f"{res['env']['episodes']} episodes of random actions)",
     ]
     pa = res["paper_arch_step_ms"]
     lines.append(

@@ -135,6 +135,33 @@ def varied_columns(df: pd.DataFrame) -> list[str]:
     return [c for c in cols if df[c].nunique(dropna=False) > 1]  # a missing value is "default"
 
 
+# Critical values of the surrogate safety measures (common choices in the SSM literature).
+TTC_CRITICAL = 1.5  # [s]
+DRAC_CRITICAL = 3.35  # [m/s^2]
+
+
+def _safety(g: pd.DataFrame) -> dict:
+    """The SSM columns of one Table I row: medians over the runs that have a value, and the
+    share of all runs beyond the critical values (``cosim.ssm``)."""
+
+    def col(name: str) -> pd.Series:
+        return pd.to_numeric(g.get(name, pd.Series(dtype=float)), errors="coerce")
+
+    ttc, drac, pet = col("ttc_min_s"), col("drac_max_m_s2"), col("pet_min_s")
+    foe = g.get("ttc_min_foe", pd.Series(dtype=object))
+    n = max(len(g), 1)
+    return {
+        "ttc_min": float(ttc.median()) if ttc.notna().any() else math.nan,
+        "ttc_low": 100.0 * float((ttc < TTC_CRITICAL).sum()) / n,
+        "ttc_broken": 100.0 * float((foe[ttc.notna()] == "broken").mean()) if ttc.notna().any()
+        else math.nan,
+        "drac_max": float(drac.median()) if drac.notna().any() else math.nan,
+        "drac_high": 100.0 * float((drac > DRAC_CRITICAL).sum()) / n,
+        "pet_min": float(pet.median()) if pet.notna().any() else math.nan,
+        "pet_n": int(pet.notna().sum()),
+    }  # fmt: skip
+
+
 def table_one(df: pd.DataFrame) -> pd.DataFrame:
     """One row per planner x scenario x varied parameter values (the paper's Table I layout)."""
     keys = ["planner", "scenario", *varied_columns(df)]
@@ -154,6 +181,7 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
             out[col] = mean_ci(g[col])[0] if col in g else math.nan
         p99 = pd.to_numeric(g.get("steer_rate_p99_rad_s", pd.Series()), errors="coerce")
         out["steer_rate_p99_worst"] = float(p99.max()) if p99.notna().any() else math.nan
+        out.update(_safety(g))
         rows.append(out)
     return pd.DataFrame(rows)
 
@@ -482,6 +510,24 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     return table.to_markdown(index=False, tablefmt="github", disable_numparse=True)
 
 
+SAFETY_HEADER = [
+    "TTC min [s] (median)", f"Runs TTC < {TTC_CRITICAL:g} s %", "TTC min with the broken car %",
+    "DRAC max [m/s²] (median)", f"Runs DRAC > {DRAC_CRITICAL:g} m/s² %", "PET min [s] (median)",
+    "Runs with a PET",
+]  # fmt: skip
+
+
+def _safety_md(t1: pd.DataFrame, extra: list[str]) -> str:
+    """Table I's safety columns (SUMO's SSM device on the ego) as a markdown table."""
+    rows = [
+        [r["planner"], r["scenario"], *(_fmt(r[c], 3) for c in extra),
+         _fmt(r["ttc_min"], 2), _fmt(r["ttc_low"], 0), _fmt(r["ttc_broken"], 0),
+         _fmt(r["drac_max"], 2), _fmt(r["drac_high"], 0), _fmt(r["pet_min"], 2), str(r["pet_n"])]
+        for r in t1.to_dict("records")
+    ]  # fmt: skip
+    return markdown_table(["Planner", "Scenario", *extra, *SAFETY_HEADER], rows)
+
+
 def _table_one_md(t1: pd.DataFrame, extra: list[str]) -> tuple[str, str, str]:
     """Table I as three markdown tables: outcomes and times, the comfort columns, the ride."""
     head = ["Planner", "Scenario", *extra]
@@ -807,6 +853,14 @@ def _table_one_section(folder: Path, df: pd.DataFrame, t1: pd.DataFrame, extra: 
         "per-run 99th percentile of the steering rate):",
         "",
         table_ride,
+        "",
+        "Safety (SUMO's SSM device on the ego, every encounter within 50 m: the run's minimum "
+        "time to collision, maximum deceleration rate to avoid a crash and minimum "
+        "post-encroachment time, which SUMO gives at junctions' conflict areas only; medians "
+        "over the runs with a value, shares over all runs; the broken car counts, since the "
+        "ego drives up to it):",
+        "",
+        _safety_md(t1, extra),
         "",
         "![success](success.png)",
         "",

@@ -39,7 +39,7 @@ class RunSpec:
         """``scenario/planner/seed/digest``: equal for specs whose configurations are equal.
 
         Cached: resolving the configuration is the costly part, and a batch asks often."""
-        text = json.dumps(self.config().to_dict(), sort_keys=True, default=str)
+        text = json.dumps(self.config().key_dict(), sort_keys=True, default=str)
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
 
