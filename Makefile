@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
 	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
-	env-compare
+	env-compare ppo-policy
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -154,6 +154,14 @@ table3-raw: $(STAMP)
 # The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
 # Social-GAN, a merge at 12.8 s after waiting for a gap; cosim figures picks the planning step 1 s
 # before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
+# The PPO baseline (--planner ppo) from scratch: PPO_STEPS decisions on 2 environments in the
+# learning world, the shipped policy and its learning curve (docs/ppo_curve.png).
+PPO_STEPS ?= 150000
+ppo-policy: $(STAMP)
+	$(BIN)/training ppo --out models/ppo --steps $(PPO_STEPS) --envs 2 --seed 0
+	cp models/ppo/policy.zip cosim/models/ppo_lanechange.zip
+	cp models/ppo/curve.png docs/ppo_curve.png
+
 # The learning environment beside HighwayEnv's merge-v0 (random actions, one core, five rounds
 # of 60 simulated seconds each): docs/env_speed.png and docs/env_speed.json.
 env-compare: $(STAMP)

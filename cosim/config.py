@@ -34,6 +34,7 @@ PLANNERS: dict[str, str] = {
     "probabilistic": "cosim.planners:probabilistic_planner",
     "keep-lane": "cosim.planners:keep_lane_planner",
     "sumo": "cosim.planners:sumo_planner",
+    "ppo": "cosim.rl:ppo_planner",
 }
 ZONE_A_MODES = ("lane", "path")  # see cosim.cooperation
 EGO_FILTERS = ("ekf", "none")  # see cosim.sensors

@@ -87,7 +87,8 @@ class ExternalControl(Planner):
 class LaneChangeEnv(gym.Env):
     """The lane change before a closed lane, one decision per ``step`` (module docstring).
 
-    ``scenario``: a preset name (``cosim run --scenario``) or a ``ScenarioSpec``;
+    ``scenario``: a preset name (``cosim run --scenario``) or a ``ScenarioSpec``, or a list of
+    them, one drawn uniformly (from the environment's generator) at every reset;
     ``overrides``: ``{"section.field": value}`` as ``cosim run --set``; ``config``: a
     ``RunConfig`` or a TOML file; ``expert``: a planner name or None; ``n_vehicles``: K, the
     vehicles in the observation; ``decision_period`` [s]: a multiple of ``sim.step_length``;
@@ -100,7 +101,7 @@ class LaneChangeEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: str | ScenarioSpec = "agg-dense",
+        scenario: str | ScenarioSpec | Sequence[str | ScenarioSpec] = "agg-dense",
         *,
         overrides: Mapping[str, Any] | Sequence[str] | None = None,
         config: RunConfig | str | None = None,
@@ -124,10 +125,14 @@ class LaneChangeEnv(gym.Env):
             raise ValueError("an expert's actions are continuous: action_type='continuous'")
         self.render_mode = render_mode
         self._scene = None
-        self._args = (scenario, overrides, config)
+        self.scenarios = tuple(scenario) if isinstance(scenario, list | tuple) else (scenario,)
+        if not self.scenarios:
+            raise ValueError("scenario: give a preset, a ScenarioSpec or a list of them")
+        self._args = (overrides, config)
         self.expert = expert
         # validated now, not at the first reset: a bad name fails where it is written
-        cfg = resolve_config(scenario, expert or "nnmpc", 0, overrides, config)
+        for one in self.scenarios:
+            cfg = resolve_config(one, expert or "nnmpc", 0, overrides, config)
         if expert is not None and not make_planner(cfg).drives_ego:
             raise ValueError(
                 f"expert {expert!r} hands the ego to SUMO; choose a planner that drives it"
@@ -166,19 +171,22 @@ class LaneChangeEnv(gym.Env):
         self._stop()
         self._drop_scene()  # the next episode's road may differ
         run_seed = int(seed) if seed is not None else int(self.np_random.integers(SEED_BOUND))
-        scenario, overrides, config = self._args
+        overrides, config = self._args
+        scenario = self.scenarios[
+            int(self.np_random.integers(len(self.scenarios))) if len(self.scenarios) > 1 else 0
+        ]
         cfg = resolve_config(scenario, self.expert or "nnmpc", run_seed, overrides, config)
         if self.expert is not None:
             planner = make_planner(cfg)
         elif self.action_type == "discrete":
-            planner = MetaActionPlanner(cfg.planner.v_ref, cfg.sim.step_length)
+            planner = MetaActionPlanner(cfg.planner.v_ref)
         else:
             planner = ExternalControl()
         close_active()  # libsumo runs one simulation per process: the last reset's
         sim = self.simulation = Simulation(cfg, planner, files=build(cfg.scenario))
         sim.start()  # the first state observed (and, with an expert, planned for)
         self._running = True
-        self.observer.start(sim)
+        self.observer.start(sim.context)
         obs = self._last_obs = self.observer.observe(sim)
         self._s = self.observer.ego_s
         self._advise()
@@ -198,6 +206,7 @@ class LaneChangeEnv(gym.Env):
         if self.action_type == "discrete":
             sim.planner.select(int(action))
         terms = dict.fromkeys(TERMS, 0.0)
+        t0 = sim.t
         command = None if own or self.action_type == "discrete" else action.astype(float)
         for _ in range(self.ticks):
             u_prev, v_prev = sim.u.copy(), sim.z_true[3]
@@ -209,9 +218,12 @@ class LaneChangeEnv(gym.Env):
                 terms[name] += value
             if sim.outcome is not None:
                 break
+        terms["time"] = -self.weights.time * (sim.t - t0)
         if EGO_ID in sim.state.ids:  # not when the ego has left SUMO (an error)
+            lateral = abs(self.observer.to_target)
             self._last_obs = self.observer.observe(sim)
             terms["progress"] = self.weights.progress * (self.observer.ego_s - self._s)
+            terms["lane"] = self.weights.lane * (lateral - abs(self.observer.to_target))
             self._s = self.observer.ego_s
         outcome = sim.outcome
         if outcome is not None:  # libsumo is freed for the next episode (or a cosim.run)

@@ -9,10 +9,10 @@ The agent picks one of ``META_ACTIONS`` per decision:
   [0, ``SPEED_MAX``]).
 
 :class:`MetaActionPlanner` turns the choice into a lane-keeping plan along the chosen lane at the
-reference speed, re-planned every tick: it follows a leader in that lane and stops before the
-dead end in the source lane (``nnmpc.keep_lane``), and the trackers (PID + lateral MPC) drive
-it, changing lanes by steering towards the other lane's centre.  A choice takes effect from the
-tick after it is made (the plan of the tick in flight was made before).
+reference speed, re-planned at 10 Hz as every planner is: it follows a leader in that lane and
+stops before the dead end in the source lane (``nnmpc.keep_lane``), and the trackers (PID +
+lateral MPC) drive it, changing lanes by steering towards the other lane's centre.  A choice
+takes effect with the next plan, at most 0.1 s later.
 """
 
 from __future__ import annotations
@@ -32,9 +32,8 @@ class MetaActionPlanner(Planner):
 
     name = "meta-action"
 
-    def __init__(self, v_ref: float, tick: float) -> None:
+    def __init__(self, v_ref: float) -> None:
         super().__init__()
-        self.replan_period = tick
         self.v_start = v_ref
         self.reset()
 

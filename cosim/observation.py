@@ -70,35 +70,45 @@ class Observer:
         self.goal_s = 0.0
         self.target_d = 0.0
         self.ego_s = 0.0  # the ego's unclipped s [m] at the last observation
+        self.to_target = 0.0  # [m] its lateral offset from the target lane's centre then
 
-    def start(self, sim) -> None:
-        """Per episode: the goal's s and the target lane's d, constant over it."""
-        ctx = sim.context
+    def start(self, ctx) -> None:
+        """Per episode, on road ``ctx`` (a ``RoadContext``): the goal's s and the target
+        lane's d, constant over it."""
         self.goal_s = float(ctx.road_frame(ctx.goal[None])[0][0])
         self.target_d = ctx.target_offset()
 
     def observe(self, sim) -> np.ndarray:
-        """The observation now, float32; sets :attr:`ego_s`."""
-        x, y, psi, v = sim.perception.ego_estimate
-        s, d, rel = road_frame(sim.context, np.array([[x, y]]), np.array([psi]))[0]
-        self.ego_s = float(s)
-        ego = [s, d, rel, max(v, 0.0), sim.u[0], sim.u[1], self.goal_s - s, self.target_d - d]
-        rows = np.zeros((self.n_vehicles, len(VEHICLE_FEATURES)))
+        """The observation of simulation ``sim`` now (its perception's estimates), float32."""
         ids, poses = sim.perception.current_tracks(sim.t) if self.n_vehicles else ([], None)
-        if ids:
+        lengths = sim.perception.track_lengths(ids) if ids else []
+        return self.features(sim.context, sim.perception.ego_estimate, sim.u, poses, lengths)
+
+    def features(
+        self, ctx, ego: np.ndarray, u: np.ndarray, poses: np.ndarray | None, lengths: list
+    ) -> np.ndarray:
+        """The observation (module docstring), float32, on road ``ctx`` of the ego's (x, y,
+        psi, v) ``ego`` (4,) applying ``u`` = (a, delta) (2,), and the perceived vehicles'
+        (x, y, psi, v) ``poses`` (n, 4) of ``lengths`` (n,) [m]; sets :attr:`ego_s`."""
+        x, y, psi, v = ego
+        s, d, rel = road_frame(ctx, np.array([[x, y]]), np.array([psi]))[0]
+        self.ego_s = float(s)
+        self.to_target = float(self.target_d - d)
+        head = [s, d, rel, max(v, 0.0), u[0], u[1], self.goal_s - s, self.target_d - d]
+        rows = np.zeros((self.n_vehicles, len(VEHICLE_FEATURES)))
+        if self.n_vehicles and poses is not None and len(poses):
             xy = poses[:, :2]
             near = np.argsort(np.hypot(xy[:, 0] - x, xy[:, 1] - y), kind="stable")
             near = near[: self.n_vehicles]
-            frame = road_frame(sim.context, xy[near], poses[near, 2])
-            lengths = sim.perception.track_lengths([ids[k] for k in near])
+            frame = road_frame(ctx, xy[near], poses[near, 2])
             n = len(near)
             rows[:n, 0] = 1.0
             rows[:n, 1] = frame[:, 0] - s
             rows[:n, 2] = frame[:, 1] - d
             rows[:n, 3] = poses[near, 3]
             rows[:n, 4] = frame[:, 2]
-            rows[:n, 5] = lengths
-        obs = np.clip(np.concatenate([ego, rows.ravel()]), self.low, self.high)
+            rows[:n, 5] = np.asarray(lengths, dtype=float)[near]
+        obs = np.clip(np.concatenate([head, rows.ravel()]), self.low, self.high)
         if self.normalize:
             obs = np.clip(obs / self.scale, -1.0, 1.0)
         return obs.astype(np.float32)

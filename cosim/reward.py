@@ -9,6 +9,10 @@ j the applied jerk [m/s^3] and delta' the steering rate [rad/s]:
     goal      =  w_goal        once, on success
     collision =  w_collision   once, on a collision (a vehicle or the road's edge)
 
+and per decision, for shaping (0 by default): ``lane`` = w_lane times the metres the ego came
+closer to the target lane's centre (negative when it moved away), ``time`` = -w_time times the
+seconds that passed.
+
 j_lim is the limit the actuators worked to in that tick: ``jerk_max`` (2 m/s^3), or
 ``jerk_emergency`` (15 m/s^3) while the emergency brake builds up, so each comfort term lies in
 [-w, 0] per tick.  Coming to rest is the vehicle model's transition, not the agent's: the brake
@@ -26,7 +30,7 @@ import numpy as np
 
 from nnmpc.vehicle import BicycleParams
 
-TERMS = ("progress", "jerk", "steer", "goal", "collision")
+TERMS = ("progress", "jerk", "steer", "goal", "collision", "lane", "time")
 
 
 @dataclass(frozen=True)
@@ -38,6 +42,8 @@ class RewardWeights:
     collision: float = -10.0  # once, on a collision
     jerk: float = 0.01  # times (jerk / its limit)^2, per tick
     steer: float = 0.01  # times (steering rate / steer_rate_max)^2, per tick
+    lane: float = 0.0  # per metre closer to the target lane's centre
+    time: float = 0.0  # per second that passes
 
 
 def tick_reward(

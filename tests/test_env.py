@@ -131,7 +131,9 @@ def test_one_step_is_a_decision_of_four_ticks_with_its_reward_terms_in_info():
     obs, reward, *_, info = env.step(np.array([1.0, 0.0], np.float32))
     assert info["t"] == pytest.approx(0.2) and env.unwrapped.simulation.steps == 4
     assert reward == pytest.approx(sum(info["rewards"].values()))
-    assert set(info["rewards"]) == {"progress", "jerk", "steer", "goal", "collision"}
+    assert set(info["rewards"]) == {"progress", "jerk", "steer", "goal", "collision", "lane",
+                                    "time"}  # fmt: skip
+    assert info["rewards"]["lane"] == 0.0 == info["rewards"]["time"]  # shaping is off by default
     assert info["rewards"]["progress"] > 0.0 and -0.04 <= info["rewards"]["jerk"] < 0.0
     # sensors.truth: the agent sees the true state
     sim = env.unwrapped.simulation
@@ -241,3 +243,17 @@ def test_the_side_by_side_script_runs_both_environments(tmp_path):
     assert len(res["runs"]) == 3  # ours at 0.05 and 0.1 s steps, and theirs
     plot(res, tmp_path / "speed.png")
     assert (tmp_path / "speed.png").stat().st_size > 1000
+
+
+def test_the_shaping_terms_reward_moving_towards_the_target_lane_and_cost_time():
+    env = gym.make(ENV_ID, scenario="coop-sparse", reward=RewardWeights(lane=1.0, time=0.5),
+                   overrides={"sensors.truth": True})  # fmt: skip
+    env.reset(seed=5)
+    _, _, *_, info = env.step(np.array([0.0, 0.0], np.float32))
+    assert info["rewards"]["time"] == pytest.approx(-0.5 * 0.2)
+    lane = []
+    for _ in range(5):  # steering left, towards the target lane
+        *_, info = env.step(np.array([0.5, 0.15], np.float32))
+        lane.append(info["rewards"]["lane"])
+    assert sum(lane) > 0.1
+    env.close()

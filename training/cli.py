@@ -61,6 +61,12 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--data", type=Path, required=True, help="split folder, e.g. data/sgan/test")
     ev.add_argument("--seed", type=int, default=0, help="seed of the noise samples (default 0)")
+
+    pp = sub.add_parser("ppo", help="train the PPO baseline (cosim --planner ppo) in the env")
+    pp.add_argument("--out", type=Path, required=True, help="folder: policy.zip, curve.csv/png")
+    pp.add_argument("--steps", type=int, default=200_000, help="decisions in all (default 2e5)")
+    pp.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    pp.add_argument("--envs", type=int, default=2, help="environments, a process each (default 2)")
     return parser
 
 
@@ -106,9 +112,23 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ppo(args: argparse.Namespace) -> int:
+    if args.steps < 1 or args.envs < 1:
+        raise ValueError(f"--steps and --envs must be >= 1, got {args.steps} and {args.envs}")
+    try:
+        import stable_baselines3  # noqa: F401
+
+        from training.ppo import train
+    except ImportError:
+        raise ValueError("training ppo needs stable-baselines3: pip install -e '.[rl]'") from None
+    result = train(args.out, args.steps, args.seed, args.envs)
+    print(json.dumps(result, indent=1))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _build_parser().parse_args(argv)
-    handlers = {"dataset": _cmd_dataset, "train": _cmd_train, "eval": _cmd_eval}
+    handlers = {"dataset": _cmd_dataset, "train": _cmd_train, "eval": _cmd_eval, "ppo": _cmd_ppo}
     try:
         return handlers[args.command](args)
     except ValueError as exc:  # DatasetError, CheckpointError and bad values
