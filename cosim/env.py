@@ -212,7 +212,7 @@ class LaneChangeEnv(gym.Env):
             u_prev, v_prev = sim.u.copy(), sim.z_true[3]
             sim.step(command)  # None: the trackers' own command (the expert's, a meta-action's)
             standing = min(v_prev, sim.z_true[3]) <= 0.0
-            tick = tick_reward(self.weights, self.vehicle, sim.dt, u_prev, sim.u, standing, 0.0,
+            tick = tick_reward(self.weights, self.vehicle, sim.dt, u_prev, sim.u, standing,
                                sim.outcome)  # fmt: skip
             for name, value in tick.items():
                 terms[name] += value

@@ -53,11 +53,11 @@ def tick_reward(
     u_prev: np.ndarray,
     u: np.ndarray,
     standing: bool,
-    ds: float,
     outcome: str | None,
 ) -> dict[str, float]:
-    """One tick's terms (``TERMS``): inputs applied ``u_prev`` -> ``u`` (a [m/s^2], delta
-    [rad]) over ``dt`` [s]; ``standing``: the car stood at the tick's start or end."""
+    """One tick's comfort and outcome terms: inputs applied ``u_prev`` -> ``u`` (a [m/s^2],
+    delta [rad]) over ``dt`` [s]; ``standing``: the car stood at the tick's start or end.  The
+    decision's progress, lane and time terms are the environment's (one observation each)."""
     jerk = 0.0
     if not standing:
         j = (u[0] - u_prev[0]) / dt
@@ -65,7 +65,6 @@ def tick_reward(
         jerk = -w.jerk * min(1.0, float(j / limit) ** 2)
     rate = (u[1] - u_prev[1]) / dt
     return {
-        "progress": w.progress * float(ds),
         "jerk": jerk,
         "steer": -w.steer * min(1.0, float(rate / vehicle.steer_rate_max) ** 2),
         "goal": w.goal if outcome == "success" else 0.0,
