@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
-	ablation table1 table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
+	ablation table1 table1-rl table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
 	env-compare ppo-policy
 
 $(STAMP): pyproject.toml
@@ -97,7 +97,7 @@ studies: $(STAMP)
 # (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the baselines on its candidates
 # and safety rules), then the NNMPC with constant velocity instead of the Social-GAN, and the
 # report with the comparisons paired by seed (Wilcoxon signed-rank), then the NNMPC with the
-# paper-size Social-GAN (planner.model=paper-size).  3200 runs, resumable
+# paper-size Social-GAN (planner.model=paper-size), then the PPO baseline.  3600 runs, resumable
 # (rerun the same target after an interruption).  docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
@@ -106,7 +106,17 @@ table1: $(STAMP)
 		--set planner.predictor=cv --runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
 		--set planner.model=paper-size --runs 100 --seed 0 --workers 2 --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners ppo \
+		--runs 100 --seed 0 --workers 2 --out studies/table1
 	$(BIN)/cosim report studies/table1
+
+# Table I's default planners beside the PPO baseline, on the same seeds with SUMO's safety
+# measures (1600 runs, resumable): the reinforcement-learning row and the SSM columns of
+# docs/table1-rl/.
+table1-rl: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic,ppo \
+		--runs 100 --seed 0 --workers 2 --out studies/table1-rl
+	$(BIN)/cosim report studies/table1-rl
 
 # The other reading of the test drivers' IDM time headway: Table II's U(1, 2) s for every
 # preset (traffic.headway=1.5, traffic.headway_spread=1/3) instead of U(0.8 h, 1.2 h) around
@@ -151,14 +161,13 @@ table3-raw: $(STAMP)
 		--grid sensors.localization_scale=1,2,5
 	$(BIN)/cosim report studies/table3
 
-# The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
-# Social-GAN, a merge at 12.8 s after waiting for a gap; cosim figures picks the planning step 1 s
-# before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
-# The PPO baseline (--planner ppo) from scratch: PPO_STEPS decisions on 2 environments in the
-# learning world, the shipped policy and its learning curve (docs/ppo_curve.png).
-PPO_STEPS ?= 150000
+# The PPO baseline (--planner ppo) from scratch: behaviour cloning of PPO_DEMOS episodes of the
+# gap rule, then PPO_STEPS decisions of PPO on 2 environments in the learning world; the shipped
+# policy and its learning curve (docs/ppo_curve.png).
+PPO_STEPS ?= 50000
+PPO_DEMOS ?= 400
 ppo-policy: $(STAMP)
-	$(BIN)/training ppo --out models/ppo --steps $(PPO_STEPS) --envs 2 --seed 0
+	$(BIN)/training ppo --out models/ppo --demos $(PPO_DEMOS) --steps $(PPO_STEPS) --envs 2 --seed 0
 	cp models/ppo/policy.zip cosim/models/ppo_lanechange.zip
 	cp models/ppo/curve.png docs/ppo_curve.png
 
@@ -168,6 +177,9 @@ env-compare: $(STAMP)
 	$(BIN)/pip install --quiet -e '.[compare]'
 	$(BIN)/python -m cosim.studies.env_compare --out docs/env_speed.png | tee docs/env_speed.json
 
+# The paper's figures of one run (docs/figures): agg-dense seed 60, the NNMPC with the
+# Social-GAN, a merge at 12.8 s after waiting for a gap; cosim figures picks the planning step 1 s
+# before the merge.  plot.png and animation_frame.png (cosim animate --out .png, at 11 s) beside.
 figures: $(STAMP)
 	$(BIN)/cosim run --scenario agg-dense --seed 60 --out runs/figures --quiet
 	$(BIN)/cosim figures runs/figures --out docs/figures

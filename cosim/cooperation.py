@@ -85,10 +85,12 @@ class CooperationLayer:
         self.encounters: list[Encounter] = []  # every encounter, in order of start
         self._open: dict[tuple[str, str], Encounter] = {}
         self._commanded: set[str] = set()
+        self._eta_p_max = 0.0  # [m] the widest zone B any driver has had (a bound, never lowered)
 
     def register(self, vehicle_id: str, eta_c: float, eta_p: float, min_gap: float) -> None:
         """Make ``vehicle_id`` a driver governed by the layer."""
         self.traits[vehicle_id] = DriverTraits(eta_c, eta_p, min_gap)
+        self._eta_p_max = max(self._eta_p_max, eta_p)
 
     def forget(self, vehicle_id: str) -> None:
         """The vehicle left the simulation."""
@@ -99,11 +101,10 @@ class CooperationLayer:
 
     def mergers(self, state: TrafficState, ego_id: str, exclude: set[str]) -> list[int]:
         """Indices of merging vehicles: the ego and vehicles centred in the source lane."""
-        return [
-            i
-            for i, vid in enumerate(state.ids)
-            if vid not in exclude and (vid == ego_id or state.lane[i] == self.source)
-        ]
+        candidates = np.flatnonzero(state.lane == self.source).tolist()
+        if ego_id in state.ids:
+            candidates.append(state.index(ego_id))
+        return sorted(i for i in set(candidates) if state.ids[i] not in exclude)
 
     def apply(self, state: TrafficState, merger_idx: list[int]) -> None:
         """Decide encounters from the true ``state`` and command the yielding drivers."""
@@ -116,9 +117,21 @@ class CooperationLayer:
             if vid in self.traits and state.lane[i] == self.target
         ]
         active: dict[tuple[str, str], tuple[str, float, float]] = {}
-        for m in merger_idx:
-            if state.lane[m] == self.target:
-                continue  # it has cut in; SUMO sees it now
+        if not drivers:
+            merger_idx = []
+        # A body whose nearest edge is farther from the target lane than any zone reaches
+        # (its lateral extent (l/2)|sin theta| + (w/2)|cos theta| about its centre's d) cannot
+        # be in one: most mergers drive centred in the source lane and are skipped here.
+        widest = float(state.width[drivers].max()) / 2.0 if drivers else 0.0
+        reach_max = half_w if cfg.zone_a == "lane" else widest + cfg.zone_a_clearance
+        beyond = half_w + max(cfg.zone_b_base + self._eta_p_max, reach_max - half_w)
+        m_all = np.asarray(merger_idx, dtype=int)
+        m_all = m_all[state.lane[m_all] != self.target]  # cut in: SUMO sees it now
+        theta = state.psi[m_all] - lane.heading_at(state.s[m_all, self.target])
+        extent = state.length[m_all] / 2.0 * np.abs(np.sin(theta)) + state.width[
+            m_all
+        ] / 2.0 * np.abs(np.cos(theta))
+        for m in m_all[np.abs(state.d[m_all, self.target]) - extent <= beyond].tolist():
             corners = box_corners(
                 state.xy[m, 0], state.xy[m, 1], state.psi[m], state.length[m], state.width[m]
             )[0]

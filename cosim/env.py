@@ -17,8 +17,8 @@ One ``step`` is one decision: ``decision_period`` [s] (0.2 by default, 4 SUMO st
   their slew rates (jerk 2 m/s^3, or 15 m/s^3 when a < a_min = -5, the emergency brake;
   steering 0.8 rad/s), as for every planner.  For an agent that wants [-1, 1] actions:
   ``gymnasium.wrappers.RescaleAction(env, -1, 1)``.  ``action_type="discrete"``:
-  ``Discrete(5)``, the meta-actions of ``cosim.meta_actions`` (idle, target_lane, source_lane,
-  faster, slower) executed by our trackers.
+  ``Discrete(6)``, the meta-actions of ``cosim.meta_actions`` (idle, target_lane, source_lane,
+  faster, slower, nudge) executed by our trackers.
 - **observation**: ``cosim.observation`` (8 + 6 K features, K = ``n_vehicles``, 6 by default;
   ``normalize=True``: each in [-1, 1]).
 - **reward**: ``cosim.reward``, its terms summed over the decision's ticks; each term's sum is in

@@ -168,10 +168,12 @@ class GroundTruth(Perception):
 
     def start(self, z_true: np.ndarray, source_lane: Polyline) -> None:
         self._ego = np.asarray(z_true, dtype=float).copy()
-        self._ring: deque[tuple[dict[str, int], np.ndarray]] = deque(maxlen=self.config.history)
-        self._ids: list[str] = []
-        self._poses = np.zeros((0, 4))
-        self._sizes = np.zeros((0, 2))
+        # the last ``sensors.history`` true states, kept by reference: what is in range is
+        # worked out only when asked (a learning agent asks once per decision, not per tick)
+        self._ring: deque[tuple[TrafficState, int]] = deque(maxlen=self.config.history)
+        self._view: tuple[list[str], np.ndarray, np.ndarray] | None = (
+            [], np.zeros((0, 4)), np.zeros((0, 2))
+        )  # fmt: skip
 
     @property
     def ego_estimate(self) -> np.ndarray:
@@ -180,29 +182,45 @@ class GroundTruth(Perception):
     def observe(self, st: TrafficState, ego_index: int, z_true: np.ndarray, u: np.ndarray) -> None:
         self._ego = np.asarray(z_true, dtype=float).copy()
         self.ego_history.append(self._ego[:2])
-        seen = np.flatnonzero(norm2(st.xy - st.xy[ego_index]) <= self.config.range)
-        seen = seen[seen != ego_index]
-        self._ids = [st.ids[k] for k in seen]
-        self._poses = np.column_stack([st.xy[seen], st.psi[seen], st.v[seen]])
-        self._sizes = np.column_stack([st.length[seen], st.width[seen]])
-        self._ring.append(({vid: r for r, vid in enumerate(self._ids)}, self._poses[:, :2]))
+        self._ring.append((st, ego_index))
+        self._view = None
+
+    def _in_range(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Of the last state: the ids in range, their (x, y, psi, v) (n, 4), (length, width)
+        (n, 2)."""
+        if self._view is None:
+            st, ego = self._ring[-1]
+            seen = np.flatnonzero(norm2(st.xy - st.xy[ego]) <= self.config.range)
+            seen = seen[seen != ego]
+            self._view = (
+                [st.ids[k] for k in seen],
+                np.column_stack([st.xy[seen], st.psi[seen], st.v[seen]]),
+                np.column_stack([st.length[seen], st.width[seen]]),
+            )
+        return self._view
 
     def forget(self, ids: set[str]) -> None:
         """Nothing to drop: only the vehicles in range now are perceived."""
 
     def current_tracks(self, t: float) -> tuple[list[str], np.ndarray]:
         """The vehicles within range at the last observation: ids and true (x, y, psi, v)."""
-        return list(self._ids), self._poses.copy()
+        ids, poses, _ = self._in_range()
+        return list(ids), poses.copy()
 
     def track_lengths(self, ids: list[str]) -> list[float]:
-        rows = {vid: r for r, vid in enumerate(self._ids)}
-        return [float(self._sizes[rows[vid], 0]) for vid in ids]
+        seen, _, sizes = self._in_range()
+        rows = {vid: r for r, vid in enumerate(seen)}
+        return [float(sizes[rows[vid], 0]) for vid in ids]
 
     def agents(self, t: float) -> tuple[AgentEstimate, ...]:
         """The vehicles in range with their true positions over the ring, oldest first."""
+        ids, poses, sizes = self._in_range()
+        rows = [dict(zip(st.ids, range(len(st.ids)), strict=True)) for st, _ in self._ring]
         agents = []
-        for r, vid in enumerate(self._ids):
-            hist = np.array([xy[rows[vid]] for rows, xy in self._ring if vid in rows])
-            (ax, ay, apsi, av), (length, width) = self._poses[r].tolist(), self._sizes[r]
+        for r, vid in enumerate(ids):
+            hist = np.array(
+                [st.xy[at[vid]] for (st, _), at in zip(self._ring, rows, strict=True) if vid in at]
+            )
+            (ax, ay, apsi, av), (length, width) = poses[r].tolist(), sizes[r]
             agents.append(AgentEstimate(vid, ax, ay, apsi, av, float(length), float(width), hist))
         return tuple(agents)

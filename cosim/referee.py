@@ -22,7 +22,6 @@ from sumo_scenarios import EGO_ID
 
 GOAL_TOLERANCE = 0.0  # [m] the ego's centre must reach the goal's arc length
 ROAD_EDGE_ID = "road-edge"  # the party of a collision with the edge of the road
-NEAR = 8.0  # [m] only vehicles whose centres are this close to the ego's can touch it
 
 
 class Referee:
@@ -70,12 +69,15 @@ class Referee:
 
     def _collisions(self, st: TrafficState, z_true: np.ndarray) -> None:
         i = st.index(EGO_ID)
-        ego_box = box_corners(*z_true[:3], self.vehicle.length, self.vehicle.width)[0]
-        near = norm2(st.xy - z_true[:2]) < NEAR
+        # Two boxes can touch only if their circumscribed circles do: most ticks end here.
+        radius = math.hypot(self.vehicle.length, self.vehicle.width) / 2.0
+        reach = radius + np.hypot(st.length, st.width) / 2.0
+        near = norm2(st.xy - z_true[:2]) <= reach
         near[i] = False
         others = np.flatnonzero(near)
         if not len(others):
             return
+        ego_box = box_corners(*z_true[:3], self.vehicle.length, self.vehicle.width)[0]
         boxes = box_corners(
             st.xy[others, 0], st.xy[others, 1], st.psi[others], st.length[others], st.width[others]
         )

@@ -8,6 +8,8 @@ from gymnasium.utils.env_checker import check_env
 import cosim
 import cosim.env
 from cosim.env import EGO_FEATURES, ENV_ID, VEHICLE_FEATURES, RewardWeights
+from cosim.meta_actions import META_ACTIONS, GapRule, blend_onto
+from nnmpc.geometry import Polyline
 
 
 def _episode(env, seed, action, steps=10_000):
@@ -164,7 +166,7 @@ def test_normalised_observations_and_discrete_meta_actions_drive_into_the_target
         overrides={"sim.time_limit": 20},
     )  # fmt: skip
     check_env(env.unwrapped)
-    assert env.action_space == gym.spaces.Discrete(5)
+    assert env.action_space == gym.spaces.Discrete(6)
     assert env.observation_space.low.min() == -1.0 and env.observation_space.high.max() == 1.0
     obs, _ = env.reset(seed=2)
     d_target = obs[7]  # normalised offset of the target lane's centre from the ego
@@ -190,6 +192,36 @@ def test_normalised_observations_and_discrete_meta_actions_drive_into_the_target
         gym.make(ENV_ID, action_type="hybrid")
     with pytest.raises(ValueError, match="continuous"):
         gym.make(ENV_ID, expert="nnmpc", action_type="discrete")
+
+
+def test_a_lane_change_blends_from_where_the_ego_is_onto_the_chosen_offset():
+    line = Polyline(np.array([[0.0, 0.0], [100.0, 0.0]]))
+    wps = np.column_stack([np.arange(0.0, 40.0, 2.0), np.zeros(20), np.full(20, 5.0)])
+    out = blend_onto(line, wps, s0=0.0, d0=3.0, length=20.0, d_end=0.5)
+    d = out[:, 1]
+    assert d[0] == 3.0 and np.all(np.diff(d) <= 0) and np.allclose(d[wps[:, 0] >= 20.0], 0.5)
+    slope = np.diff(d) / 2.0
+    assert abs(slope[0]) < abs(slope).max() / 3  # it leaves along the road, not at a step
+    assert np.array_equal(out[:, [0, 2]], wps[:, [0, 2]])  # only moved sideways
+
+
+@pytest.mark.parametrize("scenario", ["coop-sparse", "agg-dense"])
+def test_the_gap_rule_nudges_a_driver_into_yielding_then_merges(scenario):
+    env = gym.make(ENV_ID, scenario=scenario, action_type="discrete",
+                   overrides={"sensors.truth": True, "sim.ssm": False})  # fmt: skip
+    rule = GapRule()
+    obs, _ = env.reset(seed=2)
+    used, yielding = set(), 0
+    while True:
+        action = rule(obs)
+        used.add(META_ACTIONS[action])
+        obs, _, terminated, truncated, info = env.step(action)
+        yielding = max(yielding, info["yielding_drivers"])
+        if terminated or truncated:
+            break
+    assert info["outcome"] == "success" and {"nudge", "target_lane"} <= used
+    assert yielding >= 1  # the nudge put the ego in a target-lane driver's path: it yielded
+    env.close()
 
 
 def test_a_second_environment_takes_libsumo_over_and_the_first_says_so():

@@ -18,10 +18,14 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 def test_a_tiny_training_writes_a_policy_that_drives_as_the_ppo_planner(tmp_path):
     out = tmp_path / "ppo"
-    res = _run("training.cli", "ppo", "--out", str(out), "--steps", "256", "--envs", "1")
+    res = _run("training.cli", "ppo", "--out", str(out), "--steps", "256", "--envs", "1",
+               "--demos", "2")  # fmt: skip
     assert res.returncode == 0, res.stderr
-    assert json.loads(res.stdout)["steps"] == 256
+    figures = json.loads(res.stdout)
+    assert figures["steps"] == 256 and sum(figures["demo_outcomes"].values()) == 2
+    assert figures["demo_decisions"] > 20 and 0.0 <= figures["clone_agreement"] <= 1.0
     assert (out / "policy.zip").stat().st_size > 1000 and (out / "curve.png").is_file()
+    assert (out / "cloned.zip").is_file()
     with open(out / "curve.csv") as f:
         rows = list(csv.DictReader(f))
     assert rows and all(r["outcome"] for r in rows)  # every finished episode has its outcome
@@ -38,6 +42,7 @@ def test_a_tiny_training_writes_a_policy_that_drives_as_the_ppo_planner(tmp_path
     "args, needle",
     [
         (["training.cli", "ppo", "--out", "X", "--steps", "0"], "--steps"),
+        (["training.cli", "ppo", "--out", "X", "--demos", "-1"], "--demos"),
         (["cosim", "run", "--scenario", "coop-sparse", "--planner", "ppo", "--set",
           "planner.model=missing.zip", "--out", "X"], "missing.zip"),
     ],

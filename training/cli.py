@@ -67,6 +67,9 @@ def _build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--steps", type=int, default=200_000, help="decisions in all (default 2e5)")
     pp.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     pp.add_argument("--envs", type=int, default=2, help="environments, a process each (default 2)")
+    pp.add_argument(
+        "--demos", type=int, default=0, help="gap-rule episodes to clone first (default 0: none)"
+    )
     return parser
 
 
@@ -115,13 +118,15 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 def _cmd_ppo(args: argparse.Namespace) -> int:
     if args.steps < 1 or args.envs < 1:
         raise ValueError(f"--steps and --envs must be >= 1, got {args.steps} and {args.envs}")
+    if args.demos < 0:
+        raise ValueError(f"--demos must be >= 0, got {args.demos}")
     try:
         import stable_baselines3  # noqa: F401
 
         from training.ppo import train
     except ImportError:
         raise ValueError("training ppo needs stable-baselines3: pip install -e '.[rl]'") from None
-    result = train(args.out, args.steps, args.seed, args.envs)
+    result = train(args.out, args.steps, args.seed, args.envs, args.demos)
     print(json.dumps(result, indent=1))
     return 0
 

@@ -1,5 +1,12 @@
 """``training ppo``: train the PPO baseline (stable-baselines3) in ``cosim/LaneChange-v0``.
 
+Two stages.  First, unless ``demos`` is 0, behaviour cloning: ``demos`` episodes driven by the
+gap-acceptance rule ``cosim.meta_actions.GapRule`` (a random meta-action instead for one decision
+in ``EPSILON`` of them, so that the demonstrations also show how to recover from a poor
+choice), and the policy network fitted to the rule's choices (cross-entropy) and its value
+network to the discounted returns, ``BC_EPOCHS`` passes.  Then PPO, from that start, learns from
+the environment's reward alone.
+
 The four test presets, one drawn per episode, in ``cosim.rl.ENV_KWARGS``' environment
 (discrete meta-actions, normalised observations, 0.2 s decisions) in the learning world: true
 states (``sensors.truth``: no sensors or filters, the cost of which would halve the steps a
@@ -15,10 +22,12 @@ from __future__ import annotations
 
 import csv
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from cosim.meta_actions import META_ACTIONS, GapRule
 from cosim.reward import RewardWeights
 from cosim.rl import ENV_KWARGS
 
@@ -31,6 +40,103 @@ ENT_COEF = 0.01  # keeps exploring: without it the first policy learnt to wait o
 # small cost of time, so that waiting until the time limit is not the safest return (the first
 # training, without them, never merged in 200 000 steps).
 REWARD = RewardWeights(lane=1.0, time=0.05)
+GAMMA = 0.99  # PPO's discount, also of the demonstrations' returns
+EPSILON = 0.1  # share of the demonstrations' decisions taken at random (labelled by the rule)
+BC_EPOCHS = 30
+BC_LR = 1e-3
+BC_BATCH = 256
+# PPO after behaviour cloning: a small step and no entropy bonus (with 1e-4 and 0.01 the
+# fine-tuned policy collided in 15-18 % of held-out runs, the clone in 5-7 %)
+FINE_TUNE_LR = 3e-5  # (3e-4 from scratch)
+FINE_TUNE_ENT_COEF = 0.0
+# The training's scenario seeds start here, far from Table I's (0-99) and the other studies'
+# (below 10 000), so that no evaluation replays traffic the policy was shown: the
+# demonstrations from TRAINING_SEEDS + 100 000 seed, each PPO environment's first episode at
+# 50 000 more (its later episodes draw theirs from its generator, in [0, 2^31)).
+TRAINING_SEEDS = 10_000_000
+
+
+def _demo_episode(job: tuple[int, str, int]) -> dict:
+    """One episode of the gap rule in preset ``job[1]`` with scenario seed ``job[2]`` (job[0]
+    seeds the random decisions): normalised observations (n, D), the rule's actions (n,), the
+    discounted returns (n,) and the outcome."""
+    import gymnasium as gym
+
+    import cosim.env  # noqa: F401 - registers the environment
+
+    index, preset, seed = job
+    rng = np.random.default_rng(index)
+    env = gym.make("cosim/LaneChange-v0", scenario=preset, overrides=OVERRIDES, reward=REWARD,
+                   **ENV_KWARGS)  # fmt: skip
+    observer = env.unwrapped.observer
+    v = env.unwrapped.vehicle
+    rule = GapRule(length=v.length, width=v.width)
+    obs, _ = env.reset(seed=seed)
+    rows, actions, rewards = [], [], []
+    while True:
+        label = rule(obs * observer.scale)  # the raw features, exact within the scales
+        act = int(rng.integers(len(META_ACTIONS))) if rng.random() < EPSILON else label
+        rows.append(obs)
+        actions.append(label)
+        obs, reward, terminated, truncated, info = env.step(act)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    env.close()
+    returns = np.zeros(len(rewards))
+    acc = 0.0
+    for k in range(len(rewards) - 1, -1, -1):
+        acc = rewards[k] + GAMMA * acc
+        returns[k] = acc
+    return {"obs": np.array(rows, dtype=np.float32), "actions": np.array(actions),
+            "returns": returns.astype(np.float32), "outcome": info["outcome"]}  # fmt: skip
+
+
+def demonstrations(episodes: int, seed: int, workers: int, progress: bool = True) -> dict:
+    """``episodes`` episodes of the gap rule, the four presets in turn, scenario seeds from
+    ``TRAINING_SEEDS`` + ``seed`` * 100 000 on, on ``workers`` processes: the stacked ``obs``
+    (N, D), ``actions`` (N,), ``returns`` (N,) and the outcomes' counts."""
+    from tqdm import tqdm
+
+    first = TRAINING_SEEDS + seed * 100_000
+    jobs = [(first + k, PRESETS[k % len(PRESETS)], first + k) for k in range(episodes)]
+    import multiprocessing
+
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        done = list(tqdm(pool.map(_demo_episode, jobs), total=episodes, unit="episode",
+                         desc="demonstrations", disable=not progress))  # fmt: skip
+    outcomes: dict[str, int] = {}
+    for d in done:
+        outcomes[d["outcome"]] = outcomes.get(d["outcome"], 0) + 1
+    return {key: np.concatenate([d[key] for d in done]) for key in ("obs", "actions", "returns")
+            } | {"outcomes": outcomes}  # fmt: skip
+
+
+def clone(model, demos: dict, seed: int, epochs: int = BC_EPOCHS) -> float:
+    """Fit ``model``'s policy (a stable-baselines3 PPO) to the demonstrations: minimise
+    -log pi(a_rule | o) + 0.5 (V(o) - G)^2 over ``epochs`` passes of Adam (``BC_LR``, batches
+    of ``BC_BATCH``).  Returns the share of decisions where the policy's most likely action is
+    the rule's."""
+    import torch
+
+    policy = model.policy
+    obs = torch.as_tensor(demos["obs"])
+    act = torch.as_tensor(demos["actions"])
+    ret = torch.as_tensor(demos["returns"])
+    opt = torch.optim.Adam(policy.parameters(), lr=BC_LR)
+    gen = torch.Generator().manual_seed(seed)
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        for idx in torch.randperm(len(obs), generator=gen).split(BC_BATCH):
+            values, log_prob, _ = policy.evaluate_actions(obs[idx], act[idx])
+            loss = -log_prob.mean() + 0.5 * torch.mean((values.flatten() - ret[idx]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    policy.set_training_mode(False)
+    with torch.no_grad():
+        chosen = policy.get_distribution(obs).distribution.probs.argmax(dim=1)
+    return float((chosen == act).float().mean())
 
 
 def _make_env(rank: int, seed: int):
@@ -41,20 +147,29 @@ def _make_env(rank: int, seed: int):
 
         env = gym.make("cosim/LaneChange-v0", scenario=list(PRESETS), overrides=OVERRIDES,
                        reward=REWARD, **ENV_KWARGS)  # fmt: skip
-        env.reset(seed=seed + 1000 * rank)
+        env.reset(seed=TRAINING_SEEDS + seed * 100_000 + 50_000 + rank)
         return env
 
     return make
 
 
-def train(out: Path, steps: int, seed: int, envs: int, progress: bool = True) -> dict:
-    """Train for ``steps`` decisions in all; returns the training's figures."""
+def train(
+    out: Path, steps: int, seed: int, envs: int, demos: int = 0, progress: bool = True
+) -> dict:
+    """Behaviour cloning on ``demos`` episodes of the gap rule (none: from scratch), then PPO
+    for ``steps`` decisions in all; returns the training's figures."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    figures: dict = {}
+    if demos:  # before the environments start: the workers are fresh processes
+        shown = demonstrations(demos, seed, envs, progress)
+        figures = {"demo_episodes": demos, "demo_decisions": len(shown["actions"]),
+                   "demo_outcomes": shown["outcomes"]}  # fmt: skip
     makers = [_make_env(k, seed) for k in range(envs)]
     venv = SubprocVecEnv(makers) if envs > 1 else DummyVecEnv(makers)
     rows: list[dict] = []
@@ -83,8 +198,13 @@ def train(out: Path, steps: int, seed: int, envs: int, progress: bool = True) ->
             self.bar.close()
 
     model = PPO("MlpPolicy", venv, n_steps=N_STEPS, seed=seed, device="cpu", verbose=0,
-                ent_coef=ENT_COEF, policy_kwargs={"net_arch": POLICY_NET})  # fmt: skip
-    t0 = time.perf_counter()
+                ent_coef=FINE_TUNE_ENT_COEF if demos else ENT_COEF,
+                learning_rate=FINE_TUNE_LR if demos else 3e-4,
+                gamma=GAMMA, policy_kwargs={"net_arch": POLICY_NET})  # fmt: skip
+    if demos:
+        figures["clone_agreement"] = clone(model, shown, seed)
+        model.save(str(out / "cloned.zip"))  # the policy before PPO, to compare with
+    figures["before_ppo_s"] = time.perf_counter() - t0
     model.learn(total_timesteps=steps, callback=Curve())
     wall = time.perf_counter() - t0
     venv.close()
@@ -93,14 +213,17 @@ def train(out: Path, steps: int, seed: int, envs: int, progress: bool = True) ->
         writer = csv.DictWriter(f, fieldnames=["timesteps", "return", "outcome", "t"])
         writer.writeheader()
         writer.writerows(rows)
-    plot_curve(rows, out / "curve.png", wall, steps)
+    plot_curve(rows, out / "curve.png", wall, steps, demos)
     return {"steps": steps, "envs": envs, "seed": seed, "wall_s": wall, "episodes": len(rows),
-            "policy": str(out / "policy.zip")}  # fmt: skip
+            **figures, "policy": str(out / "policy.zip")}  # fmt: skip
 
 
-def plot_curve(rows: list[dict], path: Path, wall: float, steps: int, window: int = 50) -> None:
+def plot_curve(
+    rows: list[dict], path: Path, wall: float, steps: int, demos: int = 0, window: int = 50
+) -> None:
     """The learning curve: each episode's return and success against the timesteps, with
-    moving means over ``window`` episodes."""
+    moving means over ``window`` episodes; ``wall`` [s] the whole training's time, ``demos``
+    the episodes cloned before PPO."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,7 +243,9 @@ def plot_curve(rows: list[dict], path: Path, wall: float, steps: int, window: in
     a1.legend(loc="lower right", fontsize=8)
     a2.set_ylabel(f"success % (last {window})")
     a2.set_xlabel("decisions (0.2 s each), all environments")
-    a1.set_title(f"PPO in cosim/LaneChange-v0, four presets: {steps} steps in {wall / 60:.0f} min")
+    start = f"after cloning {demos} episodes of the gap rule" if demos else "from scratch"
+    a1.set_title(f"PPO in cosim/LaneChange-v0 (four presets), {start}:\n{steps} decisions, "
+                 f"{wall / 60:.0f} min in all", fontsize=10)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
