@@ -9,10 +9,13 @@ STAMP := $(VENV)/.installed
 	env-compare ppo-policy
 
 $(STAMP): pyproject.toml
+	@echo "make install: a virtual environment in $(VENV) with the project and its dependencies"
+	@echo "  (torch, SUMO, CasADi, ...: a few minutes and about 2 GB the first time)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[dev]'
+	$(BIN)/pip install --progress-bar on -e '.[dev]'
 	touch $(STAMP)
+	@echo "make install: done ($(BIN)/cosim, $(BIN)/training)"
 
 install: $(STAMP)
 

@@ -11,6 +11,7 @@ Example::
     res.trajectories               # one row per vehicle per 0.05 s step (pandas)
     res.ego                        # one row per tracker tick: commands, estimates, diagnostics
     res.plans                      # what the planner weighed at every planning step
+    res.candidates                 # each candidate's cost and rejection, every planning step
 """
 
 from __future__ import annotations
@@ -32,13 +33,14 @@ from sumo_scenarios import ScenarioSpec
 @dataclass(frozen=True)
 class RunResult:
     """A finished run: ``summary`` (the ``summary.json`` dict), its ``outcome``, and the
-    ``trajectories``, ``ego`` and ``plans`` tables (``docs/outputs.md``); ``folder``: where
-    they were written, or None."""
+    ``trajectories``, ``ego``, ``plans`` and ``candidates`` tables (``docs/outputs.md``);
+    ``folder``: where they were written, or None."""
 
     summary: dict
     trajectories: pd.DataFrame
     ego: pd.DataFrame
     plans: pd.DataFrame
+    candidates: pd.DataFrame  # one row per planning time and candidate: cost, reject, chosen
     folder: Path | None = None
 
     @property
@@ -119,11 +121,13 @@ def run(
             pd.read_parquet(folder / "trajectories.parquet"),
             pd.read_parquet(folder / "ego.parquet"),
             pd.read_parquet(folder / "plans.parquet"),
+            pd.read_parquet(folder / "candidates.parquet"),
             folder.resolve(),
         )
     cfg = apply_values(cfg, {"sim.fcd_output": False})
     sim = prepare(cfg)
     summary = json_safe(sim.summary(sim.run_captured()))  # as summary.json has it
+    rec = sim.recorder
     return RunResult(
-        summary, sim.recorder.trajectories(), sim.recorder.ego_log(), sim.recorder.plans_log()
+        summary, rec.trajectories(), rec.ego_log(), rec.plans_log(), rec.candidates_log()
     )

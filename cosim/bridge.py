@@ -41,8 +41,8 @@ class Departure:
     """A vehicle SUMO has just inserted, with its driver's parameters (``vType`` / ``param``)."""
 
     vehicle_id: str
-    eta_c: float  # cooperativeness in [0, 1]
-    eta_p: float  # perception range of the ego's intention [m]
+    eta_c: float  # cooperativeness in [0, 1]; NaN if the vehicle has no such parameter
+    eta_p: float  # perception range of the ego's intention [m]; NaN likewise
     min_gap: float  # [m]
 
 
@@ -84,7 +84,7 @@ class SumoBridge:
         cmd = [
             str(Path(sumo.SUMO_HOME) / "bin" / "sumo"),
             "--net-file", str(self.files.net_file),
-            "--route-files", str(self.files.route_file),
+            "--route-files", ",".join(map(str, self.files.route_files)),
             "--step-length", str(self.dt),
             "--lateral-resolution", str(cfg.sim.lateral_resolution),
             "--seed", str(cfg.scenario.seed),
@@ -149,8 +149,8 @@ class SumoBridge:
             libsumo.vehicle.subscribe(vid, _VARS)
             eta_c = libsumo.vehicle.getParameter(vid, "eta_c")
             eta_p = libsumo.vehicle.getParameter(vid, "eta_p")
-            yield Departure(
-                vid, float(eta_c or 0.0), float(eta_p or 0.0), libsumo.vehicle.getMinGap(vid)
+            yield Departure(  # NaN: a driver of a brought demand, without our parameters
+                vid, float(eta_c or "nan"), float(eta_p or "nan"), libsumo.vehicle.getMinGap(vid)
             )
 
     def present(self) -> list[str]:

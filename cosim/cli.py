@@ -50,6 +50,22 @@ class _Version(argparse.Action):
 CONFIG_HELP = "TOML file with [road], [traffic], [planner], [nnmpc], ... tables"
 
 
+def _closure_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--closed-lane", help="with --net: SUMO lane id to close, e.g. e2_0 (cosim lanes NET)"
+    )
+    parser.add_argument(
+        "--closure-pos", type=float, help="with --net: broken car position [m] along it"
+    )
+    parser.add_argument(
+        "--target-lane", help="with --net: target lane id (default: the lane to the left)"
+    )
+    parser.add_argument(
+        "--routes", type=Path,
+        help="with --net: SUMO routes (vehicles, flows) of your own instead of our traffic",
+    )  # fmt: skip
+
+
 def _build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="cosim", description="Co-simulate an ego planner with SUMO traffic."
@@ -61,13 +77,7 @@ def _build_parser() -> argparse.ArgumentParser:
     src = run.add_mutually_exclusive_group()
     src.add_argument("--scenario", help=f"preset: {', '.join(scenario_names())}")
     src.add_argument("--net", type=Path, help="bring your own SUMO network (.net.xml)")
-    run.add_argument("--closed-lane", help="with --net: SUMO lane id to close, e.g. e2_0")
-    run.add_argument(
-        "--closure-pos", type=float, help="with --net: broken car position [m] along it"
-    )
-    run.add_argument(
-        "--target-lane", help="with --net: target lane id (default: the lane to the left)"
-    )
+    _closure_options(run)
     run.add_argument(
         "--planner", default=None,
         help=f"{', '.join(PLANNERS)} or module:factory (default: nnmpc)",
@@ -89,7 +99,11 @@ def _build_parser() -> argparse.ArgumentParser:
     batch = sub.add_parser(
         "batch", help="run scenarios x planners x grid x seeds on worker processes (resumable)"
     )
-    batch.add_argument("--scenarios", required=True, help="comma-separated presets")
+    batch.add_argument("--scenarios", help="comma-separated presets")
+    batch.add_argument(
+        "--net", type=Path, help="instead of --scenarios: a SUMO network (.net.xml) of your own"
+    )
+    _closure_options(batch)
     batch.add_argument(
         "--planners", required=True,
         help=f"comma-separated: {', '.join(PLANNERS)} or module:factory",
@@ -131,6 +145,13 @@ def _build_parser() -> argparse.ArgumentParser:
         help="planning time of the step figures (default: 1 s before the merge)",
     )  # fmt: skip
 
+    lanes = sub.add_parser(
+        "lanes", help="the lanes of a SUMO network a closure can use, with their target lanes"
+    )
+    lanes.add_argument("net", type=Path, help="a SUMO network (.net.xml)")
+    lanes.add_argument("--edge", help="only this edge's lanes (an id may begin with '-')")
+    lanes.add_argument("--json", action="store_true", help="print one JSON list")
+
     anim = sub.add_parser("animate", help="an MP4 (or GIF) of a run folder, about real time")
     anim.add_argument("folder", type=Path, help="a cosim run --out folder")
     anim.add_argument(
@@ -155,6 +176,28 @@ def _build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def net_scenario(args: argparse.Namespace) -> dict | None:
+    """The ``ScenarioSpec`` fields of ``--net`` and the closure options (None without
+    ``--net``), or ``UserError`` naming what is missing."""
+    if args.net is None:
+        if args.closed_lane or args.closure_pos is not None or args.target_lane or args.routes:
+            raise UserError("--closed-lane, --closure-pos, --target-lane and --routes need --net")
+        return None
+    if not args.closed_lane or args.closure_pos is None:
+        raise UserError("--net needs --closed-lane and --closure-pos")
+    for flag, path in (("network", args.net), ("routes", args.routes)):
+        if path is not None and not path.is_file():
+            raise UserError(f"{flag} file {str(path)!r} does not exist")
+    return {
+        "name": args.net.name.removesuffix(".gz").removesuffix(".net.xml"),
+        "net_file": str(args.net.resolve()),
+        "closed_lane_id": args.closed_lane,
+        "closure_pos": args.closure_pos,
+        "target_lane_id": args.target_lane or "",
+        "routes_file": str(args.routes.resolve()) if args.routes else "",
+    }
+
+
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     """The resolved run configuration, or ``UserError`` naming what is wrong.
 
@@ -164,22 +207,10 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     seed = 0 if args.seed is None else args.seed
     if not 0 <= seed < 2**31:
         raise UserError(f"--seed must be in [0, 2^31), got {seed}")
-    if args.net is not None:
-        if not args.closed_lane or args.closure_pos is None:
-            raise UserError("--net needs --closed-lane and --closure-pos")
-        if not args.net.is_file():
-            raise UserError(f"network file {str(args.net)!r} does not exist")
-        spec = ScenarioSpec(
-            name=args.net.name.removesuffix(".gz").removesuffix(".net.xml"),
-            net_file=str(args.net.resolve()),
-            closed_lane_id=args.closed_lane,
-            closure_pos=args.closure_pos,
-            target_lane_id=args.target_lane or "",
-            seed=seed,
-        )
+    net = net_scenario(args)
+    if net is not None:
+        spec = ScenarioSpec(**net, seed=seed)
     else:
-        if args.closed_lane or args.closure_pos is not None or args.target_lane:
-            raise UserError("--closed-lane, --closure-pos and --target-lane need --net")
         if not args.scenario:
             raise UserError("give --scenario NAME or --net FILE")
         spec = args.scenario
@@ -248,11 +279,16 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     )
     from cosim.studies.runs import expand, parse_grid
 
-    scenarios = [x for x in args.scenarios.split(",") if x]
+    net = net_scenario(args)
+    if net is not None and args.scenarios:
+        raise UserError("give --scenarios or --net, not both")
+    if net is None and not args.scenarios:
+        raise UserError("give --scenarios NAMES or --net FILE")
+    scenarios = [net["name"]] if net else [x for x in args.scenarios.split(",") if x]
     planners = [x for x in args.planners.split(",") if x]
     if not scenarios or not planners:
         raise UserError("--scenarios and --planners need at least one name each")
-    for name in scenarios:
+    for name in scenarios if net is None else ():
         if name not in scenario_names():
             raise UserError(f"unknown scenario {name!r}; choose from {', '.join(scenario_names())}")
     for name in planners:
@@ -279,7 +315,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     for key in [*keys, *(k for k, _ in grid), *base]:
         if key in RESERVED_KEYS:
             raise UserError(f"{key} is set by the batch itself ({RESERVED_KEYS[key]})")
-    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid, base)
+    specs = expand(scenarios, planners, args.runs, args.seed, args.overrides, grid, base, net)
     check_batch(specs[:: args.runs])
     try:
         df = run_batch(
@@ -361,6 +397,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_lanes(args: argparse.Namespace) -> int:
+    from sumo_scenarios.lanes import closure_lanes, format_lanes
+
+    if not args.net.is_file():
+        raise UserError(f"network file {str(args.net)!r} does not exist")
+    rows = closure_lanes(args.net, args.edge)
+    print(json.dumps(rows, indent=1) if args.json else format_lanes(rows, args.net))
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from cosim.studies.bench import format_bench, run_bench
 
@@ -402,7 +448,30 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+# Options whose value is a SUMO id, which often begins with "-" (OSM and netedit name the
+# reverse direction of edge E "-E"): argparse would take "-E4_2" for an option.
+ID_OPTIONS = ("--closed-lane", "--target-lane", "--edge")
+
+
+def join_id_values(argv: list[str]) -> list[str]:
+    """``["--closed-lane", "-E4_2"]`` -> ``["--closed-lane=-E4_2"]``, for ``ID_OPTIONS``."""
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        a = argv[k]
+        if a in ID_OPTIONS and k + 1 < len(argv):
+            value = argv[k + 1]
+            if value.startswith("-") and not value.startswith("--") and value != "-h":
+                out.append(f"{a}={value}")
+                k += 2
+                continue
+        out.append(a)
+        k += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = join_id_values(sys.argv[1:] if argv is None else list(argv))
     args = _build_parser().parse_args(argv)
     if getattr(args, "verbose", False):
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
@@ -415,6 +484,7 @@ def main(argv: list[str] | None = None) -> int:
         "animate": _cmd_animate,
         "bench": _cmd_bench,
         "scenarios": _cmd_scenarios,
+        "lanes": _cmd_lanes,
     }
     with terminate_as_interrupt():
         try:

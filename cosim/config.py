@@ -231,7 +231,7 @@ PARAMETER_SECTIONS: dict[str, tuple[type, dict[str, str]]] = {
 
 # Keys added after batch stores were keyed by the configuration (``RunConfig.key_dict``), with
 # the value that changes nothing a run computes (``sim.ssm`` only adds columns).
-KEY_NEUTRAL = {"sensors.truth": False, "sim.ssm": True}
+KEY_NEUTRAL = {"sensors.truth": False, "sim.ssm": True, "scenario.routes_file": ""}
 
 
 @dataclass(frozen=True, eq=True)

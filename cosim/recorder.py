@@ -2,9 +2,10 @@
 
 Per tick the recorder keeps the true traffic (``trajectories.parquet``), the ego's row
 (``ego.parquet``: command applied from t, estimate and true state at t, lane, yielding drivers,
-the planner's diagnostics when it planned) and the planner's record of what it weighed
-(``plans.parquet``).  ``summary`` gathers ``summary.json``.  Columns and units:
-docs/outputs.md.  Frames are pandas DataFrames (pandas imported only when asked for).
+the planner's diagnostics when it planned), each candidate's cost and rejection
+(``candidates.parquet``) and the planner's record of what it weighed (``plans.parquet``).
+``summary`` gathers ``summary.json``.  Columns and units: docs/outputs.md.  Frames are pandas
+DataFrames (pandas imported only when asked for).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ PLAN_COLUMNS = (
     "t", "kind", "candidate", "feasible", "applied", "vehicle_id", "step", "step_dt", "x", "y",
     "heading", "speed",
 )  # fmt: skip
+CANDIDATE_COLUMNS = ("t", "candidate", "cost", "reject", "chosen")
 MAX_LISTED = 20  # collisions listed in summary.json
 
 
@@ -35,6 +37,7 @@ class Recorder:
 
     def __init__(self) -> None:
         self.ego_rows: list[dict] = []
+        self.candidate_rows: list[dict] = []  # candidates.parquet
         self.plan_records: list[tuple[float, PlanRecord]] = []  # (t, what the planner weighed)
         self._traj: list[tuple] = []
 
@@ -81,7 +84,13 @@ class Recorder:
         }  # fmt: skip
         if replanned and plan is not None:
             for key, value in plan.diagnostics.items():
-                row[f"diag_{key}"] = value
+                if key == "candidates":  # a table of its own, one row per candidate
+                    chosen = plan.diagnostics.get("chosen")
+                    self.candidate_rows += [
+                        {"t": st.t, **c, "chosen": c["candidate"] == chosen} for c in value
+                    ]
+                else:
+                    row[f"diag_{key}"] = value
         self.ego_rows.append(row)
 
     # -- summary.json --------------------------------------------------------------------------
@@ -153,6 +162,16 @@ class Recorder:
         import pandas as pd
 
         return pd.DataFrame(self.ego_rows)
+
+    def candidates_log(self):
+        """Every candidate the planner weighed (``candidates.parquet``; pandas): one row per
+        planning time ``t`` [s] and ``candidate``, with its ``cost`` (NaN if rejected),
+        ``reject`` (the constraint that rejected it, "" if none) and ``chosen``; the same
+        columns for every planner (no rows for planners without candidates)."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.candidate_rows, columns=list(CANDIDATE_COLUMNS))
+        return frame.astype({"t": float, "cost": float, "chosen": bool})
 
     def plans_log(self):
         """What the planner weighed at every planning step (``plans.parquet``; pandas).

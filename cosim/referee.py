@@ -4,7 +4,10 @@
   another vehicle's (SUMO's pose, centre and heading); the striker is the ego when the other is
   ahead of it (the other's centre in front of the ego's along its heading), else the other.
   Leaving the road (``cosim.ego``) is a collision with ``ROAD_EDGE_ID``.
-- **success**: the ego is in the target lane with its centre at or past the goal's arc length.
+- **success**: the ego is in the target lane with its centre at or past the goal's arc length,
+  having entered the target lane before its centre passed the broken car's front
+  (``closure_s``).  Reaching the goal after passing the broken car in another lane (SUMO's
+  driver on a wider road can take the other side) is a **timeout** with that ``detail``.
 - **timeout**: ``sim.time_limit`` reached, or SUMO's own driver took the ego off its route's end.
 - **error**: the ego left the SUMO simulation otherwise.
 """
@@ -32,6 +35,8 @@ class Referee:
         self.time_limit = time_limit
         self.target = target
         self.goal_s = math.nan  # [m] along the target lane (set when the road is known)
+        self.closure_s = math.inf  # [m] the broken car's front along the target lane
+        self.merged = False  # the ego has been in the target lane before passing closure_s
         self.outcome: str | None = None
         self.detail = ""
         self.completion_time: float | None = None
@@ -60,10 +65,20 @@ class Referee:
             self.outcome = "collision"
             return
         i = st.index(EGO_ID)
-        if st.lane[i] == self.target and st.s[i, self.target] >= self.goal_s - GOAL_TOLERANCE:
-            self.outcome = "success"
-            self.completion_time = st.t
-            return
+        if st.lane[i] == self.target:
+            s = st.s[i, self.target]
+            self.merged = self.merged or s <= self.closure_s
+            if s >= self.goal_s - GOAL_TOLERANCE:
+                if self.merged:
+                    self.outcome = "success"
+                    self.completion_time = st.t
+                else:
+                    self.outcome = "timeout"
+                    self.detail = (
+                        "the ego reached the goal without merging: it passed the broken car "
+                        "outside the target lane"
+                    )
+                return
         if st.t >= self.time_limit - 1e-9:
             self.outcome = "timeout"
 

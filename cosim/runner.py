@@ -49,7 +49,8 @@ def prepare(config: RunConfig) -> Simulation:
 
 # What a run folder holds: the outputs of run_to_dir and the video ``cosim animate`` puts beside
 RUN_FILES = frozenset(
-    ("summary.json", "trajectories.parquet", "ego.parquet", "plans.parquet", "road.json",
+    ("summary.json", "trajectories.parquet", "ego.parquet", "plans.parquet",
+     "candidates.parquet", "road.json",
      "fcd.xml", "plot.png", "run.mp4", "run.gif", *REPLAY_FILES)
 )  # fmt: skip
 
@@ -197,6 +198,9 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             wall = sim.run_captured(lambda t: bar.update(t - bar.n))
         finally:
             bar.update(max(0.0, sim.steps * sim.dt - bar.n))  # the last part-second
+            if sim.outcome is not None:  # ended before the time limit: the bar ends full
+                bar.total = max(bar.n, 1e-9)
+                bar.set_description(sim.outcome)
             bar.close()
         summary = sim.summary(wall)  # a failed run still fills the folder
         log.info("%s after %.1f s simulated, %.1f s wall", summary["outcome"], sim.t, wall)
@@ -204,6 +208,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         traj.to_parquet(tmp / "trajectories.parquet", index=False)
         sim.recorder.ego_log().to_parquet(tmp / "ego.parquet", index=False)
         sim.recorder.plans_log().to_parquet(tmp / "plans.parquet", index=False)
+        sim.recorder.candidates_log().to_parquet(tmp / "candidates.parquet", index=False)
         if hasattr(sim, "context"):
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if config.sim.fcd_output:

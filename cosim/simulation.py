@@ -82,6 +82,7 @@ class Simulation:
         self.referee = Referee(self.vehicle, config.sim.time_limit, self.target)
         self.recorder = Recorder()
         self._coop_rng = np.random.default_rng([seed, 2])
+        self._traits_rng = np.random.default_rng([seed, 3])  # for a brought demand's drivers
         self.road: RoadGeometry | None = None
         self.context: RoadContext | None = None
         self.coop: CooperationLayer | None = None
@@ -152,6 +153,8 @@ class Simulation:
         rear = st.xy[b] - 0.5 * st.length[b] * np.array([np.cos(heading), np.sin(heading)])
         goal = np.array(self.files.layout["goal_xy"], dtype=float)
         self.referee.goal_s = float(lanes[self.target].project(goal[None])[0][0])
+        front = st.xy[b] + 0.5 * st.length[b] * np.array([np.cos(heading), np.sin(heading)])
+        self.referee.closure_s = float(lanes[self.target].project(front[None])[0][0])
         self.context = RoadContext(
             lanes=lanes, source=self.source, target=self.target,
             lane_width=self.road.lane_width, dead_end=rear, road_heading=heading, goal=goal,
@@ -164,9 +167,15 @@ class Simulation:
         self._next_plan_t = self.t = st.t
 
     def _traffic_changes(self, departed, arrived: set[str]) -> None:
+        traffic = self.config.scenario.traffic
         for d in departed:
             if d.vehicle_id not in (EGO_ID, BROKEN_ID):
-                self.coop.register(d.vehicle_id, d.eta_c, d.eta_p, d.min_gap)
+                eta_c, eta_p = d.eta_c, d.eta_p
+                if np.isnan(eta_c):  # a brought demand's driver: the preset's ranges
+                    eta_c = self._traits_rng.uniform(traffic.eta_c_min, traffic.eta_c_max)
+                if np.isnan(eta_p):
+                    eta_p = self._traits_rng.uniform(traffic.eta_p_min, traffic.eta_p_max)
+                self.coop.register(d.vehicle_id, eta_c, eta_p, d.min_gap)
         for vid in arrived:
             self.coop.forget(vid)
         self.perception.forget(arrived)

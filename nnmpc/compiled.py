@@ -9,8 +9,9 @@ that every operation rounds as the virtual machine's does: the same numbers,
 
 The library is stored under the hash of its source, the compiler, its flags and the machine
 type in the cache (``$LANECHANGE_CACHE/casadi``, by default ``~/.cache/lanechange/casadi``), so
-it is compiled once per machine (about 5 s) and a changed function gets a new one (old files
-stay; the folder can be emptied at any time); processes that compile at the same time each
+it is compiled once per machine (about 5 s, a minute on a loaded machine; a progress line on
+stderr shows the time it takes) and a changed function gets a new one (old files stay; the
+folder can be emptied at any time); processes that compile at the same time each
 write theirs under a temporary name and rename it into place, and a cached library that does
 not load is compiled again.  Without a C compiler (``CC``, default ``cc``), when compiling
 fails, where the cache is not writable, or with ``LANECHANGE_COMPILE=0``, the function runs in
@@ -25,7 +26,9 @@ import os
 import platform
 import shutil
 import subprocess
+import sys
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -58,10 +61,32 @@ def _build(source: str, target: Path, compiler: str) -> None:
     try:
         with os.fdopen(fd, "w") as f:
             f.write(source)
-        subprocess.run(
-            [compiler, *FLAGS, "-o", lib, src, "-lm"],
-            check=True, capture_output=True, timeout=COMPILE_TIMEOUT,
-        )  # fmt: skip
+        # A first compile takes 5 s on a quiet machine and a minute on a loaded one: say so,
+        # with the time it has taken, rather than leave a silent pause.
+        from tqdm import tqdm
+
+        name = target.name.rsplit("-", 1)[0]
+        desc = f"compiling {name} for this machine (once; cached in {target.parent})"
+        with (
+            tqdm(desc=desc, bar_format="{desc}: {elapsed}", file=sys.stderr) as bar,
+            subprocess.Popen(
+                [compiler, *FLAGS, "-o", lib, src, "-lm"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            ) as proc,
+        ):  # fmt: skip
+            deadline = time.monotonic() + COMPILE_TIMEOUT
+            while True:
+                try:
+                    proc.wait(timeout=0.5)
+                    break
+                except subprocess.TimeoutExpired:
+                    bar.refresh()
+                    if time.monotonic() > deadline:
+                        proc.kill()
+                        raise
+            err = proc.stderr.read().decode(errors="replace")
+            if proc.returncode:
+                raise subprocess.CalledProcessError(proc.returncode, compiler, stderr=err)
         with open(lib, "rb") as f:
             os.fsync(f.fileno())
         os.replace(lib, target)

@@ -85,9 +85,12 @@ class RoadContext:
         return s - self.dead_end_s, self.side * d
 
     def target_offset(self) -> float:
-        """``d`` [m] of the target lane's centre (at its middle point) in the road frame."""
-        pts = self.target_line.points
-        return float(self.road_frame(pts[[len(pts) // 2]])[1][0])
+        """``d`` [m] of the target lane's centre in the road frame, where the merge happens:
+        at the target line's point beside the dead end (not at some vertex of the line, which
+        on a chain of several kilometres may lie far off, round a bend)."""
+        s, _ = self.target_line.project(self.dead_end[None])
+        beside = self.target_line.point_at(s)
+        return float(self.road_frame(beside.reshape(1, 2))[1][0])
 
 
 @dataclass(frozen=True)

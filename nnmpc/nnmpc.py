@@ -258,11 +258,16 @@ class NNMPCPlanner(Planner):
             # else is a fault, and ends the run as an error with its traceback
             return self._fallback(inp, {"fallback": f"{type(exc).__name__}: {exc}"})
         t2 = time.perf_counter()
-        for c, cand in enumerate(cands):
-            diag[f"cost_{cand.name}"] = float(ev.cost[c]) if ev.feasible[c] else float("nan")
-            diag[f"reject_{cand.name}"] = ev.reason[c]
-        for name, why in self.maker.rejected.items():
-            diag[f"reject_{name}"] = why
+        # every candidate's cost (NaN if rejected) and the constraint that rejected it, as rows
+        # of one table (the run's candidates.parquet), whatever the candidates are named
+        diag["candidates"] = [
+            {"candidate": cand.name, "cost": float(ev.cost[c]) if ev.feasible[c] else np.nan,
+             "reject": ev.reason[c]}
+            for c, cand in enumerate(cands)
+        ] + [
+            {"candidate": name, "cost": np.nan, "reject": why}
+            for name, why in self.maker.rejected.items()
+        ]  # fmt: skip
         eps_lng, eps_lat = self.margin.margin()
         diag.update(
             {

@@ -49,7 +49,8 @@ SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
 # [m] a curved edge's first and last shape segment: the two edges at a joint then head within
 # curvature * SHAPE_END of each other, so their lanes' ends meet (they were 0.24 m apart)
 SHAPE_END = 0.5
-LAYOUT_VERSION = 8  # bump when the layout or the routes change meaning
+DEMAND = "demand.rou.xml"  # a brought network's own routes, copied into the cache
+LAYOUT_VERSION = 9  # bump when the layout or the routes change meaning
 # a background driver's vType attributes drawn per vehicle (_driver_params), and the lane-change
 # model's switches turned off for traffic.lane_changes = false
 VTYPE_PARAMS = ("maxSpeed", "tau", "accel", "decel", "delta", "minGap")
@@ -101,8 +102,14 @@ class ScenarioFiles:
 
     folder: Path
     net_file: Path
-    route_file: Path
+    route_file: Path  # ours: the ego, the broken car and (unless demand) the background traffic
     layout: dict
+    demand_file: Path | None = None  # a brought network's own routes (scenario.routes_file)
+
+    @property
+    def route_files(self) -> list[Path]:
+        """What SUMO loads: ours, then the brought demand."""
+        return [self.route_file] + ([self.demand_file] if self.demand_file else [])
 
     @property
     def chains(self) -> list[LaneChain]:
@@ -133,7 +140,8 @@ def build(spec: ScenarioSpec, cache: Path | None = None) -> ScenarioFiles:
     _build_once(folder, "layout.json", lambda tmp: _write_all(spec, tmp))
     layout = json.loads((folder / "layout.json").read_text())
     net = folder / layout["net_file"] if spec.net_file else folder / "road.net.xml"
-    return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout)
+    demand = folder / DEMAND if layout.get("demand") else None
+    return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout, demand)
 
 
 def _build_once(folder: Path, marker: str, write: Callable[[Path], None]) -> None:
@@ -568,12 +576,23 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
             f"({closed.getLength():.1f} m)"
         )
     # Generated: the whole road from its start.  Brought: room for the queue behind the ego.
-    upstream = 1e9 if not spec.net_file else spec.ego_gap + 150.0
-    downstream = 1e9 if not spec.net_file else spec.goal_offset + 150.0
+    # (at least the traffic's window, ego_start behind the ego's start and road.length -
+    # ego_start ahead of it)
+    upstream = 1e9 if not spec.net_file else spec.ego_gap + max(150.0, spec.ego_start)
+    downstream = (
+        1e9
+        if not spec.net_file
+        else max(spec.goal_offset + 150.0, spec.road.length - spec.ego_start)
+    )
     if not spec.net_file:
         closure_local = _walk(net, closed, closure_local)
         closed, closure_local = closure_local
-    _refuse_unusable(closed, "closed", ": close a lane our cars may use")
+    cars = [ln.getID() for ln in closed.getEdge().getLanes() if admits(ln)]
+    _refuse_unusable(
+        closed, "closed",
+        f": close a lane our cars may use (on this edge: {', '.join(cars)})"
+        if cars else ": close a lane our cars may use",
+    )  # fmt: skip
     # The parallel lanes: those next to the closed lane, on its edge, that our cars may use.
     road = closed.getEdge().getLanes()
     lo = hi = closed.getIndex()
@@ -604,6 +623,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         )
         raise ScenarioError(
             f"lane {lane_id!r} has no neighbouring target lane at index {beside}{why}"
+            + _wider_edge_hint(net, closed, net_path)
         )
     # Every lane followed through its own connections: one chain per physical lane.
     chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
@@ -635,6 +655,17 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
                 better = road[lo + other].getID()
         raise ScenarioError(_short_target_message(net, spec, tgt, better))
     goal_xy = _xy_on_chain(net, tgt, goal_s)
+    if spec.net_file:
+        # Traffic only where the scenario plays, however far the chains run on (a motorway's
+        # lanes may go on for kilometres): the generated road's stretch, ego_start metres
+        # behind the ego's start to road.length - ego_start ahead of it, on every chain.
+        start = _xy_on_chain(net, src, ego_s)
+        for chain in chains:
+            at = _project_on_chain(net, chain, start)
+            chain["window"] = [
+                max(0.0, at - spec.ego_start),
+                min(chain["length"], at + spec.road.length - spec.ego_start),
+            ]
     return {
         "net_file": str(net_path.resolve()),
         "route_edges": src["route"],  # the source chain's, as layout.json always had them
@@ -648,6 +679,23 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         "goal_s": goal_s,
         "goal_xy": [float(goal_xy[0]), float(goal_xy[1])],
     }
+
+
+def _wider_edge_hint(net, lane, net_path: Path, ahead: float = 2000.0) -> str:
+    """Where ``lane``'s edge has no second car lane: the nearest edge along its chain (ahead,
+    then behind) that has, for a message; "" if none within ``ahead`` metres."""
+    if sum(map(admits, lane.getEdge().getLanes())) >= 2:
+        return ""
+    lanes, _ = _follow(net, lane, ahead, ahead)
+    k = lanes.index(lane)
+    for other in (*lanes[k + 1 :], *reversed(lanes[:k])):
+        if sum(map(admits, other.getEdge().getLanes())) >= 2:
+            e = other.getEdge().getID()
+            return (
+                f"; edge {lane.getEdge().getID()!r} has one lane for cars, edge {e!r} along the "
+                f"road has more (cosim lanes {str(net_path)!r} --edge={e})"
+            )
+    return ""
 
 
 def _short_target_message(net, spec: ScenarioSpec, chain: dict, better: str | None) -> str:
@@ -681,6 +729,13 @@ def _lane(net, lane_id: str, net_path: Path):
         raise ScenarioError(
             f"lane {lane_id!r} is an internal lane of junction {lane_id[1:].split('_')[0]!r} "
             "(a connection across it); name a lane of a normal edge"
+        )
+    if net.hasEdge(lane_id):  # an edge id where a lane id belongs: name its lanes
+        lanes = [ln.getID() for ln in net.getEdge(lane_id).getLanes()]
+        raise ScenarioError(
+            f"{lane_id!r} is an edge of {str(net_path)!r}, not a lane; its lanes, right to "
+            f"left: {', '.join(lanes)} (cosim lanes {str(net_path)!r} --edge={lane_id} "
+            "lists what each admits and where it leads)"
         )
     if not sep or not index.isdigit() or not net.hasEdge(edge_id):
         raise ScenarioError(f"lane {lane_id!r} is not in network {str(net_path)!r}")
@@ -770,6 +825,8 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
     types, vehicles = [], []  # vehicles: (depart, element)
 
     def add_vehicle(vid: str, lane_idx: int, depart: float, s: float | None) -> None:
+        """A driver placed at chain arc length ``s`` at t = 0, or (None) entering the chain
+        at its window's start when there is room."""
         p = _driver_params(spec, rng)
         types.append(_element("vType", {
             "id": f"{vid}_t", "carFollowModel": "IDM", "length": VEHICLE_LENGTH,
@@ -777,8 +834,11 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             "emergencyDecel": 9, "speedDev": 0, "latAlignment": "center", **lc_off,
         }))  # fmt: skip
         chain = chains[lane_idx]
-        if s is None:  # upstream inflow: enter at the start of the chain when there is room
+        if s is None and windows[lane_idx][0] <= 0.0:  # upstream inflow: at the chain's start
             lane_id, pos, extra = chain.lane_ids[0], "base", {"departSpeed": "max"}
+        elif s is None:  # at the window's start, inside the chain
+            lane_id, local = chain.locate(windows[lane_idx][0] + VEHICLE_LENGTH)
+            pos, extra = f"{local:.3f}", {"departSpeed": "max"}
         else:
             lane_id, local = chain.locate(centre_to_front_lane_pos(s, VEHICLE_LENGTH))
             speed = min(t.speed, p["maxSpeed"])
@@ -792,16 +852,21 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             *(_element("param", {"key": k, "value": f"{p[k]:.4f}"}) for k in ("eta_c", "eta_p")),
         )))  # fmt: skip
 
+    # [m] the stretch of each chain that gets traffic (a brought network's window; the whole
+    # of a generated road)
+    windows = [c.get("window", [0.0, c["length"]]) for c in layout["chains"]]
     count = 0
     for lane_idx, chain in enumerate(chains):
         closed = lane_idx == src
-        if closed and not t.closed_lane_vehicles:
+        if (closed and not t.closed_lane_vehicles) or spec.routes_file:
             continue
         mean_gap = t.closed_lane_gap if closed else t.mean_gap
+        lo, hi = windows[lane_idx]
         # Closed lane: only behind the ego's start, so the ego is not boxed in at t = 0.
         s_hi = layout["ego_s"] - VEHICLE_LENGTH - mean_gap if closed else chain.length - EDGE_MARGIN
+        s_hi = min(s_hi, hi - EDGE_MARGIN)
         s = s_hi - VEHICLE_LENGTH / 2 - rng.uniform(0.0, mean_gap)
-        while s > EDGE_MARGIN + VEHICLE_LENGTH / 2:
+        while s > lo + EDGE_MARGIN + VEHICLE_LENGTH / 2:
             add_vehicle(f"bg{count}", lane_idx, 0.0, s)
             count += 1
             s -= VEHICLE_LENGTH + max(MIN_GAP_PLACED, rng.normal(mean_gap, t.gap_std))
@@ -882,9 +947,41 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     layout = _layout(spec, net)
     if net.parent == folder:  # the build folder is renamed into the cache: a relative name
         layout["net_file"] = net.name
+    if spec.routes_file:  # the user's demand, checked, beside ours in the cache
+        _check_demand(Path(spec.routes_file), _read_net(net))
+        shutil.copyfile(spec.routes_file, folder / DEMAND)
+        layout["demand"] = str(Path(spec.routes_file).resolve())
     layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
     layout["spec"] = spec.to_dict()
     (folder / "layout.json").write_text(json.dumps(layout, indent=1))
+
+
+def _check_demand(path: Path, net) -> None:
+    """``ScenarioError`` naming what in the routes file ``path`` SUMO would refuse on ``net``:
+    not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the network."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ScenarioError(f"cannot read routes file {str(path)!r}: {exc}") from None
+    if root.tag != "routes":
+        raise ScenarioError(
+            f"{str(path)!r} is not a SUMO routes file: its root element is <{root.tag}>, "
+            "a routes file's is <routes>"
+        )
+    for el in root.iter():
+        if el.tag in ("vehicle", "flow", "trip") and el.get("id") in (EGO_ID, BROKEN_ID):
+            raise ScenarioError(
+                f"routes file {str(path)!r} has a {el.tag} {el.get('id')!r}: that id is the "
+                "scenario's own, rename it"
+            )
+        edges = (el.get("edges") or "").split() + [el.get(a) for a in ("from", "to", "via")]
+        for edge in filter(None, edges):
+            for e in edge.split():
+                if not net.hasEdge(e):
+                    raise ScenarioError(
+                        f"routes file {str(path)!r}: edge {e!r} (in a <{el.tag}>) is not in "
+                        "the network"
+                    )
 
 
 def validate_xml(path: Path, schema: str) -> None:

@@ -49,7 +49,12 @@ KINDS = ("closure", "onramp")
 class RoadSpec:
     """Generated road: ``lanes`` parallel lanes of ``lane_width`` along the reference line."""
 
-    length: float = param(300.0, "m", "length of the generated road")
+    length: float = param(
+        300.0,
+        "m",
+        "length of the generated road; on a brought network, of the stretch that "
+        "gets traffic (scenario.ego_start of it behind the ego's start)",
+    )
     lanes: int = param(2, NO_UNIT, "number of parallel lanes")
     lane_width: float = param(3.2, "m", "width of every lane")
     heading_deg: float = param(0.0, "deg", "direction of the road at its start, CCW from +x")
@@ -157,7 +162,12 @@ class ScenarioSpec:
     target_lane: int = param(
         -1, NO_UNIT, "lane index of the target lane; -1: the lane left of the source"
     )
-    ego_start: float = param(150.0, "m", "the ego's start (centre) along the source lane")
+    ego_start: float = param(
+        150.0,
+        "m",
+        "the ego's start (centre) along the source lane; on a brought network, "
+        "how far behind it the traffic's stretch begins",
+    )
     ego_gap: float = param(30.0, "m", "ego start to broken car, centre to centre")
     goal_offset: float = param(
         50.0, "m", "the goal's distance ahead of the ego start, on the target lane"
@@ -170,6 +180,12 @@ class ScenarioSpec:
     target_lane_id: str = param(
         "", NO_UNIT, "SUMO lane id of the target lane; empty: the lane to the left"
     )
+    routes_file: str = param(
+        "",
+        NO_UNIT,
+        "with net_file: SUMO routes (vehicles, flows, trips) of your own, instead "
+        "of the generated background traffic; empty: generate it",
+    )
 
     def __post_init__(self) -> None:
         _check_range("scenario.ego_gap", self.ego_gap, VEHICLE_LENGTH + 0.5, 500.0)
@@ -180,6 +196,8 @@ class ScenarioSpec:
             raise ValueError(f"scenario.seed must be in [0, 2^31), got {self.seed!r}")
         if self.kind not in KINDS:
             raise ValueError(f"scenario.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if self.routes_file and not self.net_file:
+            raise ValueError("scenario.routes_file needs a brought network (net_file)")
         if self.net_file:
             if self.kind != "closure":
                 raise ValueError(
@@ -189,6 +207,13 @@ class ScenarioSpec:
             if not self.closed_lane_id:
                 raise ValueError("a brought network (net_file) needs closed_lane_id")
             _check_range("scenario.closure_pos", self.closure_pos, 0.0, 1e6)
+            _check_range("scenario.ego_start", self.ego_start, 10.0, 1e6)
+            if self.road.length - self.ego_start < self.goal_offset + VEHICLE_LENGTH:
+                raise ValueError(
+                    f"road.length {self.road.length} m - scenario.ego_start {self.ego_start} m "
+                    f"leaves no traffic at the goal, {self.goal_offset} m ahead of the ego "
+                    "(the stretch with traffic on a brought network)"
+                )
             return
         _check_range("scenario.ego_start", self.ego_start, 10.0, 1e6)
         if self.kind == "onramp":
@@ -253,7 +278,8 @@ class ScenarioSpec:
     def digest(self) -> str:
         """Stable hash of everything that changes the generated SUMO files (cache key)."""
         payload = json.dumps(self.to_dict(), sort_keys=True)
-        if self.net_file:
-            with open(self.net_file, "rb") as f:
-                payload += hashlib.sha256(f.read()).hexdigest()
+        for path in (self.net_file, self.routes_file):  # their contents, not only their names
+            if path:
+                with open(path, "rb") as f:
+                    payload += hashlib.sha256(f.read()).hexdigest()
         return hashlib.sha256(payload.encode()).hexdigest()[:16]

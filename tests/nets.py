@@ -147,3 +147,17 @@ def lane_drops(folder: Path) -> Path:
         for i, n in enumerate((3, 3, 2, 1))
     )
     return _netconvert(folder, "lane_drops", _nodes([0, 100, 200, 300, 400]), edges)
+
+
+def long_motorway(folder: Path) -> Path:
+    """Three lanes running north (+y) over a 3 km edge e0, a 200 m edge e1 and a 3 km edge e2:
+    a closure on e1 has lane chains of 6.2 km, as a motorway's lanes run on between junctions."""
+    nodes = "\n".join(
+        f'<node id="n{i}" x="0" y="{y}" type="priority"/>'
+        for i, y in enumerate((0, 3000, 3200, 6200))
+    )
+    edges = "\n".join(
+        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="3" speed="13.9" width="{W}"/>'
+        for i in range(3)
+    )
+    return _netconvert(folder, "long_motorway", nodes, edges)

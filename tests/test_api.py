@@ -20,6 +20,16 @@ def test_run_in_memory_is_the_run_on_disk(tmp_path, monkeypatch):
     pd.testing.assert_frame_equal(mem.trajectories, disk.trajectories)
     assert len(mem.plans) == len(disk.plans) > 0
     assert mem.summary["config"]["planner"]["predictor"] == "cv"
+    # each candidate's cost and rejection: a long table of fixed columns, not one ego.parquet
+    # column per candidate name
+    pd.testing.assert_frame_equal(mem.candidates, disk.candidates)
+    cands = disk.candidates
+    assert list(cands.columns) == ["t", "candidate", "cost", "reject", "chosen"]
+    assert not [c for c in disk.ego.columns if c.startswith(("diag_cost_", "diag_reject_"))]
+    planned = disk.ego.loc[disk.ego["replanned"], "t"]
+    assert set(cands["t"]) == set(planned) and cands["candidate"].nunique() > 3
+    assert (cands.groupby("t")["chosen"].sum() <= 1).all()
+    assert cands.loc[cands["reject"] != "", "cost"].isna().all()
 
 
 def test_run_refuses_bad_input_before_running(tmp_path):

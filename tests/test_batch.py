@@ -19,6 +19,7 @@ import pytest
 
 from cosim.studies.batch import run_batch
 from cosim.studies.runs import RunSpec, expand
+from cosim.studies.store import read_results
 from cosim.studies.worker import WorkerSlot
 from tests.helpers import BLOCKED_MARKS, HANG_GUARD, wait_until
 
@@ -70,9 +71,11 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
 
-    def stored() -> int:
-        path = out / "results.parquet"
-        return len(pd.read_parquet(path)) if path.is_file() else 0
+    def stored() -> int:  # the runs in the journal a running batch appends to
+        try:
+            return len(read_results(out))
+        except ValueError:
+            return 0
 
     wait_until(lambda: stored() >= 2, lambda: proc.poll() is None)
     assert stored() >= 2 and proc.poll() is None, "the batch ended before it could be killed"
@@ -82,7 +85,9 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
     # The worker processes die with their parent instead of running on as orphans.
     wait_until(lambda: not any(_alive(w) for w in workers))
     assert workers and not any(_alive(w) for w in workers)
-    partial = pd.read_parquet(out / "results.parquet")
+    # Killed outright: the finished runs are in the journal, not yet in the table.
+    assert (out / "runs.jsonl").is_file() and not (out / "results.parquet").exists()
+    partial = read_results(out)
     assert 2 <= len(partial) < 6
 
     again = cosim(*args, "--out", str(out))
@@ -90,6 +95,7 @@ def test_sigkilled_batch_resumes_to_the_uninterrupted_rows(tmp_path):
     assert f"resuming: {len(partial)} of 6 runs" in again.stdout
     final = pd.read_parquet(out / "results.parquet")
     assert len(final) == 6 and final["run_key"].is_unique
+    assert not (out / "runs.jsonl").exists()  # folded into the tables when the batch ended
     pd.testing.assert_frame_equal(
         outcomes(final), outcomes(pd.read_parquet(tmp_path / "ref" / "results.parquet"))
     )
@@ -336,7 +342,7 @@ def test_a_lost_dask_scheduler_stops_the_batch_without_error_rows_and_a_rerun_re
     thread = threading.Thread(target=batch, args=(cluster.scheduler_address,))
     thread.start()
     # a run is stored: the batch is under way
-    assert wait_until((out / "results.parquet").is_file, thread.is_alive)
+    assert wait_until((out / "runs.jsonl").is_file, thread.is_alive)
     cluster.close()  # the scheduler goes away
     thread.join(HANG_GUARD)
     assert not thread.is_alive() and len(raised) == 1 and isinstance(raised[0], SchedulerLost)

@@ -44,12 +44,13 @@ def test_a_terminated_batch_keeps_its_rows_and_writes_its_history(tmp_path):
     out = tmp_path / "study"
     proc = _start("batch", "--scenarios", "agg-dense", "--planners", "keep-lane", "--runs", "40",
                   "--workers", "1", "--set", "sim.time_limit=20", "--out", str(out))  # fmt: skip
-    _wait_for(lambda: (out / "results.parquet").is_file(), proc)  # a run is stored
+    _wait_for(lambda: (out / "runs.jsonl").is_file(), proc)  # a run is stored
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=HANG_GUARD)
     assert proc.returncode == 143 and "rerun the same command to resume" in err, err
     assert "Traceback" not in err
-    rows = pd.read_parquet(out / "results.parquet")
+    rows = pd.read_parquet(out / "results.parquet")  # the journal, folded in on the way out
+    assert not (out / "runs.jsonl").exists()
     entry = json.loads((out / "history.jsonl").read_text().splitlines()[-1])
     assert not entry["complete"] and entry["ran"] == len(rows) >= 1
     assert (rows.outcome != "error").all()

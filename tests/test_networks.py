@@ -32,6 +32,7 @@ def made(tmp_path_factory):
             nets.on_ramp,
             nets.turn_lanes,
             nets.lane_drops,
+            nets.long_motorway,
         )  # fmt: skip
     }
 
@@ -239,3 +240,163 @@ def test_a_gzipped_network_runs_as_the_plain_one_and_a_gzip_bomb_is_refused(tmp_
     not_gzip.write_bytes(plain.read_bytes())
     code, err = _cosim(*args, "--net", str(not_gzip), "--out", str(tmp_path / "fake"))
     assert code == 2 and "not gzip" in err, err
+
+
+def test_a_lane_id_that_begins_with_a_dash_is_a_value_with_a_space_too(made, tmp_path):
+    """OSM and netedit name an edge's reverse direction "-E": ``--closed-lane -E4_2`` must
+    reach the network's check (here: no such lane), not argparse's "expected one argument"."""
+    from cosim.cli import join_id_values
+
+    assert join_id_values(["run", "--closed-lane", "-E4_2", "--target-lane", "-E4_1"]) == [
+        "run", "--closed-lane=-E4_2", "--target-lane=-E4_1",
+    ]  # fmt: skip
+    assert join_id_values(["--closed-lane", "--closure-pos", "3"]) == [
+        "--closed-lane", "--closure-pos", "3",
+    ]  # fmt: skip
+    for form in (["--closed-lane", "-E4_2"], ["--closed-lane=-E4_2"]):
+        code, err = _cosim(
+            "run", "--net", str(made["turn_lanes"]), *form, "--closure-pos", "10",
+            "--out", str(tmp_path / "run"),
+        )  # fmt: skip
+        assert code == 2 and "'-E4_2'" in err and "expected one argument" not in err, err
+
+
+def test_traffic_fills_only_the_stretch_around_the_closure_of_a_long_chain(made, tmp_path):
+    """A motorway's lanes run on for kilometres (here 6.2 km chains): traffic goes only into
+    the window road.length long around the ego's start, as on a generated road, and the road
+    frame's target offset is measured beside the dead end on this north-going road."""
+    from cosim.config import resolve_config
+    from cosim.planners import make_planner
+    from cosim.simulation import Simulation
+
+    files = _build(tmp_path, made["long_motorway"], "e1_1", 100.0)
+    chains = files.layout["chains"]
+    assert min(c["length"] for c in chains) > 6000.0
+    ego_s = files.layout["ego_s"]
+    for chain in chains:
+        lo, hi = chain["window"]
+        assert hi - lo == pytest.approx(300.0, abs=1.0)
+    root = ET.parse(files.route_file).getroot()
+    placed = [v for v in root.iter("vehicle") if float(v.get("depart")) == 0.0]
+    assert 10 < len(placed) < 100  # 885 when the whole chains were filled
+    # every driver placed at t = 0 is within 150 m of the ego's start along the road (+y)
+    spec = ScenarioSpec(name="long", net_file=str(made["long_motorway"]), closed_lane_id="e1_1",
+                        closure_pos=100.0, seed=1)  # fmt: skip
+    config = resolve_config(spec, planner="keep-lane", assignments=["sim.time_limit=1"])
+    sim = Simulation(config, make_planner(config))
+    sim.start()
+    try:
+        y = sim.state.xy[:, 1]
+        ego_y = sim.state.xy[sim.state.index("ego"), 1]
+        assert abs(ego_y - (3000.0 + ego_s - chains[0]["offsets"][1])) < 5.0
+        assert np.all(np.abs(y - ego_y) < 160.0)
+        assert sim.context.target_offset() == pytest.approx(3.2, abs=0.01)
+        # the plot turns this north-going road to run left to right, the target lane above
+        from cosim.views.plot import road_view
+
+        goal = road_view(sim.context)(sim.context.goal)[0]
+        assert goal[0] > 0.0 and goal[1] == pytest.approx(3.2, abs=0.05)
+    finally:
+        sim.close()
+
+
+def test_cosim_lanes_lists_closures_that_build_and_names_the_lanes_of_an_edge(tmp_path, capsys):
+    """Every closure ``cosim lanes`` offers builds at both ends of its range; an edge id given
+    where a lane id belongs is answered with the edge's lanes."""
+    from sumo_scenarios.lanes import closure_lanes
+
+    net = DATA / "ramp_merge_2lane.net.xml"
+    rows = closure_lanes(net)
+    offered = [(r["lane"], r[s]) for r in rows for s in ("right", "left") if r.get(s)]
+    assert {lane for lane, _ in offered} >= {"incoming_0", "merging_0", "merging_1"}
+    for lane, n in offered:
+        assert n["usable"], (lane, n)
+        lo, hi = n["closure_pos_m"]
+        for pos in (lo + 0.5, hi - 0.5):  # just inside the range
+            _build(tmp_path, net, lane, pos, target=n["lane"])
+    code = main(["lanes", str(net), "--edge", "merging"])
+    out = capsys.readouterr().out
+    assert code == 0 and "merging_1" in out and "incoming_0" not in out
+    assert "--closed-lane=merging_0" in out  # a command to start from
+    code, err = _cosim("lanes", str(net), "--edge", "nope")
+    assert code == 2 and "'nope'" in err
+    code, err = _cosim("run", "--net", str(net), "--closed-lane", "merging", "--closure-pos",
+                       "50", "--out", str(tmp_path / "run"))  # fmt: skip
+    assert code == 2 and "is an edge" in err and "merging_0, merging_1" in err, err
+
+
+def test_refusals_name_the_alternative(made, tmp_path):
+    """A bus lane's refusal names the car lanes beside it; a lane whose edge has no second car
+    lane names the nearest edge along the road that has."""
+    with pytest.raises(ScenarioError, match=r"on this edge: e1_1, e1_2"):
+        _build(tmp_path, made["bus_lane"], "e1_0", 60.0)
+    with pytest.raises(ScenarioError, match=r"edge 'e1' has one lane for cars, edge 'e2'"):
+        _build(tmp_path, made["bus_only_edge"], "e1_1", 60.0)
+
+
+def test_a_batch_runs_on_a_brought_network_with_the_run_options(tmp_path):
+    import pandas as pd
+
+    net = DATA / "ramp_merge_2lane.net.xml"
+    out = tmp_path / "study"
+    args = ["batch", "--net", str(net), "--closed-lane", "incoming_0", "--closure-pos", "130",
+            "--planners", "keep-lane", "--runs", "2", "--workers", "1",
+            "--set", "sim.time_limit=2"]  # fmt: skip
+    code, err = _cosim(*args, "--out", str(out))
+    assert code == 0, err
+    df = pd.read_parquet(out / "results.parquet")
+    assert sorted(df["seed"]) == [0, 1] and set(df["scenario"]) == {"ramp_merge_2lane"}
+    assert set(df["scenario.closed_lane_id"]) == {"incoming_0"}
+    assert set(df["scenario.closure_pos"]) == {130.0}
+    bad = tmp_path / "bad"
+    unknown = [a.replace("incoming_0", "nope_0") for a in args]
+    for given, needle in ((unknown, "'nope_0'"), ([*args, "--scenarios", "agg-dense"], "not both")):
+        code, err = _cosim(*given, "--out", str(bad))
+        assert code == 2 and needle in err and len(err.splitlines()) == 1, err
+        assert not bad.exists()
+
+
+def test_a_brought_demand_replaces_our_traffic_and_meets_our_cooperativeness(tmp_path):
+    """``--routes``: the user's flows drive instead of our background traffic; each of their
+    drivers gets eta_c, eta_p from the preset's ranges; a routes file that names an edge the
+    network lacks, or our ego's id, is refused in one line."""
+    from cosim.config import resolve_config
+    from cosim.planners import make_planner
+    from cosim.simulation import Simulation
+
+    net = DATA / "ramp_merge_2lane.net.xml"
+    demand = tmp_path / "demand.rou.xml"
+    demand.write_text(
+        '<routes>\n<flow id="mine" begin="0" end="60" vehsPerHour="1800" from="incoming" '
+        'to="outgoing" departLane="random" departSpeed="max"/>\n</routes>\n'
+    )
+    spec = ScenarioSpec(name="ramp", net_file=str(net), closed_lane_id="incoming_0",
+                        closure_pos=130.0, routes_file=str(demand), seed=1)  # fmt: skip
+    files = build(spec, cache=tmp_path / "cache")
+    assert files.layout["background_vehicles"] == 0 and files.demand_file.is_file()
+    config = resolve_config(spec, planner="keep-lane", assignments=["sim.time_limit=20"])
+    sim = Simulation(config, make_planner(config))
+    sim.start()
+    try:
+        for _ in range(200):
+            sim.step()
+        traits = sim.coop.traits
+        mine = [k for k in traits if k.startswith("mine")]
+        assert len(mine) >= 5 and len(mine) == len(traits)  # only the user's drivers
+        t = config.scenario.traffic
+        assert all(t.eta_c_min <= traits[k].eta_c <= t.eta_c_max for k in mine)
+        assert len({traits[k].eta_c for k in mine}) == len(mine)  # drawn per driver
+    finally:
+        sim.close()
+    for text, needle in (
+        ('<routes><flow id="f" begin="0" end="9" number="2" from="nope" to="outgoing"/></routes>',
+         "edge 'nope'"),
+        ('<routes><vehicle id="ego" depart="0"><route edges="incoming"/></vehicle></routes>',
+         "'ego'"),
+        ("<additional/>", "not a SUMO routes file"),
+    ):  # fmt: skip
+        demand.write_text(text)
+        code, err = _cosim("run", "--net", str(net), "--closed-lane", "incoming_0",
+                           "--closure-pos", "130", "--routes", str(demand),
+                           "--out", str(tmp_path / "run"))  # fmt: skip
+        assert code == 2 and needle in err and len(err.splitlines()) == 1, err

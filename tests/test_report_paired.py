@@ -176,3 +176,24 @@ def test_equal_time_differences_tie_and_equal_times_are_neither_sooner_nor_later
     assert r["sooner"] == 0 and r["median_diff"] == pytest.approx(0.025)
     # four equal differences of +0.05 s and four zeros: the test sees four tied ranks
     assert r["p"] == pytest.approx(wilcoxon([0.05] * 4 + [0.0] * 4).pvalue)
+
+
+def test_figure_labels_name_what_a_row_sets_and_a_planner_that_never_succeeds_still_reports(
+    tmp_path,
+):
+    from cosim.studies.report import _label
+
+    assert _label({"planner": "nnmpc", "planner.profile": float("nan")}, ["planner.profile"]) == (
+        "nnmpc"
+    )  # not "nnmpc profile=-"
+    assert _label({"planner": "nnmpc", "planner.profile": "paper"}, ["planner.profile"]) == (
+        "nnmpc profile=paper"
+    )
+    seeds = range(3)
+    rows = _runs("nnmpc", seeds, [40.0, 41.0, 42.0]) + _runs(
+        "keep-lane", seeds, [0.0, 0.0, 0.0], ["timeout"] * 3
+    )
+    df = pd.DataFrame(rows)
+    df.to_parquet(tmp_path / "results.parquet", index=False)
+    write_report(tmp_path)  # 0 % success and no completion time: bars, notes, no error
+    assert (tmp_path / "success.png").stat().st_size > 0 and (tmp_path / "time.png").is_file()

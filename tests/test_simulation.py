@@ -174,6 +174,20 @@ def test_the_referee_alone_judges_states_from_true_geometry():
     goal = judge({EGO_ID: (100.0, 3.2)}, [100.0, 3.2, 0.0, 3.0], t=7.0)
     assert goal.outcome == "success" and goal.completion_time == 7.0
     assert judge({EGO_ID: (100.0, 0.0)}, [100.0, 0.0, 0.0, 3.0]).outcome is None  # wrong lane
+    # Passing the broken car (front at 70 m) outside the target lane, then changing into it
+    # beyond: the goal is reached, but without a merge.
+    ref = Referee(BicycleParams(), time_limit=10.0, target=1)
+    ref.goal_s, ref.closure_s = 100.0, 70.0
+    for t, x in ((5.0, 80.0), (7.0, 100.0)):
+        assert ref.outcome is None and not ref.merged
+        ref.check(_two_lanes(t, {EGO_ID: (x, 3.2)}), np.array([x, 3.2, 0.0, 3.0]), False, False)
+    assert ref.outcome == "timeout" and "without merging" in ref.detail
+    assert ref.completion_time is None
+    merged = Referee(BicycleParams(), time_limit=10.0, target=1)
+    merged.goal_s, merged.closure_s = 100.0, 70.0
+    for t, x in ((5.0, 60.0), (7.0, 100.0)):
+        merged.check(_two_lanes(t, {EGO_ID: (x, 3.2)}), np.array([x, 3.2, 0.0, 3.0]), False, False)
+    assert merged.outcome == "success" and merged.completion_time == 7.0
     assert judge({EGO_ID: ego}, [50.0, 0.0, 0.0, 3.0], t=10.0).outcome == "timeout"
     assert judge({"a": ego}, [50.0, 0.0, 0.0, 3.0]).outcome == "error"
     assert judge({"a": ego}, [50.0, 0.0, 0.0, 3.0], sumo_drove_off=True).outcome == "timeout"

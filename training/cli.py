@@ -40,7 +40,8 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     tr.add_argument(
         "--arch", choices=sorted(ARCHITECTURES), default="paper",
-        help="layer sizes: the paper's Table (default) or the compact model that is shipped",
+        help="layer sizes: paper (the default: the paper's Table, 906 k generator parameters) "
+        "or compact (narrower; the planner's shipped default model, make sgan-model)",
     )  # fmt: skip
     tr.add_argument(
         "--rollout-steps", type=int, default=0,
@@ -103,7 +104,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     if args.best_of_k is not None:
         cfg = dataclasses.replace(cfg, best_of_k=args.best_of_k)
     result = train(args.data, args.out, cfg, args.epochs, seed=args.seed, device=device)
-    print(f"best validation ADE {result['best_val_ade']:.3f} m; checkpoints in {args.out}")
+    print(
+        f"best validation ADE {result['best_val_ade']:.3f} m ({result['best_measure']}, z = 0: "
+        f"best.pt's); checkpoints in {args.out}"
+    )
     return 0
 
 

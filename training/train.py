@@ -287,4 +287,7 @@ def train(
             seed=seed,
         )
         (out / HISTORY).write_text(json.dumps(history, indent=1))
-    return {"epochs": history, "best_val_ade": best}
+    measure = (
+        f"rollout ADE over {val_rollout} planner steps" if val_rollout else "one-call ADE"
+    )  # what best.pt was chosen by (the epochs' val_rollout_ade, else val_ade)
+    return {"epochs": history, "best_val_ade": best, "best_measure": measure}

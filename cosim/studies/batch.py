@@ -11,11 +11,11 @@ value).  Each spec runs in a worker process (:mod:`cosim.studies.worker`) on one
   worker down.
 
 Every finished run's row (its spec columns and its ``summary.json`` fields, the nested
-configuration left out) goes into ``results.parquet`` by writing the whole table to a temporary
-file and renaming it over the old one, so a batch killed at any moment leaves a readable table;
-in a long batch the table is rewritten every few seconds rather than after every run
-(:meth:`cosim.studies.store.ResultStore.flush`), and a killed batch reruns the runs of those
-last seconds.
+configuration left out) and path are appended to the folder's journal ``runs.jsonl`` as the run
+finishes, at a cost that does not grow with the batch; when the batch ends the journal is folded
+into ``results.parquet`` and ``paths.parquet`` (:class:`cosim.studies.store.ResultStore`).  A
+batch killed at any moment loses no finished run: the next one, ``cosim report`` and
+:func:`cosim.studies.store.read_results` read the journal after the tables.
 Rows are keyed by ``run_key`` (scenario, planner, seed and a digest of the
 resolved configuration), so rerunning a command runs only the specs without a row, and two specs
 that resolve to the same configuration (``sensors.localization_scale=1`` and the default, say)
@@ -45,8 +45,8 @@ from cosim.studies.store import (
     HISTORY,
     LOCK,
     LOG,
+    MARKERS,
     OWN_FILES,
-    RESULTS,
     BatchWriteError,
     ResultStore,
 )  # fmt: skip
@@ -189,7 +189,7 @@ def run_batch(
     """
     if executor not in EXECUTORS:
         raise ValueError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
-    out = check_out_dir(out, (RESULTS, LOCK))
+    out = check_out_dir(out, (*MARKERS, LOCK))
     keys: dict[str, RunSpec] = {}
     for spec in specs:  # several specs may resolve to one configuration: run it once
         keys.setdefault(spec.key, spec)

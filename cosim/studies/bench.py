@@ -10,6 +10,8 @@ ratios inside one run compare like with like on a shared, noisy machine:
   largest end-position error of each;
 - ``realtime_factor``: simulated seconds per wall-clock second of the closed loop (NNMPC) and of
   bare SUMO stepping the same scenario (no ego control, no layer);
+- ``store``: the cost of storing a finished run in a batch folder that holds 100 runs and one
+  that holds 20 000 (:func:`store_bench`);
 - ``scaling``: the NNMPC step median against the number of tracked vehicles (3 to 24 within its
   perception radius; it considers the ``max_agents`` = 12 nearest), per predictor, and the
   closed-loop tick against the number of vehicles SUMO simulates (50 to 800, a three-lane road).
@@ -267,6 +269,59 @@ def env_rate(ticks: int, seed: int = 0) -> dict:
     }
 
 
+STORE_COLUMNS = 54  # measures per result row beside its names (a real row has 58 columns)
+PATH_POINTS = 37  # rows of a run's ego path (the median of Table I's runs)
+
+
+def _store_row(k: int) -> tuple[dict, object]:
+    import pandas as pd
+
+    row = {"run_key": f"agg-dense/nnmpc/{k}/0123456789", "scenario": "agg-dense",
+           "planner": "nnmpc", "seed": k, "outcome": "success"}  # fmt: skip
+    row.update({f"m{j}": 0.001 * (k + j) for j in range(STORE_COLUMNS)})
+    t = 0.5 * np.arange(PATH_POINTS)
+    return row, pd.DataFrame({"t": t, "s": t - 100.0, "d": np.zeros(PATH_POINTS)})
+
+
+def store_bench(sizes: tuple[int, ...] = (100, 20_000), adds: int = 200) -> list[dict]:
+    """The result store (:class:`cosim.studies.store.ResultStore`) of a folder that already
+    holds ``n`` runs (rows of ``STORE_COLUMNS`` measures and ``PATH_POINTS``-point paths),
+    for each ``n`` of ``sizes``: ``add_ms`` the median, mean and largest wall time [ms] of
+    ``adds`` back-to-back ``add`` calls; ``open_s`` the store's opening (reading what is
+    stored) and ``fold_s`` the batch's end (the journal folded into the tables) [s]."""
+    import tempfile
+    from pathlib import Path
+
+    import pandas as pd
+
+    from cosim.studies.store import PATHS, RESULTS, ResultStore
+
+    out = []
+    for n in sizes:
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            made = [_store_row(k) for k in range(n)]
+            pd.DataFrame([r for r, _ in made]).to_parquet(folder / RESULTS, index=False)
+            paths = [p.assign(run_key=r["run_key"]) for r, p in made]
+            pd.concat(paths, ignore_index=True).to_parquet(folder / PATHS, index=False)
+            t0 = time.perf_counter()
+            store = ResultStore(folder)
+            opened = time.perf_counter() - t0
+            new = [_store_row(n + k) for k in range(adds)]
+            ms = []
+            for row, path in new:
+                t1 = time.perf_counter()
+                store.add(row, path)
+                ms.append(1e3 * (time.perf_counter() - t1))
+            t2 = time.perf_counter()
+            store.flush()
+            folded = time.perf_counter() - t2
+        out.append({"rows": n, "add_ms": {"median": statistics.median(ms),
+                    "mean": statistics.fmean(ms), "max": max(ms)},
+                    "open_s": opened, "fold_s": folded})  # fmt: skip
+    return out
+
+
 def run_bench(quick: bool = False) -> dict:
     """Every measurement of the module docstring, as the JSON object docs/results.md documents."""
     cpu = pin_to_one_core()
@@ -282,6 +337,7 @@ def run_bench(quick: bool = False) -> dict:
         "paper_arch_step_ms": paper_arch_step(5 if quick else 20),
         "env_ticks_per_s": (env := env_rate(1000 if quick else 5000))["env_ticks_per_s"],
         "env": env,
+        "store": store_bench((100, 2000) if quick else (100, 20_000), 50 if quick else 200),
         "scaling": {
             "planner_step_ms": planner_scaling((3, 6, 12, 24), 10 if quick else 30),
             "sim_step_ms": sim_scaling((50, 200, 800), 40 if quick else 200),
@@ -307,6 +363,13 @@ def format_bench(res: dict) -> str:
         f"{res['env']['env_ticks_per_s_between_resets']:.0f} between them; "
         f"{res['env']['episodes']} episodes of random actions)",
     ]
+    for s in res["store"]:
+        a = s["add_ms"]
+        lines.append(
+            f"result store at {s['rows']} runs   add [ms] median {a['median']:.2f}, "
+            f"mean {a['mean']:.2f}, max {a['max']:.2f}; open {s['open_s']:.2f} s, "
+            f"end of batch {s['fold_s']:.2f} s"
+        )
     pa = res["paper_arch_step_ms"]
     lines.append(
         f"paper-size Social-GAN step [ms]   {pa['median_ms']:.2f}   "

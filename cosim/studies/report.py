@@ -46,7 +46,7 @@ import pandas as pd  # noqa: E402
 from scipy.stats import binomtest, wilcoxon  # noqa: E402
 from scipy.stats import t as t_dist  # noqa: E402
 
-from cosim.studies.store import HISTORY, PATHS, read_results  # noqa: E402
+from cosim.studies.store import HISTORY, read_paths, read_results  # noqa: E402
 from cosim.views.plot import OUTCOME_COLOURS  # noqa: E402
 
 PAPER_PLANNERS = {"nnmpc": "Ours", "game-tree": "Game tree", "probabilistic": "Probabilistic"}
@@ -199,11 +199,12 @@ def _same(a, b) -> bool:
 
 
 def _group_label(planner: str, conf: dict) -> str:
-    """The planner and its non-default varied values (``_label`` without the defaults)."""
+    """The planner and the varied values it sets: ``nnmpc profile=paper predictor=cv`` (a
+    value the row does not set, NaN, is left out)."""
     return planner + "".join(
         f" {c.split('.')[-1]}={f'{v:g}' if isinstance(v, float) else v}"
         for c, v in conf.items()
-        if not pd.isna(v)
+        if v is not None and not pd.isna(v)
     )
 
 
@@ -639,7 +640,12 @@ def _table_three_md(t3: pd.DataFrame) -> str:
 
 
 def _label(r: dict, extra: list[str]) -> str:
-    return r["planner"] + "".join(f" {c.split('.')[-1]}={_fmt(r[c], 3)}" for c in extra)
+    """The configuration of a row, for a figure's legend: as the tables name it, the planner
+    and the varied keys this row sets (``nnmpc profile=paper``, never "profile=-")."""
+    return _group_label(r["planner"], {c: r.get(c) for c in extra})
+
+
+SMALL_N = 10  # a mean over fewer successful runs than this says its n in time.png
 
 
 def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> None:
@@ -648,6 +654,7 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
     labels = list(dict.fromkeys(_label(r, extra) for r in t1.to_dict("records")))
     width = 0.8 / max(1, len(labels))
     fig, ax = plt.subplots(figsize=(max(6.0, 1.6 * len(scenarios) + 0.3 * len(labels)), 3.6))
+    notes: list[tuple[float, str]] = []
     for j, label in enumerate(labels):
         xs, ys, errs, refs = [], [], [[], []], []
         for i, sc in enumerate(scenarios):
@@ -661,27 +668,40 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
             r = hit[0]
             xs.append(i - 0.4 + width * (j + 0.5))
             paper = PAPER_TABLE_I.get((r["planner"], sc))
+            n_ok = int(round(r["runs"] * r["success"] / 100.0))
             if kind == "success":
                 ys.append(r["success"])
                 # max(0, .): the rounding of an interval that ends at 100 %
                 errs[0].append(max(0.0, r["success"] - r["success_lo"]))
                 errs[1].append(max(0.0, r["success_hi"] - r["success"]))
                 refs.append(paper[2] if paper else np.nan)
+                notes.append((xs[-1], "0" if r["success"] == 0 else ""))
             else:
-                ys.append(r["time"])
+                time = r["time"] if math.isfinite(r["time"]) else 0.0
+                ys.append(time)
                 ci = 0.0 if not math.isfinite(r["time_ci"]) else r["time_ci"]
-                errs[0].append(ci)
+                errs[0].append(min(ci, time))  # an interval of a time stops at 0 s
                 errs[1].append(ci)
                 refs.append(paper[1] if paper else np.nan)
-        ax.bar(xs, ys, width, yerr=errs, capsize=3, label=label)
+                notes.append((xs[-1], "no success" if n_ok == 0 else
+                              f"n={n_ok}" if n_ok < SMALL_N else ""))  # fmt: skip
+        bars = ax.bar(xs, ys, width, yerr=errs, capsize=3, label=label)
+        colour = bars.patches[0].get_facecolor() if bars.patches else "k"
         ax.plot(xs, refs, "D", color="crimson", ms=5, ls="none")
+        # a 0 % bar has no height to see, a mean of few runs should say so: a note at its foot
+        for x, note in notes:
+            if note:
+                ax.text(x, 0, note, ha="center", va="bottom", fontsize=6, rotation=90,
+                        color=colour)  # fmt: skip
+        notes.clear()
     ax.plot([], [], "D", color="crimson", ms=5, ls="none", label="paper (CARLA)")
     ax.set_xticks(range(len(scenarios)), scenarios)
     if kind == "success":
         ax.set_ylabel("success [%] (95 % CI)")
         ax.set_ylim(0, 105)
     else:
-        ax.set_ylabel("completion time [s] (95 % CI)")
+        ax.set_ylabel(f"completion time [s] (95 % CI;\nn successes noted under {SMALL_N})")
+        ax.set_ylim(bottom=0)
     # beside the axes: inside, it hid bars and the paper's markers
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(axis="y", alpha=0.3)
@@ -690,10 +710,14 @@ def _bar_figure(t1: pd.DataFrame, extra: list[str], path: Path, kind: str) -> No
     plt.close(fig)
 
 
-def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: int = 3) -> None:
-    """Sample ego paths (road frame), ``per_cell`` per planner and scenario: the first failure
-    (lowest seed) if there is one, then the first successes."""
-    planners = list(dict.fromkeys(df["planner"]))
+def _paths_figure(
+    df: pd.DataFrame, paths: pd.DataFrame, path: Path, extra: list[str], per_cell: int = 3
+) -> None:
+    """Sample ego paths (road frame), ``per_cell`` per configuration (planner and the varied
+    keys ``extra``, one row each) and scenario: the first failure (lowest seed) if there is
+    one, then the first successes, each labelled with its seed and outcome."""
+    df = df.assign(_config=[_label(r, extra) for r in df.to_dict("records")])
+    planners = list(dict.fromkeys(df["_config"]))
     scenarios = list(dict.fromkeys(df["scenario"]))
     fig, axes = plt.subplots(
         len(planners), len(scenarios), figsize=(3.2 * len(scenarios), 2.2 * len(planners)),
@@ -703,7 +727,7 @@ def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: i
     for i, pl in enumerate(planners):
         for j, sc in enumerate(scenarios):
             ax = axes[i][j]
-            runs = df[(df["planner"] == pl) & (df["scenario"] == sc)].sort_values("seed")
+            runs = df[(df["_config"] == pl) & (df["scenario"] == sc)].sort_values("seed")
             runs = runs[runs["run_key"].isin(by_key)]
             # The first failure, if any (it shows how the planner fails), then successes.
             failed = runs[runs["outcome"] != "success"].head(1)
@@ -718,7 +742,7 @@ def _paths_figure(df: pd.DataFrame, paths: pd.DataFrame, path: Path, per_cell: i
             if i == 0:
                 ax.set_title(sc, fontsize=9)
             if j == 0:
-                ax.set_ylabel(f"{pl}\nd [m]", fontsize=8)
+                ax.set_ylabel(f"{textwrap.fill(pl, 24)}\nd [m]", fontsize=7)
             if i == len(planners) - 1:
                 ax.set_xlabel("s - s_dead_end [m]", fontsize=8)
             if len(runs):
@@ -838,9 +862,10 @@ def _table_one_section(folder: Path, df: pd.DataFrame, t1: pd.DataFrame, extra: 
         "## Table I: planners by scenario",
         "",
         "Time and merge: mean over the successful runs ± the 95 % interval half-width. Comfort "
-        "columns as the paper defines them: normalised commands (throttle and steering in "
-        "[0, 1], brake in [-1, 0]; 'Ang. acc.' is the steering command, a 'jerk' the time "
-        "derivative of its command, so 'Ang. jerk' is the steering rate; see cosim.metrics). "
+        "columns as the paper defines them: normalised commands (throttle in [0, 1], brake in "
+        "[-1, 0], steering in [-1, 1]; 'Ang. acc.' is the steering command's magnitude, in "
+        "[0, 1], a 'jerk' the time derivative of its command [1/s], so 'Ang. jerk' is the "
+        "steering rate; see cosim.metrics). "
         "'Paper' columns: the paper's Table I, CARLA, for reference.",
         "",
         table_outcomes,
@@ -873,7 +898,7 @@ def write_report(folder: Path) -> Path:
     """Write ``report.md`` and its figures into ``folder``; ``ValueError`` if it holds no batch."""
     folder = Path(folder)
     df = read_results(folder)
-    paths = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else pd.DataFrame()
+    paths = read_paths(folder)
     extra = varied_columns(df)
     t1 = table_one(df)
     t3 = table_three(df, extra)
@@ -913,7 +938,7 @@ def write_report(folder: Path) -> Path:
     ]
     _bar_figure(t1, extra, folder / "success.png", "success")
     _bar_figure(t1, extra, folder / "time.png", "time")
-    _paths_figure(df, paths, folder / "paths.png")
+    _paths_figure(df, paths, folder / "paths.png", extra)
     out = folder / "report.md"
     tmp = folder / ".report.md.tmp"
     tmp.write_text("\n".join(lines))

@@ -15,6 +15,7 @@ from typing import Any
 import pandas as pd
 
 from cosim.config import RunConfig, parse_assignments, resolve_config
+from sumo_scenarios import ScenarioSpec
 
 
 @dataclass(frozen=True)
@@ -27,10 +28,14 @@ class RunSpec:
     seed: int
     overrides: tuple[str, ...] = ()
     base: tuple[tuple[str, Any], ...] = ()
+    # a brought network: the ScenarioSpec fields (name, net_file, closed_lane_id, ...) of
+    # ``cosim batch --net``, ``scenario`` its name; empty: ``scenario`` is a preset
+    net: tuple[tuple[str, Any], ...] = ()
 
     def config(self) -> RunConfig:
+        scenario = ScenarioSpec(**dict(self.net), seed=self.seed) if self.net else self.scenario
         return resolve_config(
-            self.scenario, planner=self.planner, seed=self.seed, base=dict(self.base),
+            scenario, planner=self.planner, seed=self.seed, base=dict(self.base),
             assignments=self.overrides,
         )  # fmt: skip
 
@@ -59,6 +64,9 @@ class RunSpec:
         sensors = self.config().sensors
         row["localization_scale"] = sensors.localization_scale
         row["perception_scale"] = sensors.perception_scale
+        for key, value in self.net:  # a brought network: where the closure is
+            if key != "name":
+                row[f"scenario.{key}"] = value
         for key, value in self.base:
             row[key] = ",".join(map(str, value)) if isinstance(value, tuple) else str(value)
         row.update(parse_assignments(self.overrides))
@@ -87,16 +95,19 @@ def expand(
     overrides: list[str] | tuple[str, ...] = (),
     grid: list[tuple[str, list[str]]] = (),
     base: dict[str, Any] | None = None,
+    net: dict[str, Any] | None = None,
 ) -> list[RunSpec]:
     """Every scenario x planner x grid point x run; run k has seed ``seed + k`` everywhere.
 
     ``grid`` values multiply (two keys of three values each make nine points); a grid value
     is applied after ``overrides``; ``base`` (a ``--config`` file's values) before both.
+    ``net``: the ``ScenarioSpec`` fields of a brought network (``scenarios`` its name).
     """
     points = list(itertools.product(*[[f"{k}={v}" for v in vals] for k, vals in grid]))
     pairs = tuple((base or {}).items())
+    net_pairs = tuple((net or {}).items())
     return [
-        RunSpec(sc, pl, seed + k, (*overrides, *point), pairs)
+        RunSpec(sc, pl, seed + k, (*overrides, *point), pairs, net_pairs)
         for sc in scenarios
         for pl in planners
         for point in points

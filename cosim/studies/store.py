@@ -1,12 +1,19 @@
 """A study folder's tables: ``results.parquet`` (one row per run) and ``paths.parquet`` (each
-run's ego path in the road frame), written atomically, and the names of the folder's files.
+run's ego path in the road frame), the journal ``runs.jsonl`` that a batch appends to as runs
+finish, and the names of the folder's files.
+
+Adding a run appends one line to the journal (its row and its path as JSON) and rewrites
+nothing, so it costs the same at 20 000 stored runs as at 100.  When a batch ends (finished,
+interrupted or failed) the journal is folded into the two parquet tables, each written to a
+temporary file and renamed over the old one, and then removed; a batch killed outright leaves
+the journal, which the next batch in the folder (and :func:`read_results`, :func:`read_paths`)
+reads after the tables.  A journal's last line cut off by the kill is dropped.
 """
 
 from __future__ import annotations
 
-import math
+import json
 import os
-import time
 from pathlib import Path
 
 import pandas as pd
@@ -15,66 +22,110 @@ from cosim.safe_files import open_own
 
 RESULTS = "results.parquet"
 PATHS = "paths.parquet"
+JOURNAL = "runs.jsonl"  # the runs since the tables were last written, one JSON line each
 LOG = "batch.log"
 LOCK = ".batch.lock"
 HISTORY = "history.jsonl"  # one line per invocation: command, runs done, wall time
-OWN_FILES = (RESULTS, PATHS, LOG, LOCK, HISTORY)  # what a batch writes into its folder
-WRITE_SHARE = 10.0  # the tables are rewritten at most once per this many times a write's cost
+OWN_FILES = (RESULTS, PATHS, JOURNAL, LOG, LOCK, HISTORY)  # what a batch writes into its folder
+MARKERS = (RESULTS, JOURNAL)  # a folder holding one of these is a batch folder
 
 
 class BatchWriteError(RuntimeError):
     """The batch folder stopped accepting writes (the rows stored before are intact)."""
 
 
+def _plain(value):
+    """JSON for the numpy scalars a row may hold (``np.int64``, ``np.bool_``)."""
+    return value.item() if hasattr(value, "item") else str(value)
+
+
+def read_journal(folder: Path, repair: bool = False) -> list[dict]:
+    """The journal's entries ``{"row": {...}, "path": {column: [...]} | None}``, oldest first.
+    A last line without its newline (a batch killed while appending) is dropped, and with
+    ``repair`` cut off the file, so that the next append starts a line of its own."""
+    path = Path(folder) / JOURNAL
+    if not path.is_file():
+        return []
+    data = path.read_bytes()
+    complete = data[: data.rfind(b"\n") + 1]
+    if repair and len(complete) < len(data):
+        os.truncate(path, len(complete))
+    entries = []
+    for number, line in enumerate(complete.splitlines(), 1):
+        try:
+            entry = json.loads(line)
+            entry["row"]["run_key"]  # noqa: B018 - what every entry must have
+        except (ValueError, TypeError, KeyError):
+            raise ValueError(f"{str(path)!r} line {number} is not a cosim journal entry") from None
+        entries.append(entry)
+    return entries
+
+
 class ResultStore:
-    """``results.parquet`` and ``paths.parquet`` of a batch folder, one row per ``run_key``."""
+    """``results.parquet``, ``paths.parquet`` and the journal of a batch folder, one row per
+    ``run_key``; the batch holds the folder's lock while it uses one."""
 
     def __init__(self, out: Path) -> None:
         self.out = out
         for tmp in out.glob(".*.tmp-*"):  # left by a batch killed while writing
             tmp.unlink(missing_ok=True)
         self.rows: dict[str, dict] = {}
-        self.paths: dict[str, pd.DataFrame] = {}
+        # the stored paths as one table (not a frame per run: opening 20 000 runs stays fast)
+        self._stored_paths = pd.read_parquet(out / PATHS) if (out / PATHS).is_file() else None
+        self.paths: dict[str, pd.DataFrame] = {}  # the journal's paths, by run_key
         if (out / RESULTS).is_file():
-            old = read_results(out)
-            self.rows = {r["run_key"]: r for r in old.to_dict("records")}
-        if (out / PATHS).is_file():
-            old_paths = pd.read_parquet(out / PATHS)
-            self.paths = {k: g.drop(columns="run_key") for k, g in old_paths.groupby("run_key")}
-        self._unwritten, self._paths_changed = 0, False
-        self._written_at, self._write_s = -math.inf, 0.0
+            table = _checked(_read_table(out / RESULTS), out / RESULTS)
+            self.rows = {r["run_key"]: r for r in table.to_dict("records")}
+        self._journal = read_journal(out, repair=True)
+        for entry in self._journal:
+            self._remember(entry["row"], _frame(entry.get("path")))
+        self._fh = None
 
     def done(self, retry_errors: bool = False) -> set[str]:
         return {k for k, r in self.rows.items() if not (retry_errors and r["outcome"] == "error")}
 
-    def add(self, row: dict, path: pd.DataFrame | None) -> None:
-        """Record one run, and write the tables when they are due (:meth:`flush`)."""
+    def _remember(self, row: dict, path: pd.DataFrame | None) -> None:
         key = row["run_key"]
+        self.rows[key] = row
         if path is not None and len(path):
             self.paths[key] = path
-            self._paths_changed = True
-        self.rows[key] = row
-        self._unwritten += 1
-        if time.monotonic() - self._written_at >= WRITE_SHARE * self._write_s:
-            self.flush()
+
+    def add(self, row: dict, path: pd.DataFrame | None) -> None:
+        """Record one run: one line appended to the journal (flushed to the OS), nothing
+        rewritten."""
+        entry = {"row": row, "path": path.to_dict("list") if path is not None else None}
+        line = json.dumps(entry, default=_plain) + "\n"
+        if self._fh is None:
+            self._fh = open_own(self.out / JOURNAL, "append")
+        self._fh.write(line)
+        self._fh.flush()
+        self._journal.append(entry)
+        self._remember(row, path)
 
     def flush(self) -> None:
-        """Write what :meth:`add` recorded: the paths first, so that every row's path is
-        already on disk.  Rewriting both tables costs time that grows with the batch (0.2 s at
-        800 runs), in the process that also feeds the workers; so ``add`` writes at most once
-        per ``WRITE_SHARE`` times the last write's duration: every run while the tables are
-        small, every few seconds in a long batch (a killed batch then reruns those runs)."""
-        if not self._unwritten:
+        """Fold the journal into the tables (the paths first, so that every row's path is
+        already on disk when its row is), then remove it.  The cost grows with the tables
+        (``cosim bench``'s ``store``): the batch calls it once, when it ends."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        if not self._journal:
             return
-        t0 = time.monotonic()
-        if self._paths_changed:
+        if self.paths:
             frames = [p.assign(run_key=k) for k, p in self.paths.items()]
-            _write_atomic(pd.concat(frames, ignore_index=True), self.out / PATHS)
-            self._paths_changed = False
+            old = self._stored_paths
+            if old is not None:  # a rerun run's new path replaces its old one
+                frames.insert(0, old[~old["run_key"].isin(self.paths)])
+            self._stored_paths = pd.concat(frames, ignore_index=True)
+            _write_atomic(self._stored_paths, self.out / PATHS)
+            self.paths = {}
         _write_atomic(pd.DataFrame(list(self.rows.values())), self.out / RESULTS)
-        self._unwritten = 0
-        self._written_at = time.monotonic()
-        self._write_s = self._written_at - t0
+        (self.out / JOURNAL).unlink(missing_ok=True)
+        self._journal = []
+
+
+def _frame(columns: dict | None) -> pd.DataFrame | None:
+    return None if columns is None else pd.DataFrame(columns)
 
 
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:
@@ -85,15 +136,31 @@ def _write_atomic(df: pd.DataFrame, path: Path) -> None:
     tmp.replace(path)  # replaces a link at ``path`` itself, never its target
 
 
-def read_results(folder: Path) -> pd.DataFrame:
-    """``folder / results.parquet``, or ``ValueError`` naming what is wrong with it."""
-    path = Path(folder) / RESULTS
-    if not path.is_file():
-        raise ValueError(f"{str(path)!r} does not exist (run cosim batch --out {folder} first)")
+def _read_table(path: Path) -> pd.DataFrame:
     try:
-        df = pd.read_parquet(path)
+        return pd.read_parquet(path)
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to fix
         raise ValueError(f"{str(path)!r} is not a readable parquet file: {exc}") from None
+
+
+def read_results(folder: Path) -> pd.DataFrame:
+    """The folder's runs, ``results.parquet`` and then the journal of a running or killed
+    batch (a later row of a run replaces an earlier one), or ``ValueError`` naming what is
+    wrong."""
+    folder = Path(folder)
+    path = folder / RESULTS
+    journal = read_journal(folder)
+    if not path.is_file() and not journal:
+        raise ValueError(f"{str(path)!r} does not exist (run cosim batch --out {folder} first)")
+    df = _read_table(path) if path.is_file() else pd.DataFrame()
+    if journal:
+        rows = {r["run_key"]: r for r in df.to_dict("records")} if len(df) else {}
+        rows.update({e["row"]["run_key"]: e["row"] for e in journal})
+        df = pd.DataFrame(list(rows.values()))
+    return _checked(df, path)
+
+
+def _checked(df: pd.DataFrame, path: Path) -> pd.DataFrame:
     if len(df) == 0:
         raise ValueError(f"{str(path)!r} holds no runs")
     missing = {"run_key", "scenario", "planner", "seed", "outcome"} - set(df.columns)
@@ -102,3 +169,18 @@ def read_results(folder: Path) -> pd.DataFrame:
             f"{str(path)!r} is not a cosim batch table: no {', '.join(sorted(missing))}"
         )
     return df
+
+
+def read_paths(folder: Path) -> pd.DataFrame:
+    """Every run's ego path (``paths.parquet``, then the journal's), with a ``run_key``
+    column; empty when there are none."""
+    folder = Path(folder)
+    frames = {}
+    if (folder / PATHS).is_file():
+        old = pd.read_parquet(folder / PATHS)
+        frames = {k: g for k, g in old.groupby("run_key")}
+    for entry in read_journal(folder):
+        if entry.get("path"):
+            key = entry["row"]["run_key"]
+            frames[key] = pd.DataFrame(entry["path"]).assign(run_key=key)
+    return pd.concat(list(frames.values()), ignore_index=True) if frames else pd.DataFrame()

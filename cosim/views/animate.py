@@ -11,6 +11,7 @@ through matplotlib's ffmpeg writer with the binary of the ``imageio-ffmpeg`` pac
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -21,9 +22,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib import animation  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 from cosim.runner import road_from_json  # noqa: E402
-from cosim.views.plot import OUTCOME_COLOURS, draw_road  # noqa: E402
+from cosim.views.plot import OUTCOME_COLOURS, draw_road, road_view  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
 from nnmpc.interface import RoadContext  # noqa: E402
 from sumo_scenarios import BROKEN_ID, EGO_ID  # noqa: E402
@@ -51,23 +53,35 @@ class Scene:
     def __init__(self, road: RoadContext, title: str, title_colour: str = "black") -> None:
         self.fig, self.ax = plt.subplots(figsize=(10, 3.6), dpi=100)
         ax = self.ax
-        draw_road(ax, road)
+        # the map turned so that the road runs left to right at the dead end (as plot.png)
+        self.view, self.heading = road_view(road), road.road_heading
+        draw_road(ax, road, self.view)
         ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.plot(*road.goal, marker="*", ms=12, color="gold", mec="k", zorder=6)
+        ax.set_xlabel("along the road at the dead end [m]")
+        ax.set_ylabel("across [m]")
+        (goal,) = ax.plot(*self.view(road.goal)[0], marker="*", ms=12, color="gold", mec="k",
+                          zorder=6, ls="none", label="goal")  # fmt: skip
+        ax.set_title(title, color=title_colour)
+        (self.plan_line,) = ax.plot([], [], "--", color="tab:green", lw=1.5, zorder=7,
+                                    label="the ego's plan")  # fmt: skip
         ax.legend(handles=[
             Patch(facecolor="tab:green", label="ego"), Patch(facecolor="tab:blue", label="traffic"),
             Patch(facecolor="gold", label="yielding to the ego"),
-            Patch(facecolor="black", label="broken car"),
-        ], loc="upper left", fontsize=7, ncol=4)  # fmt: skip
-        ax.set_title(title, color=title_colour)
-        (self.plan_line,) = ax.plot([], [], "--", color="tab:green", lw=1.5, zorder=7)
+            Patch(facecolor="black", label="broken car"), goal, self.plan_line,
+        ], loc="upper left", fontsize=7, ncol=6)  # fmt: skip
         self.label = ax.text(0.99, 0.04, "", transform=ax.transAxes, ha="right", fontsize=9)
+        self.lanes = [(road.lanes[road.source], "source lane (closed)"),
+                      (road.lanes[road.target], "target lane")]  # fmt: skip
+        self.lane_labels = [ax.text(0, 0, name, fontsize=7, color="0.3", va="center", zorder=8,
+                                    bbox={"fc": "white", "alpha": 0.6, "lw": 0, "pad": 1})
+                            for _, name in self.lanes]  # fmt: skip
         self.boxes: list[Polygon] = []
-        ys = np.concatenate([lane.points[:, 1] for lane in road.lanes])
+        ys = np.concatenate([self.view(lane.points)[:, 1] for lane in road.lanes])
         self.y_mid = (ys.min() + ys.max()) / 2
         self.y_half = max((ys.max() - ys.min()) / 2 + road.lane_width + 2, HALF_WINDOW / 4)
+        self.follow_y = self.y_half > HALF_WINDOW / 2  # a road that bends away: follow the ego
+        if self.follow_y:
+            self.y_half = HALF_WINDOW / 3
 
     def draw(
         self, ids: list[str], poses: np.ndarray, yielding: set[str],
@@ -78,20 +92,28 @@ class Scene:
         for patch in self.boxes:
             patch.remove()
         self.boxes.clear()
-        corners = box_corners(poses[:, 0], poses[:, 1], poses[:, 2], poses[:, 3], poses[:, 4])
+        xy = self.view(poses[:, :2])
+        corners = box_corners(xy[:, 0], xy[:, 1], poses[:, 2] - self.heading, poses[:, 3],
+                              poses[:, 4])  # fmt: skip
         for vid, poly in zip(ids, corners, strict=True):
             colour = ("tab:green" if vid == EGO_ID else "black" if vid == BROKEN_ID
                       else "gold" if vid in yielding else "tab:blue")  # fmt: skip
             patch = Polygon(poly, closed=True, facecolor=colour, zorder=5)
             self.boxes.append(self.ax.add_patch(patch))
         if plan_xy is not None:
-            self.plan_line.set_data(plan_xy[:, 0], plan_xy[:, 1])
+            plan = self.view(plan_xy)
+            self.plan_line.set_data(plan[:, 0], plan[:, 1])
         if EGO_ID in ids:
-            x0 = float(poses[ids.index(EGO_ID), 0])
+            i = ids.index(EGO_ID)
+            x0, y0 = xy[i]
+            y_mid = y0 if self.follow_y else self.y_mid
             self.ax.set_xlim(x0 - HALF_WINDOW, x0 + HALF_WINDOW)
-            self.ax.set_ylim(self.y_mid - self.y_half, self.y_mid + self.y_half)
+            self.ax.set_ylim(y_mid - self.y_half, y_mid + self.y_half)
+            for (lane, _), text in zip(self.lanes, self.lane_labels, strict=True):
+                s, _ = lane.project(poses[i, :2][None])  # the lane's name, behind the ego
+                text.set_position(self.view(lane.point_at(s - 0.8 * HALF_WINDOW))[0])
         self.label.set_text(label)
-        return [*self.boxes, self.plan_line, self.label]
+        return [*self.boxes, self.plan_line, self.label, *self.lane_labels]
 
     def image(self) -> np.ndarray:
         """The figure as an RGB array (H, W, 3) of uint8."""
@@ -165,9 +187,12 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
             else:
                 writer = animation.PillowWriter(fps=fps)
             frames = times[:: max(1, int(round(1.0 / (fps * dt))))]  # about real time
-            animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False).save(
-                tmp, writer=writer
-            )
+            # minutes for a long run: a progress bar over the frames
+            with tqdm(total=len(frames), unit="frame", desc=f"animating {out.name}",
+                      file=sys.stderr) as bar:  # fmt: skip
+                animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False).save(
+                    tmp, writer=writer, progress_callback=lambda i, n: bar.update(1)
+                )
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)

@@ -1,4 +1,5 @@
-"""Top-down picture of a run: lanes, traffic at the end, the ego's path, the outcome."""
+"""Top-down picture of a run: lanes, traffic at the end, the ego's path, the outcome; the map
+turned so that the road runs left to right at the dead end (:func:`road_view`)."""
 
 from __future__ import annotations
 
@@ -23,9 +24,24 @@ OUTCOME_COLOURS = {
 }
 
 
-def draw_road(ax, road: RoadContext) -> None:
-    """The lanes as strips of the lane width: the source lane red, the target lane blue."""
+def road_view(road: RoadContext):
+    """The map turned so that the road runs left to right at the dead end: ``f(xy)`` (n, 2)
+    -> (n, 2) [m], the rotation by -``road_heading`` about the dead end (which goes to 0).  A
+    road running north, or any other way, then reads as a generated one does."""
+    c, s = np.cos(road.road_heading), np.sin(road.road_heading)
+    turn = np.array([[c, -s], [s, c]])  # row vectors times this rotate by -heading
+
+    def view(xy: np.ndarray) -> np.ndarray:
+        return (np.asarray(xy, dtype=float).reshape(-1, 2) - road.dead_end) @ turn
+
+    return view
+
+
+def draw_road(ax, road: RoadContext, view=None) -> None:
+    """The lanes as strips of the lane width: the source lane red, the target lane blue;
+    ``view`` maps map points (n, 2) to the drawing's (identity if None)."""
     half_w = road.lane_width / 2.0
+    view = view or (lambda xy: xy)
     for k, lane in enumerate(road.lanes):
         pts = lane.resample(2.0)
         tangent = np.gradient(pts, axis=0)
@@ -33,7 +49,9 @@ def draw_road(ax, road: RoadContext) -> None:
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
         colour = "#f4d6d6" if k == road.source else ("#d6e6f4" if k == road.target else "#eeeeee")
         outline = np.vstack([pts + half_w * normal, (pts - half_w * normal)[::-1]])
-        ax.add_patch(Polygon(outline, closed=True, facecolor=colour, edgecolor="grey", lw=0.6))
+        ax.add_patch(
+            Polygon(view(outline), closed=True, facecolor=colour, edgecolor="grey", lw=0.6)
+        )
 
 
 def plot_run(
@@ -46,17 +64,20 @@ def plot_run(
     fig = plt.figure(figsize=(12, 7.5), dpi=110)
     grid = fig.add_gridspec(3, 1, height_ratios=[2.2, 1, 1], hspace=0.45)
     ax = fig.add_subplot(grid[0])
-    draw_road(ax, road)
+    view = road_view(road)
+    draw_road(ax, road, view)
     me = traj[traj["is_ego"]]
-    sc = ax.scatter(me["x"], me["y"], c=me["t"], s=2, cmap="viridis", zorder=3)
+    path_xy = view(me[["x", "y"]].to_numpy())
+    sc = ax.scatter(path_xy[:, 0], path_xy[:, 1], c=me["t"], s=2, cmap="viridis", zorder=3)
     fig.colorbar(sc, ax=ax, label="t [s]", fraction=0.03)
     last = traj[traj["t"] == traj["t"].max()]
     corners = box_corners(last["x"], last["y"], last["heading"], last["length"], last["width"])
     for vid, poly in zip(last["vehicle_id"], corners, strict=True):
         colour = "tab:green" if vid == "ego" else ("black" if vid == "broken" else "tab:blue")
-        ax.add_patch(Polygon(poly, closed=True, facecolor=colour, alpha=0.8, zorder=4))
-    ax.plot(*road.goal, marker="*", ms=14, color="gold", mec="k", zorder=5, label="goal")
-    ax.plot(*road.dead_end, marker="x", ms=10, color="k", zorder=5, label="dead end")
+        ax.add_patch(Polygon(view(poly), closed=True, facecolor=colour, alpha=0.8, zorder=4))
+    goal, dead_end = view(road.goal)[0], view(road.dead_end)[0]
+    ax.plot(*goal, marker="*", ms=14, color="gold", mec="k", zorder=5, label="goal")
+    ax.plot(*dead_end, marker="x", ms=10, color="k", zorder=5, label="dead end")
     legend = [
         Patch(facecolor="#f4d6d6", edgecolor="grey", label="source lane (closed)"),
         Patch(facecolor="#d6e6f4", edgecolor="grey", label="target lane"),
@@ -65,7 +86,7 @@ def plot_run(
         Patch(facecolor="black", label="broken car"),
     ]
     # Frame the ego's path and the goal with a margin, widened to the axes' aspect ratio.
-    pts = np.vstack([me[["x", "y"]].to_numpy(), road.goal[None], road.dead_end[None]])
+    pts = np.vstack([path_xy, goal[None], dead_end[None]])
     lo, hi = pts.min(axis=0) - 12.0, pts.max(axis=0) + 12.0
     centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
     aspect = 3.2  # width / height of the drawing area
@@ -83,8 +104,10 @@ def plot_run(
     if summary.get("collided_with"):
         title += f" with {', '.join(summary['collided_with'])}"
     ax.set_title(title, color=OUTCOME_COLOURS.get(outcome, "black"))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    heading = np.degrees(road.road_heading) % 360.0
+    ax.set_xlabel(f"along the road at the dead end [m] (map heading {heading:.0f} deg, "
+                  "counter-clockwise from east)")  # fmt: skip
+    ax.set_ylabel("across [m]")
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=[*handles, *legend], loc="upper left", fontsize=7, ncol=2)
     ax_v = fig.add_subplot(grid[1])

@@ -1,0 +1,127 @@
+"""Which lanes of a brought network a closure can use (``cosim lanes``).
+
+For a lane ``L`` that our cars (SUMO's ``passenger`` class) may use, on an edge with another
+such lane beside it, each neighbour ``N`` (right and left) is a possible target lane.  The
+scenario puts the ego ``ego_gap`` metres behind the broken car (at ``closure_pos`` along
+``L``) and the goal ``goal_offset`` metres ahead of the ego, on the target lane's chain (the
+lanes that physically continue it, :func:`sumo_scenarios.generator._follow`).  So a closure of
+``L`` towards ``N`` works for the positions ``closure_pos`` in ``[pos_min, pos_max]``:
+
+    pos_min = max(0, ego_gap + VEHICLE_LENGTH - upstream(L))
+    pos_max = min(length(L), reach(N) - (goal_offset - ego_gap) - 1)
+
+with ``upstream(L)`` [m] the length of ``L``'s chain before it and ``reach(N)`` [m] how far
+``N``'s chain runs on from its start (followed up to ``REACH`` metres).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from sumo_scenarios.generator import (
+    ScenarioError,
+    _chain,
+    _follow,
+    _read_net,
+    _why_it_ends,
+    admits,
+    permissions,
+)
+from sumo_scenarios.spec import VEHICLE_LENGTH, ScenarioSpec
+
+REACH = 2000.0  # [m] how far a neighbour's chain is followed
+
+
+def _neighbour(net, lane, n_lane, upstream: float, spec: ScenarioSpec) -> dict:
+    """What closing ``lane`` towards its neighbour ``n_lane`` allows."""
+    out = {"lane": n_lane.getID(), "admits": permissions(n_lane)}
+    if not admits(n_lane):
+        out["usable"] = False
+        out["why"] = f"it does not admit passenger cars (it admits {permissions(n_lane)})"
+        return out
+    lanes, gaps = _follow(net, n_lane, 0.0, REACH)
+    reach = _chain(lanes, gaps)["length"]
+    lo = max(0.0, spec.ego_gap + VEHICLE_LENGTH - upstream)
+    hi = min(lane.getLength(), reach - (spec.goal_offset - spec.ego_gap) - 1.0)
+    out["reach_m"] = round(reach, 1)
+    out["usable"] = lo <= hi
+    if lo <= hi:
+        out["closure_pos_m"] = [round(lo, 1), round(hi, 1)]
+    elif lo > lane.getLength():
+        out["why"] = (
+            f"the road before it is {upstream:.0f} m long: the ego, scenario.ego_gap "
+            f"{spec.ego_gap:g} m behind the broken car, would start before it"
+        )
+    else:
+        out["why"] = (
+            f"its lanes end {reach:.0f} m on, short of the goal (lane {lanes[-1].getID()!r}: "
+            f"{_why_it_ends(net, lanes[-1])})"
+        )
+    return out
+
+
+def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | None = None):
+    """Every lane a closure could use (or those of ``edge``): one dict per lane, ``lane``,
+    ``edge``, ``length_m``, ``admits`` (its vehicle classes), ``right`` and ``left`` (the
+    neighbours, each with ``usable`` and ``closure_pos_m`` [m] or ``why`` not), in edge order.
+    ``spec`` gives ``ego_gap`` and ``goal_offset`` (the defaults if None).  ``ScenarioError``
+    for an unreadable network or an unknown edge."""
+    net = _read_net(Path(net_path))
+    spec = spec or ScenarioSpec()
+    if edge is not None:
+        if not net.hasEdge(edge):
+            raise ScenarioError(f"edge {edge!r} is not in network {str(net_path)!r}")
+        edges = [net.getEdge(edge)]
+    else:
+        edges = sorted(
+            (e for e in net.getEdges() if e.getFunction() != "internal"), key=lambda e: e.getID()
+        )
+    rows = []
+    for e in edges:
+        lanes = e.getLanes()
+        if edge is None and sum(map(admits, lanes)) < 2:
+            continue  # nowhere to change to
+        for lane in lanes:
+            row = {"lane": lane.getID(), "edge": e.getID(), "length_m": round(lane.getLength(), 1),
+                   "admits": permissions(lane), "usable": admits(lane)}  # fmt: skip
+            if admits(lane):
+                chain_lanes, gaps = _follow(net, lane, spec.ego_gap + 150.0, 0.0)
+                upstream = _chain(chain_lanes, gaps)["offsets"][-1]
+                k = lane.getIndex()
+                for side, j in (("right", k - 1), ("left", k + 1)):
+                    if 0 <= j < len(lanes):
+                        row[side] = _neighbour(net, lane, lanes[j], upstream, spec)
+            rows.append(row)
+    return rows
+
+
+def format_lanes(rows: list[dict], net_path: Path) -> str:
+    """``closure_lanes``' rows as a table, with a command for the first usable case."""
+    lines = [f"{'lane':24s} {'length':>8s}  {'admits':18s} target lanes (closure-pos range [m])"]
+    example = None
+    for row in rows:
+        targets = []
+        for side in ("right", "left"):
+            n = row.get(side)
+            if n is None:
+                continue
+            if n["usable"]:
+                lo, hi = n["closure_pos_m"]
+                targets.append(f"{side} {n['lane']} ({lo:g}-{hi:g})")
+                if example is None:
+                    example = (row["lane"], n["lane"], side, round((lo + hi) / 2))
+            else:
+                targets.append(f"{side} {n['lane']}: no, {n['why']}")
+        admits_text = "cars" if row["usable"] else row["admits"][:18]
+        what = "; ".join(targets) if row["usable"] else "(cannot be closed: not a car lane)"
+        lines.append(f"{row['lane']:24s} {row['length_m']:7.1f}m  {admits_text:18s} {what}")
+    if not rows:
+        lines.append("(no edge with two lanes passenger cars may use)")
+    if example:
+        lane, target, side, pos = example
+        flag = "" if side == "left" else f" --target-lane={target}"
+        lines.append(
+            f"e.g. cosim run --net {net_path} --closed-lane={lane} --closure-pos {pos}{flag} "
+            "--out runs/mine"
+        )
+    return "\n".join(lines)
