@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim import ssm
-from cosim.bridge import SumoBridge
+from cosim.bridge import Departure, SumoBridge
 from cosim.config import RunConfig, tracker_params, vehicle_params
 from cosim.cooperation import CooperationLayer
 from cosim.ego import BicycleEgo, SumoEgo
@@ -46,7 +46,38 @@ from cosim.referee import Referee
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.tracking import WaypointTracker
-from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, build
+from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, TrafficSpec, build
+
+
+def closure_context(st: TrafficState, lanes, source: int, target: int, lane_width: float,
+                    goal_xy) -> RoadContext:  # fmt: skip
+    """The road as the planners see it: the dead end is the broken car's rear, the goal the
+    generator's point on the target lane; both as SUMO places them (true geometry, bends
+    included)."""
+    b = st.index(BROKEN_ID)
+    heading = float(st.psi[b])
+    rear = st.xy[b] - 0.5 * st.length[b] * np.array([np.cos(heading), np.sin(heading)])
+    return RoadContext(
+        lanes=lanes, source=source, target=target, lane_width=lane_width, dead_end=rear,
+        road_heading=heading, goal=np.asarray(goal_xy, dtype=float),
+    )  # fmt: skip
+
+
+def _target_s(ctx: RoadContext, st: TrafficState) -> tuple[float, float]:
+    """[m] along the target lane: the goal, and the broken car's front."""
+    b = st.index(BROKEN_ID)
+    front = ctx.dead_end + st.length[b] * np.array([np.cos(ctx.road_heading),
+                                                     np.sin(ctx.road_heading)])  # fmt: skip
+    s, _ = ctx.target_line.project(np.vstack([ctx.goal, front]))
+    return float(s[0]), float(s[1])
+
+
+def driver_traits(d: Departure, traffic: TrafficSpec, rng: np.random.Generator):
+    """(eta_c, eta_p [m]) of a departed driver: its own, or for a brought demand's driver
+    without them (NaN), drawn from the preset's ranges."""
+    eta_c = rng.uniform(traffic.eta_c_min, traffic.eta_c_max) if np.isnan(d.eta_c) else d.eta_c
+    eta_p = rng.uniform(traffic.eta_p_min, traffic.eta_p_max) if np.isnan(d.eta_p) else d.eta_p
+    return eta_c, eta_p
 
 
 class Simulation:
@@ -146,19 +177,11 @@ class Simulation:
             raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
         self.bridge.size_ego(self.vehicle.length, self.vehicle.width)
         st = self.state = self.bridge.snapshot(self.road)
-        # The dead end is the broken car's rear, the goal the generator's point on the target
-        # lane; both as SUMO places them (true geometry, bends included).
-        b = st.index(BROKEN_ID)
-        heading = float(st.psi[b])
-        rear = st.xy[b] - 0.5 * st.length[b] * np.array([np.cos(heading), np.sin(heading)])
-        goal = np.array(self.files.layout["goal_xy"], dtype=float)
-        self.referee.goal_s = float(lanes[self.target].project(goal[None])[0][0])
-        front = st.xy[b] + 0.5 * st.length[b] * np.array([np.cos(heading), np.sin(heading)])
-        self.referee.closure_s = float(lanes[self.target].project(front[None])[0][0])
-        self.context = RoadContext(
-            lanes=lanes, source=self.source, target=self.target,
-            lane_width=self.road.lane_width, dead_end=rear, road_heading=heading, goal=goal,
-        )  # fmt: skip
+        goal = self.files.layout["goal_xy"]
+        self.context = closure_context(st, lanes, self.source, self.target, self.road.lane_width,
+                                       goal)  # fmt: skip
+        # the goal and the broken car's front along the target lane, for the referee
+        self.referee.goal_s, self.referee.closure_s = _target_s(self.context, st)
         self.planner.reset()
         self.planner.initialize(self.context)
         i = st.index(EGO_ID)
@@ -167,15 +190,10 @@ class Simulation:
         self._next_plan_t = self.t = st.t
 
     def _traffic_changes(self, departed, arrived: set[str]) -> None:
-        traffic = self.config.scenario.traffic
         for d in departed:
             if d.vehicle_id not in (EGO_ID, BROKEN_ID):
-                eta_c, eta_p = d.eta_c, d.eta_p
-                if np.isnan(eta_c):  # a brought demand's driver: the preset's ranges
-                    eta_c = self._traits_rng.uniform(traffic.eta_c_min, traffic.eta_c_max)
-                if np.isnan(eta_p):
-                    eta_p = self._traits_rng.uniform(traffic.eta_p_min, traffic.eta_p_max)
-                self.coop.register(d.vehicle_id, eta_c, eta_p, d.min_gap)
+                traits = driver_traits(d, self.config.scenario.traffic, self._traits_rng)
+                self.coop.register(d.vehicle_id, *traits, d.min_gap)
         for vid in arrived:
             self.coop.forget(vid)
         self.perception.forget(arrived)

@@ -68,7 +68,8 @@ def _build(source: str, target: Path, compiler: str) -> None:
         name = target.name.rsplit("-", 1)[0]
         desc = f"compiling {name} for this machine (once; cached in {target.parent})"
         with (
-            tqdm(desc=desc, bar_format="{desc}: {elapsed}", file=sys.stderr) as bar,
+            # (on a terminal only: a log or a pipe gets no ticking line)
+            tqdm(desc=desc, bar_format="{desc}: {elapsed}", file=sys.stderr, disable=None) as bar,
             subprocess.Popen(
                 [compiler, *FLAGS, "-o", lib, src, "-lm"],
                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,

@@ -32,7 +32,8 @@ def test_run_writes_every_output(tmp_path):
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in out.iterdir()) == [
-        "ego.parquet", "fcd.xml", "plans.parquet", "plot.png", "replay.sumocfg", "road.json",
+        "candidates.parquet", "ego.parquet", "fcd.xml", "plans.parquet", "plot.png",
+        "replay.sumocfg", "road.json",
         "road.net.xml", "summary.json", "trajectories.parquet", "vtypes.add.xml",
     ]  # fmt: skip
     summary = json.loads((out / "summary.json").read_text())

@@ -54,6 +54,17 @@ def draw_road(ax, road: RoadContext, view=None) -> None:
         )
 
 
+def _frame(ax, pts: np.ndarray, margin: float = 12.0, aspect: float = 3.2) -> None:
+    """Limits that show ``pts`` (n, 2) [m] with ``margin``, widened to the drawing area's
+    ``aspect`` (width / height), at equal scale."""
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+    half = np.maximum(half, [half[1] * aspect, half[0] / aspect])
+    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
+    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
+    ax.set_aspect("equal")
+
+
 def plot_run(
     traj: pd.DataFrame, road: RoadContext, summary: dict, path: Path,
     ego: pd.DataFrame | None = None,
@@ -75,9 +86,9 @@ def plot_run(
     for vid, poly in zip(last["vehicle_id"], corners, strict=True):
         colour = "tab:green" if vid == "ego" else ("black" if vid == "broken" else "tab:blue")
         ax.add_patch(Polygon(view(poly), closed=True, facecolor=colour, alpha=0.8, zorder=4))
-    goal, dead_end = view(road.goal)[0], view(road.dead_end)[0]
+    goal = view(road.goal)[0]  # (and the dead end at 0)
     ax.plot(*goal, marker="*", ms=14, color="gold", mec="k", zorder=5, label="goal")
-    ax.plot(*dead_end, marker="x", ms=10, color="k", zorder=5, label="dead end")
+    ax.plot(0.0, 0.0, marker="x", ms=10, color="k", zorder=5, label="dead end")
     legend = [
         Patch(facecolor="#f4d6d6", edgecolor="grey", label="source lane (closed)"),
         Patch(facecolor="#d6e6f4", edgecolor="grey", label="target lane"),
@@ -85,15 +96,7 @@ def plot_run(
         Patch(facecolor="tab:blue", label="traffic (at the end)"),
         Patch(facecolor="black", label="broken car"),
     ]
-    # Frame the ego's path and the goal with a margin, widened to the axes' aspect ratio.
-    pts = np.vstack([path_xy, goal[None], dead_end[None]])
-    lo, hi = pts.min(axis=0) - 12.0, pts.max(axis=0) + 12.0
-    centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
-    aspect = 3.2  # width / height of the drawing area
-    half = np.maximum(half, [half[1] * aspect, half[0] / aspect])
-    ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
-    ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
-    ax.set_aspect("equal")
+    _frame(ax, np.vstack([path_xy, goal[None], np.zeros((1, 2))]))
     outcome = summary.get("outcome", "?")
     title = f"{summary.get('scenario')} / {summary.get('planner')} / seed {summary.get('seed')}"
     title += f": {outcome}"
