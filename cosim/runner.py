@@ -40,10 +40,11 @@ def prepare(config: RunConfig) -> Simulation:
 
     Raises ``KeyError`` (unknown planner), ``ValueError`` / ``ScenarioError`` (bad scenario).
     """
-    planner = make_planner(config)
-    log.info("planner %s (%s)", config.planner.name, type(planner).__name__)
+    # the scenario first: a wrong lane is told at once, not after the planner's first compile
     files = build(config.scenario)
     log.info("scenario %s seed %d: %s", config.scenario.name, config.scenario.seed, files.net_file)
+    planner = make_planner(config)
+    log.info("planner %s (%s)", config.planner.name, type(planner).__name__)
     return Simulation(config, planner, files=files)
 
 

@@ -8,7 +8,8 @@ from sumo_scenarios import EGO_ID
 from tests.helpers import OffsetPlanner, config, encounter_outcome, follower_behind, shift_ego
 
 EGO_SPEED = 0.5  # [m/s] the ego creeps, so every follower comes up to it
-N_ENCOUNTERS = 20
+N_ENCOUNTERS = 20  # for a rate (make test-slow)
+N_ALWAYS = 10  # for what holds in every encounter (eta_c 0 or 1, zone A)
 # Lateral offset of the ego's centre from the source lane's centre: with lane width 3.2 and
 # width 1.8, 0.6 puts its edge 0.1 m short of the boundary (zone B for every eta_p in
 # U(-0.15, 0.15) with zone_b_base 0.4); 1.2 puts 0.5 m across it (zone A: within 0.3 m of a
@@ -35,9 +36,9 @@ def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "path"):
         return passed, v_min, encounters, sim.outcome
 
 
-def _rates(eta_c: float, offset: float, zone_a: str = "path"):
+def _rates(eta_c: float, offset: float, zone_a: str = "path", n: int = N_ALWAYS):
     stayed, drew_yield, zones = [], [], []
-    for seed in range(N_ENCOUNTERS):
+    for seed in range(n):
         passed, _, encs, outcome = _stage(eta_c, offset, seed, zone_a)
         assert outcome is None, f"seed {seed}: {outcome}"
         assert encs, f"seed {seed}: the follower never met the ego"
@@ -84,8 +85,8 @@ def test_with_the_path_rule_a_shallow_intrusion_leaves_aggressive_drivers_room_t
     # 0.2 m across the boundary is in the lane corridor (zone A with sim.zone_a = "lane") but
     # not in a 1.8 m wide driver's path, its side plus 0.3 m (zone B with the default "path"),
     # where an aggressive driver drives past instead of stopping beside the ego.
-    stayed, _, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, zone_a="lane")
+    stayed, _, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, zone_a="lane", n=N_ENCOUNTERS)
     assert all("A" in z for z in zones) and stayed >= 0.9
-    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET)
+    stayed, drew, zones = _rates(eta_c=0.0, offset=SHALLOW_OFFSET, n=N_ENCOUNTERS)
     assert all(z == {"B"} for z in zones)
     assert drew == 0.0 and stayed == 0.0

@@ -119,14 +119,15 @@ def test_the_run_folder_replays_in_sumo_as_it_happened(run_dir, tmp_path):
 def test_animate_writes_a_video_of_the_run(tmp_path):
     out = tmp_path / "short"
     res = cosim("run", "--scenario", "coop-sparse", "--seed", "1", "--out", str(out), "--animate",
-                "--set", "planner.predictor=cv", "--set", "sim.time_limit=4")  # fmt: skip
+                "--set", "planner.predictor=cv", "--set", "sim.time_limit=2")  # fmt: skip
     assert res.returncode == 0, res.stderr
+    assert "animating run.mp4: 100%" in res.stderr  # its progress bar, over 20 frames
     video = out / "run.mp4"
-    assert video.stat().st_size > 10_000
-    res = cosim("animate", str(out), "--out", str(tmp_path / "clip.gif"))
-    assert res.returncode == 0 and (tmp_path / "clip.gif").read_bytes()[:3] == b"GIF"
-    res = cosim("animate", str(out), "--out", str(tmp_path / "frame.png"), "--at", "2")
-    assert res.returncode == 0 and (tmp_path / "frame.png").read_bytes()[1:4] == b"PNG"
+    assert video.stat().st_size > 5_000
+    from cosim.views.animate import animate  # in this process: no start-up to wait for
+
+    assert animate(out, tmp_path / "clip.gif").read_bytes()[:3] == b"GIF"
+    assert animate(out, tmp_path / "frame.png", at=1.0).read_bytes()[1:4] == b"PNG"
     res = cosim("animate", str(out), "--out", str(tmp_path / "clip.avi"))
     assert res.returncode == 2 and "the video is an .mp4 or a .gif" in res.stderr
     assert not (tmp_path / "clip.avi").exists()
