@@ -333,17 +333,22 @@ def _write_network(spec: ScenarioSpec, folder: Path) -> Path:
     return _netconvert(folder, joints=True)
 
 
+def _expect_root(path: Path, tag: str, expected: str, what: str, whose: str) -> None:
+    """``ScenarioError`` unless the XML file ``path``'s root element ``tag`` is ``expected``."""
+    if tag != expected:
+        raise ScenarioError(
+            f"{str(path)!r} is not a SUMO {what}: its root element is <{tag}>, {whose} is "
+            f"<{expected}>"
+        )
+
+
 def _read_net(path: Path) -> sumolib.net.Net:
     """The network at ``path``, or ``ScenarioError`` saying why it is not one."""
     try:
         _, root = next(ET.iterparse(str(path), events=("start",)))
     except (ET.ParseError, StopIteration) as exc:
         raise ScenarioError(f"cannot read network {str(path)!r}: not XML ({exc})") from None
-    if root.tag != "net":
-        raise ScenarioError(
-            f"{str(path)!r} is not a SUMO network: its root element is <{root.tag}>, "
-            "a network's (.net.xml, from netconvert) is <net>"
-        )
+    _expect_root(path, root.tag, "net", "network", "a network's (.net.xml, from netconvert)")
     try:
         return sumolib.net.readNet(str(path), withInternal=True)
     except KeyError as exc:  # sumolib indexes required attributes
@@ -963,11 +968,7 @@ def _check_demand(path: Path, net) -> None:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ScenarioError(f"cannot read routes file {str(path)!r}: {exc}") from None
-    if root.tag != "routes":
-        raise ScenarioError(
-            f"{str(path)!r} is not a SUMO routes file: its root element is <{root.tag}>, "
-            "a routes file's is <routes>"
-        )
+    _expect_root(path, root.tag, "routes", "routes file", "a routes file's")
     for el in root.iter():
         if el.tag in ("vehicle", "flow", "trip") and el.get("id") in (EGO_ID, BROKEN_ID):
             raise ScenarioError(
