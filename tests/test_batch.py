@@ -157,14 +157,16 @@ def test_a_raising_a_crashing_and_a_slow_run_become_errors_and_the_rest_complete
     )  # noqa: E501
     assert df.loc["keep-lane", "outcome"] == "timeout"  # ran to its 2 s limit after the crash
 
-    # A hung run (a planner that never returns) becomes an error, whatever the machine's
-    # speed; the limit only has to exceed what the quick run takes on a loaded machine.
+    # A hung run (a planner that never returns) becomes an error whatever the machine's speed
+    # (it never ends by itself, so any limit is exceeded); the folder then takes further runs,
+    # which run under the default limit (a short one could fail a quick run on a slow machine).
     hung = RunSpec("agg-dense", "tests.helpers:blocking_planner", 1, short)
     quick = RunSpec("agg-dense", "keep-lane", 1, ("sim.time_limit=0.5",))
-    df = run_batch([hung, quick], tmp_path / "slow", workers=1, run_timeout=20.0)
-    by_key = df.set_index("run_key")
-    assert by_key.loc[hung.key, "outcome"] == "error"
-    assert by_key.loc[hung.key, "detail"] == "exceeded the per-run wall-clock limit of 20 s"
+    df = run_batch([hung], tmp_path / "slow", workers=1, run_timeout=5.0)
+    assert df["outcome"].tolist() == ["error"]
+    assert df["detail"].tolist() == ["exceeded the per-run wall-clock limit of 5 s"]
+    by_key = run_batch([hung, quick], tmp_path / "slow", workers=1).set_index("run_key")
+    assert by_key.loc[hung.key, "outcome"] == "error"  # stored, not rerun
     assert by_key.loc[quick.key, "outcome"] == "timeout"
 
 
