@@ -76,9 +76,10 @@ class ResultStore:
         if (out / RESULTS).is_file():
             table = _checked(_read_table(out / RESULTS), out / RESULTS)
             self.rows = {r["run_key"]: r for r in table.to_dict("records")}
-        self._journal = read_journal(out, repair=True)
-        for entry in self._journal:
+        journal = read_journal(out, repair=True)
+        for entry in journal:
             self._remember(entry["row"], _frame(entry.get("path")))
+        self._unfolded = bool(journal)  # the journal holds runs the tables do not
         self._fh = None
 
     def done(self, retry_errors: bool = False) -> set[str]:
@@ -99,7 +100,7 @@ class ResultStore:
             self._fh = open_own(self.out / JOURNAL, "append")
         self._fh.write(line)
         self._fh.flush()
-        self._journal.append(entry)
+        self._unfolded = True
         self._remember(row, path)
 
     def flush(self) -> None:
@@ -109,23 +110,28 @@ class ResultStore:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
-        if not self._journal:
+        if not self._unfolded:
             return
         if self.paths:
-            frames = [p.assign(run_key=k) for k, p in self.paths.items()]
-            old = self._stored_paths
-            if old is not None:  # a rerun run's new path replaces its old one
-                frames.insert(0, old[~old["run_key"].isin(self.paths)])
-            self._stored_paths = pd.concat(frames, ignore_index=True)
+            self._stored_paths = _merged_paths(self._stored_paths, self.paths)
             _write_atomic(self._stored_paths, self.out / PATHS)
             self.paths = {}
         _write_atomic(pd.DataFrame(list(self.rows.values())), self.out / RESULTS)
         (self.out / JOURNAL).unlink(missing_ok=True)
-        self._journal = []
+        self._unfolded = False
 
 
 def _frame(columns: dict | None) -> pd.DataFrame | None:
     return None if columns is None else pd.DataFrame(columns)
+
+
+def _merged_paths(stored: pd.DataFrame | None, new: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The stored paths table (with ``run_key``) and the ``new`` paths by run key, as one
+    table: a rerun run's new path replaces its old one."""
+    frames = [p.assign(run_key=k) for k, p in new.items()]
+    if stored is not None:
+        frames.insert(0, stored[~stored["run_key"].isin(new)])
+    return pd.concat(frames, ignore_index=True)
 
 
 def _write_atomic(df: pd.DataFrame, path: Path) -> None:
@@ -175,12 +181,9 @@ def read_paths(folder: Path) -> pd.DataFrame:
     """Every run's ego path (``paths.parquet``, then the journal's), with a ``run_key``
     column; empty when there are none."""
     folder = Path(folder)
-    frames = {}
-    if (folder / PATHS).is_file():
-        old = pd.read_parquet(folder / PATHS)
-        frames = {k: g for k, g in old.groupby("run_key")}
-    for entry in read_journal(folder):
-        if entry.get("path"):
-            key = entry["row"]["run_key"]
-            frames[key] = pd.DataFrame(entry["path"]).assign(run_key=key)
-    return pd.concat(list(frames.values()), ignore_index=True) if frames else pd.DataFrame()
+    stored = pd.read_parquet(folder / PATHS) if (folder / PATHS).is_file() else None
+    new = {e["row"]["run_key"]: pd.DataFrame(e["path"]) for e in read_journal(folder)
+           if e.get("path")}  # fmt: skip
+    if not new:
+        return stored if stored is not None else pd.DataFrame()
+    return _merged_paths(stored, new)
