@@ -43,12 +43,12 @@ test-slow: $(STAMP)
 	$(BIN)/pytest -q -m slow -n 2 || [ $$? -eq 5 ]
 	HYPOTHESIS_PROFILE=thorough $(BIN)/pytest -q tests/test_bad_input.py
 
-# The shipped Social-GAN from scratch (about 25 minutes on 2 cores): dataset, training,
-# evaluation on the test split; then copies best.pt over the packaged weights.
+# The shipped Social-GAN from scratch (about 7 minutes on a quiet 2-core machine): dataset of
+# tracked positions, training on 2 threads, evaluation on the test split; then copies best.pt
+# over the packaged weights.
 sgan-model: $(STAMP)
 	$(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
-	OMP_NUM_THREADS=1 $(BIN)/training train --data data/sgan --out models/sgan --arch compact \
-		--epochs 30 --seed 0
+	$(BIN)/training train --data data/sgan --out models/sgan --arch compact --epochs 30 --seed 0
 	$(BIN)/training eval --model models/sgan/best.pt --data data/sgan/test | tee models/sgan/eval.json
 	cp models/sgan/best.pt nnmpc/models/sgan_default.pt
 

@@ -84,6 +84,14 @@ class SensorConfig:
     truth: bool = param(
         False, NO_UNIT, "switch: planner and agent see true states, no noise, no filters"
     )
+    # The run begins mid-drive: without it every track starts at rest in its filter, and for
+    # the first 0.3 s the planners see the traffic standing or drifting sideways
+    settled_start: bool = param(
+        True,
+        NO_UNIT,
+        "switch: at t = 0 the filters and histories have seen the last `history` samples of "
+        "every vehicle in range, driving on at its speed",
+    )
 
     def __post_init__(self) -> None:
         if self.ego_filter not in EGO_FILTERS:

@@ -25,6 +25,12 @@ from nnmpc.vehicle import BicycleParams
 TRACK_TIMEOUT = 1.0  # [s] a track not perceived this long is dropped
 
 
+def _driven_back(z: np.ndarray, back: float) -> np.ndarray:
+    """The state z = [x, y, psi, v] (4,) ``back`` [s] earlier, driving straight at speed v."""
+    x, y, psi, v = z
+    return np.array([x - back * v * np.cos(psi), y - back * v * np.sin(psi), psi, v])
+
+
 class History:
     """The last ``maxlen`` positions (2,) [m] appended, read as one (n, 2) array, oldest first.
 
@@ -83,10 +89,26 @@ class Perception:
         self.ego_filter = None  # the first fix makes it (start)
         self._observed = 0
 
-    def start(self, z_true: np.ndarray, source_lane: Polyline) -> None:
+    def start(
+        self,
+        z_true: np.ndarray,
+        source_lane: Polyline,
+        st: TrafficState | None = None,
+        ego_index: int | None = None,
+    ) -> None:
         """The ego's filter from a first fix of ``z_true``, its heading prior the source lane's
-        direction there (``sensors.heading_prior_std``)."""
-        first_fix = self.sensors.ego(z_true)
+        direction there (``sensors.heading_prior_std``).
+
+        With ``sensors.settled_start`` and the first state ``st`` (the ego at ``ego_index``),
+        the run begins mid-drive: the filters first see the ``sensors.history`` - 1 samples
+        before t = 0 of the ego and of every vehicle in range then, each having driven
+        straight on at its speed, x(-k dt) = x(0) - k dt v (cos psi, sin psi), measured by the
+        same noisy sensors.  So the first plan sees tracks whose velocity has been measured and
+        histories as long as later ones, not vehicles at rest in a filter that has just begun.
+        """
+        k_past = self.config.history - 1 if self.config.settled_start and st is not None else 0
+        z_true = np.asarray(z_true, dtype=float)
+        first_fix = self.sensors.ego(_driven_back(z_true, k_past * self.dt))
         lane_psi = float(source_lane.heading_at(source_lane.project(first_fix[None, :2])[0])[0])
         self.ego_filter = make_ego_estimator(
             self.config.ego_filter,
@@ -95,6 +117,41 @@ class Perception:
             self.sensors,
             (lane_psi, self.config.heading_prior_std),
         )
+        if not k_past:
+            return
+        seen = self._seen(st, ego_index)
+        heading = np.column_stack([np.cos(st.psi[seen]), np.sin(st.psi[seen])])
+        for k in range(k_past, 0, -1):
+            back = k * self.dt
+            if k < k_past:
+                self.ego_filter.predict(np.zeros(2), self.dt)
+            self.ego_filter.update(self.sensors.ego(_driven_back(z_true, back)))
+            self.ego_history.append(self.ego_filter.state[:2])
+            self._fixes(st, seen, st.xy[seen] - back * st.v[seen, None] * heading, st.t - back)
+        self._observed = k_past
+
+    def _seen(self, st: TrafficState, ego_index: int) -> np.ndarray:
+        """Indices into ``st`` of the vehicles within ``sensors.range`` of the ego."""
+        seen = np.flatnonzero(norm2(st.xy - st.xy[ego_index]) <= self.config.range)
+        return seen[seen != ego_index]
+
+    def _fixes(self, st: TrafficState, seen: np.ndarray, xy: np.ndarray, t: float) -> None:
+        """Noisy fixes of vehicles ``seen`` (indices into ``st``) truly at centres ``xy``
+        (K, 2) at time ``t`` through their filters; a vehicle seen first gets a filter and a
+        track.  Each track's history then ends with its filtered position."""
+        meas = self.sensors.others(xy[:, 0], xy[:, 1], st.psi[seen])
+        bank = self.bank
+        known = np.array([st.ids[k] in bank.row for k in seen], dtype=bool)
+        for k, m in zip(seen[~known], meas[~known], strict=True):
+            bank.add(st.ids[k], m)
+            self.tracks[st.ids[k]] = Track(
+                float(st.length[k]), float(st.width[k]), t, History(self.config.history)
+            )
+        bank.step(np.array([bank.row[st.ids[k]] for k in seen[known]], dtype=int), meas[known])
+        for k in seen:
+            track = self.tracks[st.ids[k]]
+            track.last_seen = t
+            track.history.append(bank.x[bank.row[st.ids[k]], :2])
 
     @property
     def ego_estimate(self) -> np.ndarray:
@@ -109,25 +166,8 @@ class Perception:
         self._observed += 1
         self.ego_filter.update(self.sensors.ego(z_true))
         self.ego_history.append(self.ego_filter.state[:2])
-        dist = norm2(st.xy - st.xy[ego_index])
-        seen = np.flatnonzero(dist <= self.config.range)
-        seen = seen[seen != ego_index]
-        meas = self.sensors.others(st.xy[seen, 0], st.xy[seen, 1], st.psi[seen])
-        bank = self.bank
-        known = np.array([st.ids[k] in bank.row for k in seen], dtype=bool)
-        for k, m in zip(seen[~known], meas[~known], strict=True):
-            vid = st.ids[k]
-            bank.add(vid, m)
-            self.tracks[vid] = Track(
-                float(st.length[k]), float(st.width[k]), st.t, History(self.config.history)
-            )
-        rows = np.array([bank.row[st.ids[k]] for k in seen[known]], dtype=int)
-        bank.step(rows, meas[known])
-        for k in seen:
-            vid = st.ids[k]
-            track = self.tracks[vid]
-            track.last_seen = st.t
-            track.history.append(bank.x[bank.row[vid], :2])
+        seen = self._seen(st, ego_index)
+        self._fixes(st, seen, st.xy[seen], st.t)
         self.forget({v for v, tr in self.tracks.items() if st.t - tr.last_seen > TRACK_TIMEOUT})
 
     def forget(self, ids: set[str]) -> None:
@@ -166,7 +206,15 @@ class GroundTruth(Perception):
     a ring of ``sensors.history``; the vehicles' position histories are read from it only when
     a planner asks (:meth:`agents`)."""
 
-    def start(self, z_true: np.ndarray, source_lane: Polyline) -> None:
+    def start(
+        self,
+        z_true: np.ndarray,
+        source_lane: Polyline,
+        st: TrafficState | None = None,
+        ego_index: int | None = None,
+    ) -> None:
+        """True states need no settling: a short history is extended back at the true
+        velocity where it is read (``nnmpc.prediction.resample_history``)."""
         self._ego = np.asarray(z_true, dtype=float).copy()
         # the last ``sensors.history`` true states, kept by reference: what is in range is
         # worked out only when asked (a learning agent asks once per decision, not per tick)

@@ -186,7 +186,7 @@ class Simulation:
         self.planner.initialize(self.context)
         i = st.index(EGO_ID)
         self.ego.start(np.array([*st.xy[i], st.psi[i], st.v[i]]), self.bridge)
-        self.perception.start(self.ego.z_true, lanes[self.source])
+        self.perception.start(self.ego.z_true, lanes[self.source], st, i)
         self._next_plan_t = self.t = st.t
 
     def _traffic_changes(self, departed, arrived: set[str]) -> None:

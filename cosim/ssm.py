@@ -65,8 +65,8 @@ def run_measures(
     ``ssm_box_overlaps`` how many encounters were left out: a time to collision of 0 with a
     vehicle the ego never touched.  SUMO's device places each vehicle's box along its lane
     from its front; an ego at an angle in the middle of a lane change then overlaps a
-    neighbour's box along the lane where the true boxes are apart (about 1 m in coop-dense
-    seed 9 of the probabilistic planner), and the referee judges collisions on the true boxes
+    neighbour's box along the lane where the true boxes are apart (once in coop-dense seed 38
+    of the game tree), and the referee judges collisions on the true boxes
     (``collided_with``)."""
     out: dict = {}
     for column, (_, _, stem) in MEASURES.items():

@@ -53,7 +53,7 @@ from nnmpc.geometry import norm2
 from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.merge_first import least_cost
 from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
-from nnmpc.prediction import ConstantVelocityPredictor, resample_history
+from nnmpc.prediction import ConstantVelocityPredictor, history_step, resample_history
 from nnmpc.vehicle import BicycleParams
 
 
@@ -90,9 +90,10 @@ def target_lane_followers(
 
 
 def observed_accel(agent: AgentEstimate, history_dt: float, dt: float, window: int) -> float:
-    """Mean acceleration [m/s^2] along the agent's motion over the last ``window`` steps ``dt``."""
+    """Mean acceleration [m/s^2] along the agent's motion over the last ``window`` steps ``dt``
+    (a track shorter than that extended back at its current velocity: no acceleration seen)."""
     stride = max(1, int(round(dt / history_dt)))
-    h = resample_history(agent.history, stride, window + 2)
+    h = resample_history(agent.history, stride, window + 2, history_step(agent.v, agent.psi, dt))
     v = np.linalg.norm(np.diff(h, axis=0), axis=1) / dt
     return float((v[-1] - v[0]) / (dt * (len(v) - 1)))
 

@@ -28,7 +28,7 @@ import numpy as np
 from nnmpc.geometry import boxes_on_road, norm2, wrap_angle
 from nnmpc.interface import AgentEstimate, RoadContext
 from nnmpc.params import NNMPCParams
-from nnmpc.prediction import Predictor, resample_history
+from nnmpc.prediction import Predictor, history_step, resample_history
 from nnmpc.safety import safety_margin, terminal_feasible, three_circle_distance
 from nnmpc.vehicle import BicycleParams, clamp
 
@@ -70,8 +70,8 @@ class Evaluation:
 class Prediction:
     """Every vehicle under every candidate: centres ``xy`` (C, N, A, 2) [m], headings ``psi``
     (C, N, A) [rad], ``moving`` (C, N, A) faster than ``HEADING_SPEED``; and now: centres
-    ``xy0`` (C, A, 2), headings ``psi0`` (C, A), half sizes ``hl``, ``hw`` (A,) [m] and
-    ``standing0`` (A,)."""
+    ``xy0`` (C, A, 2), headings ``psi0`` (C, A), half sizes ``hl``, ``hw`` (A,) [m],
+    ``standing0`` (A,) and the estimated velocities ``v0`` (A, 2) [m/s]."""
 
     xy: np.ndarray
     psi: np.ndarray
@@ -81,11 +81,12 @@ class Prediction:
     hl: np.ndarray
     hw: np.ndarray
     standing0: np.ndarray
+    v0: np.ndarray
 
 
 def predict(
     predictor: Predictor,
-    ego_history: np.ndarray,
+    ego: AgentEstimate,
     states: np.ndarray,
     agents: list[AgentEstimate],
     stride: int,
@@ -93,16 +94,22 @@ def predict(
     s: NNMPCParams,
 ) -> Prediction:
     """``agents`` predicted under each candidate's ego ``states`` (C, N+1, 4), from the ego's
-    ``ego_history`` (H, 2) and theirs, resampled every ``stride`` samples to the predictor's
-    ``t_obs``, the road's direction ``road_heading`` [rad] given to the predictor.  The
+    history (``ego.history`` (H, 2)) and theirs, resampled every ``stride`` samples to the
+    predictor's ``t_obs`` (a short one extended back at the vehicle's estimated velocity,
+    ``resample_history``), the road's direction ``road_heading`` [rad] given to the predictor.  The
     predictor's input at step k is the window [k, k + t_obs) of one (C, t_obs + N, 2) buffer of
     the ego and one (C, A, t_obs + N, 2) of the vehicles."""
     n_c, n = states.shape[0], states.shape[1] - 1
     t_obs, n_a = predictor.t_obs, len(agents)
     ego_buf = np.empty((n_c, t_obs + n, 2))
-    ego_buf[:, :t_obs] = resample_history(ego_history, stride, t_obs)
+    ego_buf[:, :t_obs] = resample_history(
+        ego.history, stride, t_obs, history_step(ego.v, ego.psi, s.dt)
+    )
     ego_buf[:, t_obs - 1 :] = states[:, :, :2]
-    hist = np.stack([resample_history(a.history, stride, t_obs) for a in agents])
+    hist = np.stack([
+        resample_history(a.history, stride, t_obs, history_step(a.v, a.psi, s.dt))
+        for a in agents
+    ])  # fmt: skip
     hist[:, -1] = [a.xy for a in agents]
     agent_buf = np.empty((n_c, n_a, t_obs + n, 2))
     agent_buf[:, :, :t_obs] = hist
@@ -117,9 +124,12 @@ def predict(
         nxt = predictor.predict_next(agent_hist, ego_hist, road_heading)
         # A predicted vehicle turns towards its predicted motion, as far as a car can in one
         # step; a near-standing one (a learnt model's few-cm drift) keeps its heading, else a
-        # drift sideways would swing its box into the ego.
-        moved = nxt - agent_hist[:, :, -1]
-        moving = norm2(moved) > HEADING_SPEED * s.dt
+        # drift sideways would swing its box into the ego.  The motion is taken over the last
+        # two steps: the Social-GAN predicts two steps a call, and a standing car's prediction
+        # zigzags by up to 0.17 m a step between calls, which over one step read as motion
+        # and swung the broken car's box 0.3 rad a step into an ego passing it.
+        moved = nxt - agent_buf[:, :, t_obs + step - 3]
+        moving = norm2(moved) > 2 * HEADING_SPEED * s.dt
         turn = clamp(
             wrap_angle(np.arctan2(moved[..., 1], moved[..., 0]) - psi), -MAX_YAW_STEP, MAX_YAW_STEP
         )
@@ -133,6 +143,7 @@ def predict(
         pred_xy, pred_psi, pred_moving, xy0, psi0,
         np.array([a.length / 2 for a in agents]), np.array([a.width / 2 for a in agents]),
         np.array([a.v < HEADING_SPEED for a in agents]),
+        np.array([history_step(a.v, a.psi, 1.0) for a in agents]),
     )  # fmt: skip
 
 
@@ -207,9 +218,49 @@ def safety(
         ok_slack = np.minimum(ok_slack, slack[ref][None] - SLACK_TOLERANCE)
         ok_gap = np.minimum(ok_gap, g[ref][None] - SLACK_TOLERANCE)
     bad = slack < ok_slack  # (C, N, A)
+    if s.margin_recovery:
+        bad |= _closing_as_measured(states, pred, vehicle, margins, ref, s, slack0, allowed)
     if s.hard_gap:
         bad |= (g < HARD_GAP) & (g < ok_gap)
     return Safety(bad, slack, slack.min(axis=(1, 2)), float(slack0.min()))
+
+
+def _closing_as_measured(
+    states: np.ndarray, pred: Prediction, vehicle: BicycleParams, margins: tuple[float, float],
+    ref: int, s: NNMPCParams, slack0: np.ndarray, allowed: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """``bad`` (C, N, A) of the margin's recovery rule, checked once more against each vehicle
+    the ego is inside the margin of now, moved on at its estimated velocity instead of as
+    predicted.  "Stay, but get no closer" is judged anew at every plan from where the ego then
+    is, so a predictor that is a little optimistic about a vehicle (a leader predicted 0.14 m/s
+    faster than it drives) lets the ego creep closer plan by plan, 0.05 m at a time, into it;
+    the vehicle's measured motion does not drift with the predictor."""
+    n_c, n, n_a = pred.xy.shape[:3]
+    bad = np.zeros((n_c, n, n_a), dtype=bool)
+    inside = np.flatnonzero((slack0 < 0).any(axis=0))
+    if not len(inside):
+        return bad
+    eps_lng, eps_lat = margins
+    hl_e, hw_e = vehicle.length / 2, vehicle.width / 2
+    lead = s.dt * np.arange(1, n + 1)[None, :, None, None]
+    xy = pred.xy0[:, None, inside] + lead * pred.v0[inside]  # (C, N, A', 2)
+    psi = np.broadcast_to(pred.psi0[:, None, inside], (n_c, n, len(inside)))
+    flat = states[:, 1:].reshape(-1, 4)
+    g, phi = three_circle_distance(
+        flat[:, :2], flat[:, 2], hl_e, hw_e, xy.reshape(n_c * n, -1, 2),
+        psi.reshape(n_c * n, -1), pred.hl[inside], pred.hw[inside], s.box_gap,
+    )  # fmt: skip
+    standing = np.broadcast_to(pred.standing0[inside], (n_c * n, len(inside)))
+    lng = longitudinal_buffer(
+        s, eps_lng, flat[:, :2], xy.reshape(n_c * n, -1, 2), psi.reshape(n_c * n, -1), standing
+    )
+    slack = (g - safety_margin(phi, lng, eps_lat)).reshape(n_c, n, len(inside))
+    ok = allowed[:, None, inside]
+    if s.brake_reference:
+        ok = np.minimum(ok, slack[ref][None] - SLACK_TOLERANCE)
+    now_inside = (slack0[:, inside] < 0)[:, None]
+    bad[:, :, inside] = now_inside & (slack < ok)
+    return bad
 
 
 def tracking_cost(states: np.ndarray, road: RoadContext, s: NNMPCParams) -> np.ndarray:
@@ -308,7 +359,7 @@ def _reasons(
 def evaluate(
     cands: list[Candidate],
     agents: list[AgentEstimate],
-    ego_history: np.ndarray,
+    ego: AgentEstimate,
     road: RoadContext,
     predictor: Predictor,
     vehicle: BicycleParams,
@@ -331,7 +382,7 @@ def evaluate(
     min_slack, start, slack = np.full(n_c, np.inf), np.inf, None
     cost = tracking_cost(states, road, s)
     if agents:
-        pred = predict(predictor, ego_history, states, agents, stride, road_heading, s)
+        pred = predict(predictor, ego, states, agents, stride, road_heading, s)
         pred_xy = pred.xy
         safe = safety(states, pred, vehicle, margins, ref, s)
         min_slack, start, slack = safe.min_slack, safe.start_slack, safe.slack

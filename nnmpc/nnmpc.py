@@ -186,7 +186,7 @@ class NNMPCPlanner(Planner):
         p, src = self.params, inp.road.source_line
         heading = float(src.heading_at(src.project(inp.ego.xy[None])[0])[0])
         return evaluation.evaluate(
-            [*cands, self._brake_candidate(inp)], agents, inp.ego.history, inp.road,
+            [*cands, self._brake_candidate(inp)], agents, inp.ego, inp.road,
             self.predictor, self.vehicle, self.margin.margin(), self._u_prev,
             terminal_line(inp.road, p, self.vehicle), max(1, int(round(p.dt / inp.history_dt))),
             heading, p,
@@ -293,10 +293,7 @@ class NNMPCPlanner(Planner):
         diag["chosen"] = chosen.name
         diag["min_slack_m"] = float(ev.min_slack[best])
         diag["start_slack_m"] = ev.start_slack
-        if agents:
-            self.margin.expect(
-                inp.t + p.dt, {a.agent_id: ev.predictions[best, 0, k] for k, a in enumerate(agents)}
-            )
+        self._expect(inp, agents, ev.predictions[best, 0])
         self._u_prev = chosen.controls[0].copy()
         wps = np.column_stack([chosen.states[1:, :2], chosen.states[1:, 3]])
         record = PlanRecord(
@@ -306,6 +303,20 @@ class NNMPCPlanner(Planner):
         return PlannerOutput(
             wps, p.dt, chosen.intention, diag, controls=chosen.controls.copy(), record=record
         )
+
+    def _expect(self, inp: PlannerInput, agents: list[AgentEstimate], nxt: np.ndarray) -> None:
+        """Tell the adaptive margin where ``agents`` should be one step ``dt`` on: ``nxt``
+        (A, 2) [m], the chosen candidate's predictions.
+
+        Only for vehicles whose history fills the predictor's window: a track younger than
+        that starts from a filter that had not yet seen it move, and its error says so, not
+        how well the predictor predicts (a vehicle at 3 m/s first predicted standing is 0.9 m
+        off, which widened the margin of every vehicle for the next 0.8 s)."""
+        p = self.params
+        span = (self.predictor.t_obs - 1) * max(1, int(round(p.dt / inp.history_dt))) + 1
+        observed = {a.agent_id: nxt[k] for k, a in enumerate(agents) if len(a.history) >= span}
+        if observed:
+            self.margin.expect(inp.t + p.dt, observed)
 
     def _brake_candidate(self, inp: PlannerInput) -> Candidate:
         """Maximum brake, zero steering, from the ego's estimate (paper Fig. 5)."""

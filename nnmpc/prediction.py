@@ -98,13 +98,32 @@ def rollout(
     return np.stack(out, axis=2)
 
 
-def resample_history(history: np.ndarray, stride: int, t_obs: int) -> np.ndarray:
+def resample_history(
+    history: np.ndarray, stride: int, t_obs: int, step: np.ndarray | None = None
+) -> np.ndarray:
     """Every ``stride``-th row of ``history`` (n, 2) back from the last -> (t_obs, 2), oldest first.
 
-    A short history is padded with its oldest sample (the vehicle is assumed to have stood).
+    A history shorter than that (a track just begun, the first steps of a run) is extended back
+    from its oldest sample by ``step`` (2,) [m per resampled sample] a sample: the vehicle is
+    taken to have driven at its current velocity before it was seen, x_{-k} = x_0 - k step.
+    Without ``step``, it is taken to have stood (repeated oldest sample).  Padding a moving car
+    as standing made it look as if it had just pulled away: a learnt predictor then forecast it
+    nearly standing (a 3 m/s car predicted to move 0.04 m in 2.4 s) and a relative acceleration
+    read from it was a large one.
     """
     h = np.asarray(history, dtype=float).reshape(-1, 2)
     picked = h[::-1][::stride][:t_obs][::-1]
-    if len(picked) < t_obs:
-        picked = np.vstack([np.repeat(picked[:1], t_obs - len(picked), axis=0), picked])
+    missing = t_obs - len(picked)
+    if missing > 0:
+        back = np.zeros(2) if step is None else np.asarray(step, dtype=float)
+        k = np.arange(missing, 0, -1)[:, None]
+        picked = np.vstack([picked[:1] - k * back, picked])
     return picked
+
+
+def history_step(v: float, psi: float, dt: float) -> np.ndarray:
+    """Displacement (2,) [m] in ``dt`` [s] at speed ``v`` [m/s] along heading ``psi`` [rad]: the
+    ``step`` of :func:`resample_history` for a vehicle's estimate (0 if not finite)."""
+    if not (np.isfinite(v) and np.isfinite(psi)):
+        return np.zeros(2)
+    return v * dt * np.array([np.cos(psi), np.sin(psi)])

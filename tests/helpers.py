@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import threading
 import time
@@ -12,7 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from cosim.config import RunConfig
-from nnmpc.interface import Planner, PlannerInput, PlannerOutput
+from nnmpc.geometry import Polyline
+from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from sumo_scenarios import get_scenario
 
 
@@ -81,7 +83,10 @@ def follower_behind(sim, lane: int, s_ref: float) -> str:
 
 
 def shift_ego(sim, lateral: float) -> None:
-    """Stage: move the ego's true pose ``lateral`` metres to its left (before the first tick)."""
+    """Stage: move the ego's true pose ``lateral`` metres to its left (before the first tick).
+
+    For a run with ``sensors.settled_start`` off: a filter settled on the ego's past where it
+    was would take seconds to follow the jump."""
     x, y, psi, _ = sim.z_true
     sim.z_true[0] = x - lateral * np.sin(psi)
     sim.z_true[1] = y + lateral * np.cos(psi)
@@ -167,3 +172,26 @@ def buggy_nnmpc(config: RunConfig) -> Planner:
             return super().evaluate(inp, cands, agents)
 
     return Buggy(predictor=ConstantVelocityPredictor())
+
+
+def straight_road(theta: float = 0.0) -> RoadContext:
+    """Two 3.2 m lanes 300 m long at heading ``theta`` [rad]: the source lane's centre through
+    the origin, the target lane to its left, the dead end at 180 m, the goal at 200 m."""
+    t = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    s = np.linspace(0, 300, 61)[:, None]
+    src = Polyline(s * t)
+    tgt = Polyline(s * t + 3.2 * n)
+    return RoadContext((src, tgt), 0, 1, 3.2, 180.0 * t, theta, 200.0 * t + 3.2 * n)
+
+
+def track(vid, x, y, v, psi=0.0, dt=0.05, n_hist=60) -> AgentEstimate:
+    """A 4 m x 1.8 m vehicle at (x, y) driving at ``v`` along ``psi`` for the last ``n_hist``
+    samples spaced ``dt``."""
+    k = np.arange(-n_hist + 1, 1)[:, None]
+    hist = np.array([x, y]) + k * dt * v * np.array([math.cos(psi), math.sin(psi)])
+    return AgentEstimate(vid, x, y, psi, v, 4.0, 1.8, hist)
+
+
+def planner_input(ego, agents, road=None, t=0.0) -> PlannerInput:
+    return PlannerInput(t, ego, tuple(agents), road or straight_road(), 0.05)

@@ -24,6 +24,7 @@ def _stage(eta_c: float, offset: float, seed: int, zone_a: str = "path"):
         "coop-sparse", seed=seed,
         traffic={"eta_c_min": eta_c, "eta_c_max": eta_c},
         scenario={"ego_speed": EGO_SPEED}, sim={"zone_a": zone_a},
+        sensors={"settled_start": False},  # the ego is moved after the start (shift_ego)
     )  # fmt: skip
     with Simulation(cfg, OffsetPlanner(offset=offset, speed=EGO_SPEED)) as sim:
         shift_ego(sim, offset)

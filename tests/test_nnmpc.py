@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 
 from nnmpc.candidates import STOP_MARGIN
 from nnmpc.evaluation import SLACK_TOLERANCE
-from nnmpc.geometry import Polyline, box_corners, boxes_overlap
-from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
+from nnmpc.geometry import box_corners, boxes_overlap
+from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.margin import _mean_abs
 from nnmpc.merge_first import MERGE_PROGRESS, WAIT_DECEL, least_cost, target_offsets
 from nnmpc.nnmpc import (
@@ -26,6 +26,9 @@ from nnmpc.safety import terminal_feasible, three_circle_distance
 from nnmpc.spiral import CasadiSpiralSolver, ScipySpiralSolver
 from nnmpc.tracking import TrackerParams
 from nnmpc.vehicle import BicycleParams
+from tests.helpers import planner_input as _input
+from tests.helpers import straight_road as _road
+from tests.helpers import track as _agent
 
 K_MAX = 0.5
 GRID = [
@@ -229,25 +232,6 @@ def test_terminal_set_for_any_road_angle(theta_deg):
         terminal_feasible(mirrored, dead_end, theta, -1.0, slope, setback, 1.6).tolist()
         == ok.tolist()
     )
-
-
-def _road(theta=0.0) -> RoadContext:
-    t = np.array([math.cos(theta), math.sin(theta)])
-    n = np.array([-math.sin(theta), math.cos(theta)])
-    s = np.linspace(0, 300, 61)[:, None]
-    src = Polyline(s * t)
-    tgt = Polyline(s * t + 3.2 * n)
-    return RoadContext((src, tgt), 0, 1, 3.2, 180.0 * t, theta, 200.0 * t + 3.2 * n)
-
-
-def _agent(vid, x, y, v, psi=0.0, dt=0.05, n_hist=60) -> AgentEstimate:
-    k = np.arange(-n_hist + 1, 1)[:, None]
-    hist = np.array([x, y]) + k * dt * v * np.array([math.cos(psi), math.sin(psi)])
-    return AgentEstimate(vid, x, y, psi, v, 4.0, 1.8, hist)
-
-
-def _input(ego, agents, road=None, t=0.0):
-    return PlannerInput(t, ego, tuple(agents), road or _road(), 0.05)
 
 
 def test_free_target_lane_makes_the_planner_change_lanes():

@@ -14,7 +14,10 @@ from tests.helpers import OffsetPlanner, config, shift_ego
 
 
 def test_rear_end_collision_into_the_ego_is_reported_with_the_striker():
-    cfg = config("coop-sparse", seed=1, traffic={"eta_c_min": 0.0, "eta_c_max": 0.0})
+    cfg = config(
+        "coop-sparse", seed=1, traffic={"eta_c_min": 0.0, "eta_c_max": 0.0},
+        sensors={"settled_start": False},  # the ego is moved after the start (shift_ego)
+    )  # fmt: skip
     with Simulation(cfg, OffsetPlanner(offset=3.2, speed=0.0)) as sim:
         st = sim.state
         i = st.index(EGO_ID)

@@ -159,7 +159,10 @@ def test_the_report_has_the_paired_comparisons_after_table_one(tmp_path):
     assert "**Completion time**" in section and "**Merge time**" in section
     assert "| Reduction %" in section and "Wilcoxon p" in section
     assert "localization_scale=0" in section and "localization_scale=2" not in section
-    assert "| 8 / 7 " in section and "| 7 of 7 " in section  # game tree: 7 of the 8 seeds
+    assert "| 8 / 7 " in section and "| 7 / 0 " in section  # game tree: 7 of the 8 seeds
+    tests = int(paired_table(df)["p"].notna().sum())
+    assert f"This report makes {tests} paired tests" in section and "| Holm p " in section
+    assert "Lost early merges" in section
     assert "W/ localisation noise, perception at 0" in text
 
 
@@ -197,3 +200,26 @@ def test_figure_labels_name_what_a_row_sets_and_a_planner_that_never_succeeds_st
     df.to_parquet(tmp_path / "results.parquet", index=False)
     write_report(tmp_path)  # 0 % success and no completion time: bars, notes, no error
     assert (tmp_path / "success.png").stat().st_size > 0 and (tmp_path / "time.png").is_file()
+
+
+def test_holm_adjusts_the_paired_tests_as_one_family():
+    from cosim.studies.report import holm
+
+    p = np.array([0.01, 0.04, np.nan, 0.03, 0.5])
+    # sorted finite: 0.01, 0.03, 0.04, 0.5 (m = 4): 0.04, max(0.04, 0.09), max(0.09, 0.08), 0.5
+    np.testing.assert_allclose(holm(p), [0.04, 0.09, np.nan, 0.09, 0.5])
+    assert np.isnan(holm(np.array([np.nan, np.nan]))).all()
+    assert holm(np.array([0.6, 0.7]))[1] == 1.0  # capped at 1
+
+
+def test_lost_early_merges_count_the_gaps_a_baseline_took_early_and_the_nnmpc_missed():
+    # merge = completion / 2 in _runs: the baseline merges at 3 s in every seed; the NNMPC at
+    # 3.5 s, or 18 s and 20 s (lost: 15 s or more later), or 10 s (later, not lost)
+    nn = _runs("nnmpc", range(8), [7.0, 36.0, 40.0, 20.0, 7.0, 7.0, 7.0, 7.0])
+    gt = _runs("game-tree", range(8), [6.0] * 8)
+    pt = paired_table(pd.DataFrame(nn + gt))
+    merge = _one(pt, "Merge time")
+    assert merge["lost_early"] == 2 and merge["later"] == 8 and merge["sooner"] == 0
+    assert math.isnan(_one(pt)["lost_early"])  # counted for the merge time only
+    assert pt["p_holm"].notna().sum() == pt["p"].notna().sum() == 2
+    assert (pt["p_holm"] >= pt["p"]).all()

@@ -245,6 +245,8 @@ def _cli(*args):
         (["train", "--data", "/nonexistent", "--out", "OUT", "--epochs", "0"], "--epochs"),
         (["dataset", "--out", "OUT", "--scenes", "2"], "--scenes"),
         (["dataset", "--out", "OUT", "--seed", "-1"], "--seed"),
+        (["dataset", "--out", "OUT", "--noise-std", "-0.1"], "--noise-std"),
+        (["dataset", "--out", "OUT", "--noise-std", "nan"], "--noise-std"),
         (["train", "--data", "D", "--out", "OUT", "--device", "cuda:0"], "cuda"),
         (["train", "--data", "D", "--out", "OUT", "--rollout-steps", "-1"], "rollout_steps"),
     ],
@@ -288,3 +290,24 @@ def test_two_step_calls_halve_the_generator_calls_and_keep_the_first_step():
     assert two.calls == 4
     np.testing.assert_allclose(first, one.predict_next(agents, ego, 0.0), atol=1e-5)
     assert one.calls == 1
+
+
+def test_the_dataset_holds_positions_as_the_planner_reads_them():
+    """Tracked (the default): the perception's filters over noisy fixes, close to the truth and
+    as smooth as a filter makes them; untracked: the truth plus independent noise per frame."""
+    from training.dataset import record_scene
+
+    def frames(**kw):
+        df = record_scene(11, DatasetConfig(time_limit=4.0, **kw))
+        return df.pivot(index="frame", columns="name", values=["x", "y"])
+
+    truth = frames(noise_std=0.0, tracked=False)
+    tracked, noisy = frames(), frames(tracked=False)
+    err = np.hypot(tracked["x"] - truth["x"], tracked["y"] - truth["y"]).to_numpy()
+    assert np.nanmedian(err) < 0.15  # the filters' error, not the raw fixes'
+
+    def roughness(f):  # |second difference| of x per frame: 0 for a steady drive
+        return float(np.nanmedian(np.abs(np.diff(f["x"].to_numpy(), n=2, axis=0))))
+
+    assert roughness(tracked) < 0.5 * roughness(noisy)
+    assert roughness(truth) < roughness(tracked)

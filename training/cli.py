@@ -32,6 +32,15 @@ def _build_parser() -> argparse.ArgumentParser:
     ds.add_argument("--seed", type=int, default=1, help="seed of the scene seeds (default 1)")
     ds.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ds.add_argument("--time-limit", type=float, default=60.0, help="[s] per scene (default 60)")
+    ds.add_argument(
+        "--noise-std", type=float, default=0.1,
+        help="[m] position noise per axis of each fix (default 0.1, the perception's)",
+    )  # fmt: skip
+    ds.add_argument(
+        "--raw-positions", action="store_true",
+        help="the true centres plus independent noise per 0.3 s frame, instead of the "
+        "perception's filtered tracks (what the planner reads; the default)",
+    )  # fmt: skip
 
     tr = sub.add_parser("train", help="train the Social-GAN; rerun on the same --out to resume")
     tr.add_argument("--data", type=Path, required=True, help="dataset folder")
@@ -79,7 +88,10 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    cfg = DatasetConfig(scenes=args.scenes, seed=args.seed, time_limit=args.time_limit)
+    cfg = DatasetConfig(
+        scenes=args.scenes, seed=args.seed, time_limit=args.time_limit,
+        noise_std=args.noise_std, tracked=not args.raw_positions,
+    )  # fmt: skip
     meta = build_dataset(cfg, args.out, workers=args.workers)
     for split, c in meta["counts"].items():
         print(

@@ -2,8 +2,15 @@
 
 A *scene* is one run of ``training_scene(seed)`` driven by SUMO alone (the ego is an ordinary
 SUMO vehicle, the closed lane's vehicles merge through the cooperativeness layer).  Every
-vehicle's true centre is sampled every ``dt`` and Gaussian position noise (``noise_std`` per
-axis) is added, as the paper did.
+vehicle's centre is sampled every ``dt`` as the planner reads it (``tracked``, the default):
+measured every simulation step by the perception's noisy sensors (``noise_std`` per axis, the
+test presets' perception noise) and cleaned by its Kalman filters, the ego's by its EKF, the
+run begun mid-drive (``sensors.settled_start``).  The paper added noise to the positions so
+that the network copes with noisy perception; this adds it where the planner meets it.  With
+``tracked=False``: the true centre plus independent Gaussian noise of ``noise_std`` per axis at
+each sample (the first data: on those a network learns to average a velocity out of 0.1 m of
+noise every 0.3 s, which constant velocity cannot, and is then twice constant velocity's
+one-step error on the filtered histories the planner gives it).
 
 A *sequence* is a window of ``t_obs + t_pred`` consecutive frames, 8 + 8 = 16 by default: the
 observation and the planner's whole horizon (8 steps of 0.3 s = 2.4 s), so that ``training eval``
@@ -64,6 +71,7 @@ class DatasetConfig:
     radius: float = 40.0  # [m] the planner's perception radius
     max_agents: int = 13  # the ego and the planner's 12 nearest vehicles
     noise_std: float = 0.1  # [m] per axis: the default perception noise
+    tracked: bool = True  # positions through the perception's filters (module docstring)
     time_limit: float = 60.0  # [s] of simulated time per scene at most
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)
 
@@ -78,8 +86,8 @@ class DatasetConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"dataset {name} must be > 0, got {value!r}")
-        if not (np.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ValueError(f"dataset noise_std must be >= 0, got {self.noise_std!r}")
+        if not (np.isfinite(self.noise_std) and 0 <= self.noise_std <= 10):
+            raise ValueError(f"--noise-std must be in [0, 10] m, got {self.noise_std!r}")
         for name in ("t_obs", "t_pred", "window_stride", "max_agents"):
             if not getattr(self, name) >= 1:
                 raise ValueError(f"dataset {name} must be >= 1, got {getattr(self, name)!r}")
@@ -112,15 +120,22 @@ class DatasetConfig:
 
 def record_scene(seed: int, cfg: DatasetConfig) -> pd.DataFrame:
     """Frames of one SUMO-only scene: frame, name, x, y (noisy) [m], yielding, lane."""
-    from cosim.config import PlannerConfig, RunConfig, SimConfig
+    from cosim.config import PlannerConfig, RunConfig, SensorConfig, SimConfig
     from cosim.planners import SumoPlanner
     from cosim.simulation import Simulation
     from sumo_scenarios import BROKEN_ID, EGO_ID, training_scene
 
+    # every vehicle of the road in the ego's perception, with the dataset's position noise
+    sensors = SensorConfig(
+        range=1000.0, perception_std_lon=max(cfg.noise_std, 1e-3),
+        perception_std_lat=max(cfg.noise_std, 1e-3),
+        perception_scale=1.0 if cfg.noise_std > 0 else 0.0,
+    )  # fmt: skip
     run = RunConfig(
         scenario=training_scene(seed),
         planner=PlannerConfig(name="sumo"),
         sim=SimConfig(fcd_output=False, time_limit=cfg.time_limit),
+        sensors=sensors,
     )
     sim = Simulation(run, SumoPlanner())
     stride = max(1, round(cfg.dt / run.sim.step_length))
@@ -131,13 +146,14 @@ def record_scene(seed: int, cfg: DatasetConfig) -> pd.DataFrame:
             if sim.steps % stride == 0:
                 st = sim.state
                 yielding = sim.coop.yielding()
+                xy = _tracked(sim, st) if cfg.tracked else st.xy
                 rows.append(
                     pd.DataFrame(
                         {
                             "frame": frame,
                             "name": list(st.ids),
-                            "x": st.xy[:, 0],
-                            "y": st.xy[:, 1],
+                            "x": xy[:, 0],
+                            "y": xy[:, 1],
                             "yielding": [vid in yielding for vid in st.ids],
                             "lane": st.lane,
                         }
@@ -148,12 +164,25 @@ def record_scene(seed: int, cfg: DatasetConfig) -> pd.DataFrame:
         dead_end = sim.context.dead_end
         heading = sim.context.road_heading
     df = pd.concat(rows, ignore_index=True)
-    rng = np.random.default_rng([seed, 0xD47A])
-    df[["x", "y"]] += rng.normal(0.0, cfg.noise_std, size=(len(df), 2))
+    if not cfg.tracked:
+        rng = np.random.default_rng([seed, 0xD47A])
+        df[["x", "y"]] += rng.normal(0.0, cfg.noise_std, size=(len(df), 2))
     df.attrs.update(
         dead_end=[float(v) for v in dead_end], heading=float(heading), ego=EGO_ID, broken=BROKEN_ID
     )
     return df
+
+
+def _tracked(sim, st) -> np.ndarray:
+    """The centres (n, 2) [m] of the vehicles of ``st``, in its order, as the ego's perception
+    has them now: the EKF's estimate for the ego, the track filters' for the others (the
+    true centre for one not tracked yet)."""
+    from sumo_scenarios import EGO_ID
+
+    ids, poses = sim.perception.current_tracks(st.t)
+    est = dict(zip(ids, poses[:, :2], strict=True))
+    est[EGO_ID] = sim.perception.ego_estimate[:2]
+    return np.array([est.get(vid, st.xy[k]) for k, vid in enumerate(st.ids)], dtype=float)
 
 
 def scene_sequences(df: pd.DataFrame, cfg: DatasetConfig) -> list[pd.DataFrame]:

@@ -228,6 +228,28 @@ def _wilcoxon_p(diff: np.ndarray) -> float:
         return math.nan
 
 
+# A lost early merge: the baseline merged within this [s] of the start and the NNMPC this much
+# [s] or more later (a gap the baseline took and the NNMPC refused).
+EARLY_MERGE_S = 6.0
+LOST_MERGE_S = 15.0
+
+
+def holm(p: np.ndarray) -> np.ndarray:
+    """Holm's step-down adjustment of the p-values ``p`` (m,) of one family of tests (NaN
+    entries are not tests): the k-th smallest of the m' finite ones becomes
+    max_{j <= k} min(1, (m' - j + 1) p_(j))."""
+    p = np.asarray(p, dtype=float)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    if not len(ok):
+        return out
+    order = ok[np.argsort(p[ok], kind="stable")]
+    m = len(order)
+    scaled = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    out[order] = np.maximum.accumulate(scaled)
+    return out
+
+
 def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
     """NNMPC against each baseline, paired by seed, per measure in ``PAIRED_MEASURES``.
 
@@ -236,8 +258,10 @@ def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
     except the ``NNMPC_ONLY`` keys.  Columns: scenario, nnmpc, baseline (labels), measure,
     n_seeds (seeds both ran), nnmpc_successes, baseline_successes (on those seeds), n (pairs:
     both succeeded and have the measure), nnmpc_mean, baseline_mean (over the pairs),
-    reduction, median_diff (nnmpc - baseline), sooner, p (Wilcoxon, two-sided).  None when no
-    NNMPC group has a baseline to pair with.
+    reduction, median_diff (nnmpc - baseline), sooner, later, p (Wilcoxon, two-sided),
+    p_holm (Holm-adjusted over every test of the table: one family) and, for the merge time,
+    lost_early (pairs the baseline merged within ``EARLY_MERGE_S`` and the NNMPC
+    ``LOST_MERGE_S`` or more later).  None when no NNMPC group has a baseline to pair with.
     """
     varied = varied_columns(df)
     match = [c for c in varied if c not in NNMPC_ONLY]
@@ -278,9 +302,16 @@ def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
                      "n": len(diff), "nnmpc_mean": mean_x, "baseline_mean": mean_y,
                      "reduction": 1.0 - mean_x / mean_y if mean_y else math.nan,
                      "median_diff": float(np.median(diff)) if len(diff) else math.nan,
-                     "sooner": int((diff < 0).sum()), "p": _wilcoxon_p(diff)}
+                     "sooner": int((diff < 0).sum()), "later": int((diff > 0).sum()),
+                     "p": _wilcoxon_p(diff),
+                     "lost_early": int(((y <= EARLY_MERGE_S) & (diff >= LOST_MERGE_S)).sum())
+                     if col == "time_to_merge_s" else math.nan}
                 )  # fmt: skip
-    return pd.DataFrame(rows) if rows else None
+    if not rows:
+        return None
+    out = pd.DataFrame(rows)
+    out["p_holm"] = holm(out["p"].to_numpy())
+    return out
 
 
 def _p_fmt(p: float) -> str:
@@ -292,19 +323,22 @@ def _p_fmt(p: float) -> str:
 def _paired_md(pt: pd.DataFrame) -> str:
     """One markdown table per measure."""
     header = ["Scenario", "NNMPC", "Baseline", "Seeds", "Succ. NNMPC / baseline", "Pairs n",
-              "NNMPC [s]", "Baseline [s]", "Reduction %", "Median diff [s]", "Sooner",
-              "Wilcoxon p"]  # fmt: skip
+              "NNMPC [s]", "Baseline [s]", "Reduction %", "Median diff [s]", "Sooner / later",
+              "Wilcoxon p", "Holm p"]  # fmt: skip
     blocks = []
     for measure, g in pt.groupby("measure", sort=False):
+        merge = g["lost_early"].notna().all()
         rows = [
             [r["scenario"], r["nnmpc"], r["baseline"], str(r["n_seeds"]),
              f"{r['nnmpc_successes']} / {r['baseline_successes']}", str(r["n"]),
              _fmt(r["nnmpc_mean"], 2), _fmt(r["baseline_mean"], 2),
              _fmt(100.0 * r["reduction"]), _fmt(r["median_diff"], 2),
-             f"{r['sooner']} of {r['n']}", _p_fmt(r["p"])]
+             f"{r['sooner']} / {r['later']}", _p_fmt(r["p"]), _p_fmt(r["p_holm"])]
+            + ([str(int(r["lost_early"]))] if merge else [])
             for r in g.to_dict("records")
         ]  # fmt: skip
-        blocks.append(f"**{measure}**\n\n" + markdown_table(header, rows))
+        head = header + (["Lost early merges"] if merge else [])
+        blocks.append(f"**{measure}**\n\n" + markdown_table(head, rows))
     return "\n\n".join(blocks)
 
 
@@ -781,6 +815,7 @@ def _paired_section(df: pd.DataFrame) -> list[str]:
     paired = paired_table(df)
     if paired is None:
         return []
+    tests = int(paired["p"].notna().sum())
     return [
         "## Paired comparisons",
         "",
@@ -790,9 +825,12 @@ def _paired_section(df: pd.DataFrame) -> list[str]:
         "so the means can differ from Table I's. 'Succ.': the successes of each on the seeds "
         "both ran (a planner that fails more leaves fewer pairs). Reduction % = 100 (1 - "
         "NNMPC mean / baseline mean) over the pairs (the paper's 27 % shorter is 1 - 42.29 / "
-        "57.88); median diff and 'Sooner' (pairs NNMPC took less time) are of NNMPC - "
-        "baseline per pair; p: two-sided Wilcoxon signed-rank test of those differences ('-' "
-        "under 6 pairs).",
+        "57.88); median diff and 'Sooner / later' (pairs NNMPC took less / more time) are "
+        "of NNMPC - baseline per pair; p: two-sided Wilcoxon signed-rank test of those "
+        f"differences ('-' under 6 pairs or all equal). This report makes {tests} paired "
+        "tests; 'Holm p' is each p adjusted by Holm's step-down method over all of them, "
+        "one family. 'Lost early merges': pairs in which the baseline merged within "
+        f"{EARLY_MERGE_S:g} s and the NNMPC {LOST_MERGE_S:g} s or more later.",
         "",
         _paired_md(paired),
         "",
