@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
-	ablation table1 table1-rl table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
+	ablation table1 table1-eval table1-design table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
 	env-compare ppo-policy
 
 $(STAMP): pyproject.toml
@@ -95,31 +95,37 @@ studies: $(STAMP)
 	$(BIN)/cosim batch --scenarios coop-sparse,coop-dense,agg-sparse,agg-dense --planners nnmpc \
 		--runs 20 --workers 2 --out studies/nnmpc-cv --set planner.predictor=cv
 
-# The paper's Table I, every planner on the same seeds: per preset 100 runs (seeds 0-99) of the
-# NNMPC and of both baselines, each with the default (extended) profile and with the paper's
+# The seed protocol (docs/results.md, "Seeds"): planners are compared on the evaluation seeds
+# only, EVAL_RUNS per preset from EVAL_SEED, which no design work has looked at.  Whoever traces
+# or tunes on one of them makes it a design seed: then draw a fresh set (EVAL_SEED=...).
+EVAL_SEED ?= 1000000
+EVAL_RUNS ?= 100
+EVAL = --runs $(EVAL_RUNS) --seed $(EVAL_SEED) --workers 2
+
+# The paper's Table I on the evaluation seeds, every planner on the same seeds: per preset the
+# NNMPC and both baselines, each with the default (extended) profile and with the paper's
 # (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the baselines on its candidates
-# and safety rules), then the NNMPC with constant velocity instead of the Social-GAN, and the
-# report with the comparisons paired by seed (Wilcoxon signed-rank), then the NNMPC with the
-# paper-size Social-GAN (planner.model=paper-size), then the PPO baseline.  3600 runs, resumable
-# (rerun the same target after an interruption).  docs/table1/ holds the committed result.
+# and safety rules), then the NNMPC with constant velocity instead of the Social-GAN and the
+# PPO baseline; the report compares them paired by seed (Wilcoxon signed-rank, Holm-adjusted),
+# with SUMO's safety measures.  3200 runs, resumable (rerun the same target after an
+# interruption).  docs/table1/ holds the committed result.
 table1: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
-		--runs 100 --seed 0 --workers 2 --grid planner.profile=extended,paper --out studies/table1
+		$(EVAL) --grid planner.profile=extended,paper --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
-		--set planner.predictor=cv --runs 100 --seed 0 --workers 2 --out studies/table1
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
-		--set planner.model=paper-size --runs 100 --seed 0 --workers 2 --out studies/table1
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners ppo \
-		--runs 100 --seed 0 --workers 2 --out studies/table1
+		--set planner.predictor=cv $(EVAL) --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners ppo $(EVAL) --out studies/table1
 	$(BIN)/cosim report studies/table1
 
-# Table I's default planners beside the PPO baseline, on the same seeds with SUMO's safety
-# measures (1600 runs, resumable): the reinforcement-learning row and the SSM columns of
-# docs/table1-rl/.
-table1-rl: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic,ppo \
-		--runs 100 --seed 0 --workers 2 --out studies/table1-rl
-	$(BIN)/cosim report studies/table1-rl
+# The same as table1, under the name the seed protocol gives it.
+table1-eval: table1
+
+# Table I on design seeds 0-99 (the seeds this round's planner was traced on, and Table I's
+# until it moved to the evaluation seeds): for design work only, never for a claim.
+table1-design: $(STAMP)
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
+		--runs 100 --seed 0 --workers 2 --out studies/table1-design
+	$(BIN)/cosim report studies/table1-design
 
 # The other reading of the test drivers' IDM time headway: Table II's U(1, 2) s for every
 # preset (traffic.headway=1.5, traffic.headway_spread=1/3) instead of U(0.8 h, 1.2 h) around
@@ -189,11 +195,12 @@ figures: $(STAMP)
 	cp runs/figures/plot.png docs/figures/plot.png
 	$(BIN)/cosim animate runs/figures --out docs/figures/animation_frame.png --at 11
 
-# The on-ramp merge (scenario.kind=onramp): the ego on a ramp whose acceleration lane ends
-# road.accel_length (100 m) after it joins; 20 seeds x 4 presets, the NNMPC and both baselines.
+# The on-ramp merge (scenario.kind=onramp) on the evaluation seeds: the ego on a ramp whose
+# acceleration lane ends road.accel_length (100 m) after it joins; the NNMPC and both baselines,
+# EVAL_RUNS seeds x 4 presets, paired by seed.
 onramp: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
-		--runs 20 --seed 0 --workers 2 --set scenario.kind=onramp --out studies/onramp
+		$(EVAL) --set scenario.kind=onramp --out studies/onramp
 	$(BIN)/cosim report studies/onramp
 
 # The ride and the predictors in closed loop: 20 seeds x 4 presets, Social-GAN and constant
