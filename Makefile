@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install demo test test-quick test-slow lint format clean sgan-model sgan-paper-model studies studies-baselines \
 	ablation table1 table1-eval table1-design table1-lane table3 table3-raw eps0-sweep headway-reading ride scaling figures onramp \
-	env-compare ppo-policy
+	env-compare ppo-policy real-networks bench
 
 $(STAMP): pyproject.toml
 	@echo "make install: a virtual environment in $(VENV) with the project and its dependencies"
@@ -209,6 +209,25 @@ ride: $(STAMP)
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --runs 20 --seed 0 \
 		--workers 2 --grid planner.predictor=sgan,cv --out studies/ride
 	$(BIN)/cosim report studies/ride
+
+# Real networks: the closures of docs/results.md ("Real networks") on the third-party networks
+# in tests/data/nets (sources and licences in its SOURCES.md), the NNMPC and SUMO's own driver,
+# seeds 1-3 each (design seeds: no planner is compared with another here).
+REAL_NETS := ramp_merge_2lane:merging_0:190 ramp_merge_2lane:incoming_0:130 \
+	us101_weave:gneE0_1:150 straight_3lane:E1.88_0:40 merge_exit_3lane:E0_1:120
+real-networks: $(STAMP)
+	for c in $(REAL_NETS); do \
+		net=$${c%%:*}; rest=$${c#*:}; lane=$${rest%%:*}; pos=$${rest#*:}; \
+		$(BIN)/cosim batch --net tests/data/nets/$$net.net.xml --closed-lane=$$lane \
+			--closure-pos $$pos --planners nnmpc,sumo --runs 3 --seed 1 --workers 2 \
+			--out studies/real-networks || exit 1; \
+	done
+	$(BIN)/cosim report studies/real-networks
+
+# cosim bench --json into docs/bench.json (the speed figures of README and docs/results.md):
+# run it on a quiet machine, nothing else running.
+bench: $(STAMP)
+	$(BIN)/cosim bench --json | tee docs/bench.json
 
 # Batch scaling: the same 40 runs on 1 and on 2 workers (compare the two wall times).
 scaling: $(STAMP)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnmpc.geometry import boxes_on_road, norm2, wrap_angle
+from nnmpc.geometry import boxes_off_road, norm2, wrap_angle
 from nnmpc.interface import AgentEstimate, RoadContext
 from nnmpc.params import NNMPCParams
 from nnmpc.prediction import Predictor, history_step, resample_history
@@ -298,15 +298,20 @@ def control_cost(controls: np.ndarray, u_applied: np.ndarray, s: NNMPCParams) ->
 
 
 def road_checks(states: np.ndarray, road: RoadContext, vehicle: BicycleParams, s: NNMPCParams):
-    """Whether every planned box (C, N) is on the road, within ``ROAD_EDGE_MARGIN``."""
+    """Whether every planned box (C, N) is on the road, within ``ROAD_EDGE_MARGIN``; a box
+    that starts off it (the ego's corner over a ramp's gore, say) may stay off, but not get
+    farther off than it is now: else every candidate was rejected there, the brake fallback
+    held the ego where it stood, and it stood there to the time limit."""
     n_c, n = states.shape[0], states.shape[1] - 1
     if not s.road_edge:
         return np.ones((n_c, n), dtype=bool)
-    flat = states[:, 1:].reshape(-1, 4)
-    return boxes_on_road(
+    flat = states.reshape(-1, 4)
+    off = boxes_off_road(
         road.lanes, road.lane_width, flat[:, 0], flat[:, 1], flat[:, 2], vehicle.length,
         vehicle.width, ROAD_EDGE_MARGIN,
-    ).reshape(n_c, n)  # fmt: skip
+    ).reshape(n_c, n + 1)  # fmt: skip
+    allowed = np.where(off[:, :1] > 0.0, off[:, :1] + SLACK_TOLERANCE, 0.0)
+    return off[:, 1:] <= allowed
 
 
 def terminal_checks(

@@ -128,8 +128,17 @@ def boxes_on_road(lanes, lane_width: float, x, y, psi, length, width, margin: fl
 
     ``lanes``: centre lines (Polyline); box arguments scalar or (n,) -> (n,) bool.
     """
+    return boxes_off_road(lanes, lane_width, x, y, psi, length, width, margin) <= 0.0
+
+
+def boxes_off_road(lanes, lane_width: float, x, y, psi, length, width, margin: float) -> np.ndarray:
+    """How far [m] each box overhangs the road: the largest over its corners of the distance
+    to the nearest lane centre line beyond ``lane_width / 2 + margin`` (0 on the road).
+
+    ``lanes``: centre lines (Polyline); box arguments scalar or (n,) -> (n,) [m].
+    """
     corners = box_corners(x, y, psi, length, width).reshape(-1, 2)
-    inside = np.zeros(len(corners), dtype=bool)
+    nearest = np.full(len(corners), np.inf)
     for lane in lanes:
-        inside |= np.abs(lane.project(corners)[1]) <= lane_width / 2 + margin
-    return inside.reshape(-1, 4).all(axis=1)
+        nearest = np.minimum(nearest, np.abs(lane.project(corners)[1]))
+    return np.maximum(nearest - (lane_width / 2 + margin), 0.0).reshape(-1, 4).max(axis=1)

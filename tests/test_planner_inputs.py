@@ -137,3 +137,25 @@ def test_prediction_carries_the_estimated_velocities():
         6, 0.0, p,
     )  # fmt: skip
     np.testing.assert_allclose(pred.v0[0], 2.0 * np.array([np.cos(0.1), np.sin(0.1)]))
+
+
+def test_a_box_already_off_the_road_may_come_back_or_stay_but_not_go_farther():
+    from nnmpc.evaluation import road_checks
+    from nnmpc.geometry import boxes_off_road
+    from nnmpc.vehicle import BicycleParams
+    from tests.helpers import straight_road
+
+    road, veh, p = straight_road(), BicycleParams(), NNMPCParams()
+    # centre 1 m to the right of the source lane's centre: its right corners 0.2 m past the
+    # 1.6 m + 0.1 m edge (the ego cut a ramp's gore, say)
+    off0 = boxes_off_road(road.lanes, road.lane_width, 150.0, -1.0, 0.0, 4.0, 1.8, 0.1)[0]
+    assert off0 == pytest.approx(0.2)
+    ys = {"back": [-1.0, -0.6, 0.0], "stay": [-1.0, -1.0, -1.0], "out": [-1.0, -1.2, -1.4]}
+    states = np.array(
+        [[[150.0 + 2 * k, y, 0.0, 3.0] for k, y in enumerate(v)] for v in ys.values()]
+    )
+    ok = road_checks(states, road, veh, p)
+    assert ok[0].all() and ok[1].all() and not ok[2].any()
+    on_road = states.copy()
+    on_road[:, 0, 1] = 0.0  # starting on the road, no overhang is allowed at all
+    assert not road_checks(on_road, road, veh, p)[1:].any()

@@ -249,6 +249,7 @@ def _cli(*args):
         (["dataset", "--out", "OUT", "--noise-std", "nan"], "--noise-std"),
         (["train", "--data", "D", "--out", "OUT", "--device", "cuda:0"], "cuda"),
         (["train", "--data", "D", "--out", "OUT", "--rollout-steps", "-1"], "rollout_steps"),
+        (["train", "--data", "D", "--out", "OUT", "--patience", "-2"], "--patience"),
     ],
 )
 def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):
@@ -311,3 +312,15 @@ def test_the_dataset_holds_positions_as_the_planner_reads_them():
 
     assert roughness(tracked) < 0.5 * roughness(noisy)
     assert roughness(truth) < roughness(tracked)
+
+
+def test_patience_stops_after_epochs_without_a_better_validation_figure():
+    from training.train import _stale
+
+    rows = [{"val_ade": 0.3, "val_rollout_ade": r} for r in (0.5, 0.4, 0.45, 0.42, 0.41)]
+    assert not _stale(rows, 0)  # no early stopping
+    assert _stale(rows, 3)  # 0.45, 0.42, 0.41: none below 0.4
+    assert not _stale(rows, 4)  # 0.4 is among the last four
+    assert not _stale(rows[:3], 3)  # too few epochs to tell
+    one_step = [{"val_ade": v} for v in (0.3, 0.2, 0.25)]  # no rollout figure: the one-step
+    assert _stale(one_step, 1) and not _stale(one_step, 2)

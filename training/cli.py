@@ -46,6 +46,11 @@ def _build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--data", type=Path, required=True, help="dataset folder")
     tr.add_argument("--out", type=Path, required=True, help="checkpoint folder")
     tr.add_argument("--epochs", type=int, default=20, help="epochs in total (default 20)")
+    tr.add_argument(
+        "--patience", type=int, default=0,
+        help="stop after this many epochs without a better validation figure (default 0: "
+        "train all --epochs)",
+    )  # fmt: skip
     tr.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     tr.add_argument(
         "--arch", choices=sorted(ARCHITECTURES), default="paper",
@@ -115,10 +120,14 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     if args.best_of_k is not None:
         cfg = dataclasses.replace(cfg, best_of_k=args.best_of_k)
-    result = train(args.data, args.out, cfg, args.epochs, seed=args.seed, device=device)
+    result = train(
+        args.data, args.out, cfg, args.epochs, seed=args.seed, device=device,
+        patience=args.patience,
+    )  # fmt: skip
+    stopped = " (stopped early: no better for --patience epochs)" if result["stopped_early"] else ""
     print(
         f"best validation ADE {result['best_val_ade']:.3f} m ({result['best_measure']}, z = 0: "
-        f"best.pt's); checkpoints in {args.out}"
+        f"best.pt's) after {len(result['epochs'])} epochs{stopped}; checkpoints in {args.out}"
     )
     return 0
 

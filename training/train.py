@@ -144,10 +144,17 @@ def train(
     seed: int = 0,
     device: torch.device | str = "cpu",
     progress: bool = True,
+    patience: int = 0,
 ) -> dict:
-    """Train (or resume) into ``out``; returns the history (per epoch: losses, val ADE, time)."""
+    """Train (or resume) into ``out``; returns the history (per epoch: losses, val ADE, time).
+
+    ``patience`` > 0 stops early, after that many epochs without a better selection score
+    (``best.pt``'s measure) than the best so far; ``epochs`` stays the most there will be.  A
+    stop is read from the history, so rerunning a stopped training does nothing more."""
     if not (isinstance(epochs, int) and epochs >= 1):
         raise ValueError(f"--epochs must be an integer >= 1, got {epochs!r}")
+    if not (isinstance(patience, int) and patience >= 0):
+        raise ValueError(f"--patience must be an integer >= 0, got {patience!r}")
     from nnmpc.nnmpc import NNMPCParams
 
     device = torch.device(device)
@@ -193,6 +200,8 @@ def train(
     n = len(train_set)
     n_batches = max(1, n // cfg.batch_size)
     for epoch in range(start, epochs):
+        if _stale(history, patience):
+            break
         t0 = time.perf_counter()
         gen.train()
         disc.train()
@@ -290,4 +299,14 @@ def train(
     measure = (
         f"rollout ADE over {val_rollout} planner steps" if val_rollout else "one-call ADE"
     )  # what best.pt was chosen by (the epochs' val_rollout_ade, else val_ade)
-    return {"epochs": history, "best_val_ade": best, "best_measure": measure}
+    return {"epochs": history, "best_val_ade": best, "best_measure": measure,
+            "stopped_early": _stale(history, patience) and len(history) < epochs}  # fmt: skip
+
+
+def _stale(history: list[dict], patience: int) -> bool:
+    """Whether the last ``patience`` epochs of ``history`` brought no better selection score
+    than the epochs before them (never with ``patience`` 0)."""
+    if patience <= 0 or len(history) <= patience:
+        return False
+    scores = [row.get("val_rollout_ade", row["val_ade"]) for row in history]
+    return min(scores[-patience:]) >= min(scores[:-patience])
