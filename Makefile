@@ -98,7 +98,7 @@ studies: $(STAMP)
 # The seed protocol (docs/results.md, "Seeds"): planners are compared on the evaluation seeds
 # only, EVAL_RUNS per preset from EVAL_SEED, which no design work has looked at.  Whoever traces
 # or tunes on one of them makes it a design seed: then draw a fresh set (EVAL_SEED=...).
-EVAL_SEED ?= 1000000
+EVAL_SEED ?= 2000000
 EVAL_RUNS ?= 100
 EVAL = --runs $(EVAL_RUNS) --seed $(EVAL_SEED) --workers 2
 
