@@ -154,3 +154,17 @@ def test_the_report_has_both_ablation_tables(tmp_path):
     assert "| paper (reference) " in paired
     assert "| +2 (8 / 6) " in paired and "| -2.00 " in paired
     print(section)  # the tables, for a reader of pytest -s
+
+
+def test_another_predictor_is_a_configuration_of_its_own_not_pooled_with_the_default():
+    """Table I's rows: both profiles with the Social-GAN, the default with constant velocity."""
+    cv = pd.DataFrame(_runs("extended", time=lambda sc, s: 30.0 + s)).assign(
+        **{"planner.predictor": "cv"}
+    )  # fmt: skip
+    df = pd.concat([pd.DataFrame(_runs("paper") + _runs("extended", time=lambda sc, s: 16.0)), cv])
+    ab = ablation_table(df)
+    assert list(dict.fromkeys(ab["label"])) == ["paper", "extended", "extended (predictor=cv)"]
+    default_all = ab[(ab["label"] == "extended") & (ab["scenario"] == "all")].iloc[0]
+    assert default_all["runs"] == 8 and default_all["completion"] == 16.0
+    paired = ablation_paired(df)  # cv has no paper-profile run to pair with
+    assert paired["label"].tolist() == ["extended"] and paired["n_pairs"].tolist() == [8]

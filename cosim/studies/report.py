@@ -364,6 +364,8 @@ def _ablation_configs(df: pd.DataFrame) -> list[tuple[dict, str, pd.DataFrame]]:
     keys = [c for c in PLANNER_SWITCHES if c in df]
     if not keys:
         return []
+    # a varied predictor or model is another configuration too (Table I's constant velocity)
+    keys += [c for c in NNMPC_ONLY if c in varied_columns(df)]
     nn = df[df["planner"] == "nnmpc"].copy()
     for c in keys:
         nn[c] = nn[c].fillna("").astype(str)
@@ -391,6 +393,7 @@ def _ablation_configs(df: pd.DataFrame) -> list[tuple[dict, str, pd.DataFrame]]:
             )
         if conf.get("planner.drop"):
             label += " - " + conf["planner.drop"].replace(",", ", ")
+        label += "".join(f" ({c.split('.')[-1]}={conf[c]})" for c in NNMPC_ONLY if conf.get(c))
         out.append((conf, label, g))
     return out
 
@@ -450,7 +453,7 @@ def ablation_paired(df: pd.DataFrame) -> pd.DataFrame | None:
     base = next(
         (g for conf, _, g in configs
          if conf.get("planner.profile") == "paper"
-         and not conf.get("planner.add") and not conf.get("planner.drop")),
+         and not any(conf.get(c) for c in ("planner.add", "planner.drop", *NNMPC_ONLY))),
         None,
     )  # fmt: skip
     if base is None:
@@ -465,6 +468,8 @@ def ablation_paired(df: pd.DataFrame) -> pd.DataFrame | None:
         if g is base:
             continue
         m = g.drop_duplicates(on)[cols].merge(paper, on=on, suffixes=("", "_paper"))
+        if m.empty:  # nothing in common (another predictor than the paper profile's runs)
+            continue
         ok, ok_paper = m["outcome"] == "success", m["outcome_paper"] == "success"
         row = {"label": label, "n_seeds": len(m), "successes": int(ok.sum()),
                "paper_successes": int(ok_paper.sum()),
