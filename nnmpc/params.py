@@ -15,7 +15,11 @@ SPEED_RULES = ("hold", "faster", "slower", "keep")
 
 @dataclass(frozen=True)
 class NNMPCParams:
-    """Planner parameters; defaults from the authors' public code where it gives them."""
+    """Planner parameters.  The paper gives none of the weights, the step or the buffers; the
+    defaults of dt, the horizon, v_ref, the lambda weights, the discount and the 1 m front and
+    rear buffer are those of a public configuration file of a later, on-road version of this
+    method (not the paper's, and not the authors' repository, which holds only a README): our
+    choices, docs/design.md lists them against the paper."""
 
     dt: float = param(0.3, "s", "prediction and planning step")
     horizon: float = param(2.4, "s", "prediction horizon, a multiple of dt (8 steps)")
@@ -230,7 +234,9 @@ class NNMPCParams:
 
 @dataclass(frozen=True)
 class TrackerParams:
-    k_p: float = param(1.5, "1/s", "proportional gain of the speed PID")
+    k_p: float = param(
+        1.5, "1/s", "proportional gain of the speed PID (one step: 1 / the waypoint spacing)"
+    )
     k_i: float = param(0.3, "1/s^2", "integral gain of the speed PID")
     k_d: float = param(0.0, NO_UNIT, "derivative gain of the speed PID")
     integral_limit: float = param(
@@ -268,7 +274,8 @@ class TrackerParams:
     @classmethod
     def paper(cls) -> TrackerParams:
         """The paper's controllers: PID on speed without the plan's acceleration, and the
-        one-step MPC on the estimate at each tick, without a rate term."""
+        one-step MPC on the estimate at each tick, without a rate term (``nnmpc.tracking``:
+        its proportional gain is 1 / T, T the plan's waypoint spacing)."""
         return cls(substeps=1, lambda_rate=0.0, dead_reckon=False, one_step=True)
 
     def __post_init__(self) -> None:

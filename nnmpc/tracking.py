@@ -34,10 +34,21 @@ built once with CasADi and solved per step with parameters and a warm start.
 
 One step (``TrackerParams.paper()``, ``planner.tracker=one-step``): the paper's controllers as
 its §II-B writes them.  Speed: the PID alone, a = k_p e + k_i int(e) dt + k_d e' (no
-feed-forward of the plan's acceleration).  Steering: the estimate each tick (no dead
-reckoning), one Euler step of the bicycle over the tick dt, the reference the plan's state at
-t + dt, delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2 (no profile,
-no rate term).  A plan without controls is followed along its path as above.
+feed-forward of the plan's acceleration), e = v_wp - v towards the speed v_wp of the plan's
+next waypoint, the first after t at t_wp (the plan's speed at t itself is the estimate at
+every replan, so a PID on it would never brake), with k_p = 1 / T for the plan's waypoint
+spacing T (0.3 s for the NNMPC's, 0.1 s for lane keeping's): the error to the next waypoint
+closed in one spacing.  The paper tunes its gains "a priori" and gives none; at the
+feed-forward tracker's k_p = 1.5 the PID braked at half the plan's rate and stopped past the
+terminal line, where no candidate is feasible; at a fixed 1 / (0.3 s) it braked too gently on
+lane keeping's 0.1 s waypoints and ran into a slower leader.
+Steering: the estimate each tick (no dead reckoning), one Euler step of the bicycle over
+h = t_wp - t (at least dt) to that waypoint, the reference the plan's state there,
+delta = argmin (x_r - x~)^2 + (y_r - y~)^2 + lambda_psi (psi_r - psi~)^2 (no profile, no rate
+term).  The paper's controllers take "a desired speed" and "a reference position (from
+waypoints) in next time step"; a step of one tick (0.05 s) instead turned the steering into a
+dead-beat heading loop that the servo's lag made unstable once the PID let the car speed up.
+A plan without controls is followed along its path as above.
 """
 
 from __future__ import annotations
@@ -205,13 +216,16 @@ class WaypointTracker:
         # Told to stand: the plan still stands one of its steps from now (it starts at zero
         # speed whenever the car stands, also when it sets off).
         stand = self._plan_speed(t + plan.waypoint_dt, plan, plan_t) < STANDSTILL_SPEED
-        if self.params.one_step:
-            a_ff = 0.0
-        a = self._speed_command(v_ref, a_ff, float(seen[3]), dt, stand)
-        if delta_ff is not None and self.params.one_step:  # the plan's state one tick ahead
-            ref = self._plan_state(t + dt, plan, plan_t)[:3]
+        t_wp = self._next_waypoint_time(t, plan, plan_t)
+        k_p = self.params.k_p
+        if self.params.one_step:  # the paper's PID: towards the next waypoint's speed
+            a_ff, k_p = 0.0, 1.0 / plan.waypoint_dt
+            v_ref = self._plan_speed(t_wp, plan, plan_t)
+        a = self._speed_command(v_ref, a_ff, float(seen[3]), dt, stand, k_p)
+        if delta_ff is not None and self.params.one_step:  # one step to the next waypoint
+            ref = self._plan_state(t_wp, plan, plan_t)[:3]
             state = np.array([seen[0], seen[1], seen[2], max(float(seen[3]), 0.5)])
-            delta = self._bounded(self.lateral.solve(state, ref, dt, np.zeros(1)))
+            delta = self._bounded(self.lateral.solve(state, ref, max(t_wp - t, dt), np.zeros(1)))
         elif delta_ff is None:
             delta = self._steer_along_path(seen, wp[:, :2])
         else:
@@ -306,6 +320,12 @@ class WaypointTracker:
         wp = np.asarray(plan.waypoints, dtype=float)
         return plan_t + plan.waypoint_dt * np.arange(len(wp) + 1), np.r_[self._v0, wp[:, 2]]
 
+    @staticmethod
+    def _next_waypoint_time(t: float, plan: PlannerOutput, plan_t: float) -> float:
+        """The time [s] of the plan's first waypoint after ``t`` (waypoint k at plan_t + k T)."""
+        T = plan.waypoint_dt
+        return plan_t + T * (math.floor((t - plan_t) / T + 1e-9) + 1)
+
     def _plan_speed(self, t: float, plan: PlannerOutput, plan_t: float) -> float:
         """The plan's speed [m/s] at ``t`` (see :meth:`_references`)."""
         if len(self._knots):
@@ -313,14 +333,14 @@ class WaypointTracker:
         return float(np.interp(t, *self._waypoint_speeds(plan, plan_t)))
 
     def _speed_command(
-        self, v_ref: float, a_ff: float, v: float, dt: float, stand: bool = False
+        self, v_ref: float, a_ff: float, v: float, dt: float, stand: bool, k_p: float
     ) -> float:
         p = self.params
         err = v_ref - v
         self._integral = clamp1(self._integral + err * dt, -p.integral_limit, p.integral_limit)
         deriv = 0.0 if self._prev_error is None else (err - self._prev_error) / dt
         self._prev_error = err
-        a = a_ff + p.k_p * err + p.k_i * self._integral + p.k_d * deriv
+        a = a_ff + k_p * err + p.k_i * self._integral + p.k_d * deriv
         if stand and v < 0.5:
             self._integral = 0.0
             a = min(a, HOLD_DECEL)  # hold the car when it is told to stand

@@ -113,6 +113,17 @@ def test_eval_reports_the_papers_2_s_open_loop_with_the_ego_predicted_too(tmp_pa
     assert rep["cv_fde_2s"] == pytest.approx(np.mean(fde), abs=1e-9)
     assert rep["horizon_2s_s"] == 2.0
     assert np.isfinite(rep["ade_2s"]) and np.isfinite(rep["fde_2s"])
+    # the paper's T_pred = 2 read as planner steps: 0.6 s, frames 1 and 2, no interpolation
+    two = []
+    for xy, _, _ in seqs:
+        v = xy[:, T_OBS - 1] - xy[:, T_OBS - 2]
+        cv = xy[:, T_OBS - 1, None] + v[:, None] * np.arange(1, 3)[:, None]
+        two.append(np.linalg.norm(cv - xy[:, T_OBS : T_OBS + 2], axis=-1))
+    two = np.concatenate(two)
+    assert rep["horizon_2steps_s"] == pytest.approx(0.6)
+    assert rep["cv_ade_2steps"] == pytest.approx(two.mean(), abs=1e-9)
+    assert rep["cv_fde_2steps"] == pytest.approx(two[:, 1].mean(), abs=1e-9)
+    assert 0 < rep["cv_ade_2steps"] < rep["cv_ade_2s"] and np.isfinite(rep["ade_2steps"])
     # ADE over (0, 2 s] lies between the one-step ADE and the 2.4 s rollout's for CV here
     assert rep["cv_fde_2s"] > rep["cv_ade_2s"] > 0
 

@@ -45,8 +45,11 @@ def test_a_standing_car_brakes_without_decelerating_and_sets_off_at_once():
     assert act.apply(np.array([1.0, 0.0]), 0.05)[0] == pytest.approx(VEH.jerk_max * 0.05)
 
 
-def _lane_change(params: TrackerParams, seed: int, seconds: float = 7.0) -> dict:
-    """Closed loop: NNMPC at 10 Hz, tracker and actuators at 20 Hz, noisy estimates."""
+def _lane_change(
+    params: TrackerParams, seed: int, seconds: float = 7.0, others: tuple = ()
+) -> dict:
+    """Closed loop: NNMPC at 10 Hz, tracker and actuators at 20 Hz, noisy estimates; the
+    broken car at x = 185 m in the ego's lane, ``others`` (AgentEstimate) standing still."""
     rng = np.random.default_rng(seed)
     dt, road = 0.05, _road()
     planner, tracker, act = NNMPCPlanner(), WaypointTracker(VEH, params), Actuators(VEH)
@@ -62,16 +65,18 @@ def _lane_change(params: TrackerParams, seed: int, seconds: float = 7.0) -> dict
             start = tracker.anchor(est, act.u, dt)
             ego = _agent("ego", start[0], start[1], max(start[3], 0.0), psi=start[2])
             ego = dataclasses.replace(ego, history=np.array(history[-60:]))
-            plan = planner.plan(PlannerInput(t, ego, (broken,), road, dt, ego_command=act.u))
+            agents = (broken, *others)
+            plan = planner.plan(PlannerInput(t, ego, agents, road, dt, ego_command=act.u))
             plan_t, est = t, start
         ego_now = _agent("ego", est[0], est[1], max(est[3], 0.0), psi=est[2])
         cmd = tracker.command(t, ego_now, plan, plan_t, dt, applied=act.u, new_plan=k % 2 == 0)
         u = act.apply(clip_input(np.array(cmd), VEH, emergency=True), dt, standing=z[3] <= 0.0)
-        log.append((t, u[1], u[0], z[1]))
+        log.append((t, u[1], u[0], z[1], z[0], z[3]))
         z = bicycle_step(z, u, dt, VEH)
         history.append(z[:2].copy())
-    t, steer, accel, y = map(np.array, zip(*log, strict=True))
-    return {**ride_metrics(t, steer, accel), "y_end": float(y[-1])}
+    t, steer, accel, y, x, v = map(np.array, zip(*log, strict=True))
+    return {**ride_metrics(t, steer, accel), "y_end": float(y[-1]), "x_max": float(x.max()),
+            "v_end": float(v[-1])}  # fmt: skip
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -94,6 +99,18 @@ def test_the_papers_one_step_control_also_changes_lanes():
     assert TrackerParams.paper().substeps == 1 and not TrackerParams.paper().dead_reckon
     ours = _lane_change(TrackerParams(), 0)
     assert ours["steer_reversals_per_s"] < paper["steer_reversals_per_s"]
+
+
+@pytest.mark.parametrize("params", [TrackerParams(), TrackerParams.paper()], ids=["ours", "paper"])
+def test_both_trackers_stop_behind_the_broken_car_when_the_plan_brakes(params):
+    """The target lane blocked by a standing queue: every plan brakes behind the broken car.
+    The paper's PID tracks the next waypoint's speed (the plan's speed now is the estimate at
+    every replan: a PID on it never brakes, and the car drove into the broken one)."""
+    queue = tuple(_agent(f"q{k}", 120.0 + 6.0 * k, 3.2, 0.0) for k in range(20))
+    run = _lane_change(params, 0, seconds=20.0, others=queue)
+    gap = 185.0 - run["x_max"] - VEH.length  # bumper to bumper: both cars VEH long
+    assert run["v_end"] < 0.05 and 0.0 < gap < 12.0  # stopped behind it
+    assert abs(run["y_end"]) < 1.6  # its centre in its own lane (a nudge may lean over)
 
 
 def test_anchor_blends_towards_the_estimate_within_the_band_and_resets_outside():

@@ -34,6 +34,13 @@ before 2 s and the 2 s point, FDE the error at 2 s:
 
 - ``ade_2s`` / ``fde_2s``: the Social-GAN (z = 0);
 - ``cv_ade_2s`` / ``cv_fde_2s``: constant velocity.
+
+The paper's table gives T_obs = 8 and T_pred = 2 without a unit, and T_obs = 8 can only be
+planner steps; read as steps, T_pred = 2 is 0.6 s at dt = 0.3 s.  The same open-loop rollout
+gives that reading too, over its first two steps (``horizon_2steps_s``):
+
+- ``ade_2steps`` / ``fde_2steps``: the Social-GAN (z = 0);
+- ``cv_ade_2steps`` / ``cv_fde_2steps``: constant velocity.
 """
 
 from __future__ import annotations
@@ -50,7 +57,8 @@ from training.dataset import Sequences, load_split
 from training.train import masked_ade_fde
 
 BEST_OF = 20
-OPEN_LOOP_S = 2.0  # [s] the paper's T_pred
+OPEN_LOOP_S = 2.0  # [s] the paper's T_pred read as seconds
+OPEN_LOOP_STEPS = 2  # the paper's T_pred read as planner steps
 
 
 def cv_rollout(obs: np.ndarray, steps: int) -> np.ndarray:
@@ -140,8 +148,8 @@ def at_time(pred: np.ndarray, fut: np.ndarray, dt: float, horizon: float) -> tup
 
 
 def _open_loop_errors(gen_path: Path | str, gen: Generator, seq: Sequences) -> dict:
-    """Per-agent ADE / FDE at ``OPEN_LOOP_S`` of the Social-GAN and of CV over every real
-    agent, none conditioned on (module docstring)."""
+    """ADE / FDE at ``OPEN_LOOP_S`` and at ``OPEN_LOOP_STEPS`` steps of the Social-GAN and of
+    CV, means over every real agent, none conditioned on (module docstring)."""
     cfg = gen.cfg
     steps = int(np.ceil(OPEN_LOOP_S / cfg.dt - 1e-9))
     alone = dataclasses.replace(seq, ego=np.zeros_like(seq.ego))
@@ -151,8 +159,11 @@ def _open_loop_errors(gen_path: Path | str, gen: Generator, seq: Sequences) -> d
     out = {}
     for prefix, predictor in (("", sgan), ("cv_", cv)):
         pred = planner_rollout(predictor, alone, cfg.t_obs, steps)
-        ade, fde = at_time(pred[seq.mask], fut[seq.mask], cfg.dt, OPEN_LOOP_S)
-        out[f"{prefix}ade_2s"], out[f"{prefix}fde_2s"] = float(ade.mean()), float(fde.mean())
+        for name, horizon in (("2s", OPEN_LOOP_S), ("2steps", OPEN_LOOP_STEPS * cfg.dt)):
+            ade, fde = at_time(pred[seq.mask], fut[seq.mask], cfg.dt, horizon)
+            out[f"{prefix}ade_{name}"] = float(ade.mean())
+            out[f"{prefix}fde_{name}"] = float(fde.mean())
+    out["horizon_2steps_s"] = OPEN_LOOP_STEPS * cfg.dt
     return out
 
 
