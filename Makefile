@@ -53,16 +53,19 @@ sgan-model: $(STAMP)
 	cp models/sgan/best.pt nnmpc/models/sgan_default.pt
 
 # The paper-size Social-GAN (--arch paper: the layer sizes of the paper's table, 906 k generator
-# parameters), on the same dataset: about 8 minutes an epoch on one thread of this 2-core box;
-# shipped as nnmpc/models/sgan_paper_size.pt (planner.model=paper-size).
-SGAN_PAPER_EPOCHS ?= 8
+# parameters), on the same dataset, trained until 10 epochs bring no better validation figure
+# (at most 100; about 6 minutes an epoch on one thread, 10 on two under load). Its training
+# folder is committed (training/checkpoints/sgan_paper: last.pt, best.pt, history.json), so
+# the target resumes where the last session stopped; shipped as nnmpc/models/sgan_paper_size.pt
+# (planner.model=paper-size) once it has converged.
+SGAN_PAPER_EPOCHS ?= 100
 sgan-paper-model: $(STAMP)
-	$(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
-	OMP_NUM_THREADS=1 $(BIN)/training train --data data/sgan --out models/sgan_paper --arch paper \
-		--epochs $(SGAN_PAPER_EPOCHS) --seed 0
-	$(BIN)/training eval --model models/sgan_paper/best.pt --data data/sgan/test \
-		| tee models/sgan_paper/eval.json
-	cp models/sgan_paper/best.pt nnmpc/models/sgan_paper_size.pt
+	test -d data/sgan || $(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
+	$(BIN)/training train --data data/sgan --out training/checkpoints/sgan_paper --arch paper \
+		--epochs $(SGAN_PAPER_EPOCHS) --patience 10 --seed 0
+	$(BIN)/training eval --model training/checkpoints/sgan_paper/best.pt --data data/sgan/test \
+		| tee training/checkpoints/sgan_paper/eval.json
+	cp training/checkpoints/sgan_paper/best.pt nnmpc/models/sgan_paper_size.pt
 
 # The closed-loop studies quoted in the README: 20 seeds x 4 presets per predictor, the
 # baselines on the same seeds, and the two candidate ablations (constant velocity).
