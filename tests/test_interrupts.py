@@ -23,6 +23,14 @@ def _start(*args: str) -> subprocess.Popen:
     )  # fmt: skip
 
 
+def _stored_rows(journal: Path) -> int:
+    """Complete lines in a batch's journal (the file exists before its first row is written)."""
+    try:
+        return journal.read_text().count("\n")
+    except FileNotFoundError:
+        return 0
+
+
 def _wait_for(condition, proc: subprocess.Popen) -> None:
     assert wait_until(condition, lambda: proc.poll() is None), proc.communicate()
 
@@ -44,7 +52,7 @@ def test_a_terminated_batch_keeps_its_rows_and_writes_its_history(tmp_path):
     out = tmp_path / "study"
     proc = _start("batch", "--scenarios", "agg-dense", "--planners", "keep-lane", "--runs", "40",
                   "--workers", "1", "--set", "sim.time_limit=20", "--out", str(out))  # fmt: skip
-    _wait_for(lambda: (out / "runs.jsonl").is_file(), proc)  # a run is stored
+    _wait_for(lambda: _stored_rows(out / "runs.jsonl") >= 1, proc)  # a run is stored
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=HANG_GUARD)
     assert proc.returncode == 143 and "rerun the same command to resume" in err, err
