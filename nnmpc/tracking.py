@@ -216,9 +216,9 @@ class WaypointTracker:
         # Told to stand: the plan still stands one of its steps from now (it starts at zero
         # speed whenever the car stands, also when it sets off).
         stand = self._plan_speed(t + plan.waypoint_dt, plan, plan_t) < STANDSTILL_SPEED
-        t_wp = self._next_waypoint_time(t, plan, plan_t)
         k_p = self.params.k_p
         if self.params.one_step:  # the paper's PID: towards the next waypoint's speed
+            t_wp = self._next_waypoint_time(t, plan, plan_t)
             a_ff, k_p = 0.0, 1.0 / plan.waypoint_dt
             v_ref = self._plan_speed(t_wp, plan, plan_t)
         a = self._speed_command(v_ref, a_ff, float(seen[3]), dt, stand, k_p)
