@@ -73,7 +73,7 @@ sgan-paper-model: $(STAMP)
 # baselines on the same seeds, and the two candidate ablations (constant velocity).
 PRESET_LIST := coop-sparse,coop-dense,agg-sparse,agg-dense
 studies-baselines: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic,sumo \
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic,game-tree-rule,probabilistic-rule,sumo \
 		--runs 20 --workers 2 --out studies/baselines
 
 # The ablation: the paper's method (planner.profile=paper), the paper's method with one of our
@@ -110,15 +110,19 @@ EVAL_RUNS ?= 100
 EVAL = --runs $(EVAL_RUNS) --seed $(EVAL_SEED) --workers 2
 
 # The paper's Table I on the evaluation seeds, every planner on the same seeds: per preset the
-# NNMPC and both baselines, each with the default (extended) profile and with the paper's
-# (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the baselines on its candidates
-# and safety rules), then the NNMPC with constant velocity instead of the Social-GAN and the
-# PPO baseline; the report compares them paired by seed (Wilcoxon signed-rank, Holm-adjusted),
-# with SUMO's safety measures.  3200 runs, resumable (rerun the same target after an
+# NNMPC and the baselines' decision rules on its candidates, each with the default (extended)
+# profile and with the paper's (planner.profile=paper: the NNMPC as Algorithm 1 writes it, the
+# rules on its candidates and safety rules), the paper's two baselines as their sources
+# describe them (game-tree, probabilistic), then the NNMPC with constant velocity instead of
+# the Social-GAN and the PPO baseline; the report compares them paired by seed (Wilcoxon
+# signed-rank, Holm-adjusted), with SUMO's safety measures.  4000 runs, resumable (rerun the same target after an
 # interruption).  docs/table1/ holds the committed result.
 table1: $(STAMP)
-	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc,game-tree,probabilistic \
-		$(EVAL) --grid planner.profile=extended,paper --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) \
+		--planners nnmpc,game-tree-rule,probabilistic-rule $(EVAL) \
+		--grid planner.profile=extended,paper --out studies/table1
+	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners game-tree,probabilistic $(EVAL) \
+		--out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners nnmpc --set planner.profile=extended \
 		--set planner.predictor=cv $(EVAL) --out studies/table1
 	$(BIN)/cosim batch --scenarios $(PRESET_LIST) --planners ppo $(EVAL) --out studies/table1

@@ -32,6 +32,8 @@ PLANNERS: dict[str, str] = {
     "nnmpc": "cosim.planners:nnmpc_planner",
     "game-tree": "cosim.planners:game_tree_planner",
     "probabilistic": "cosim.planners:probabilistic_planner",
+    "game-tree-rule": "cosim.planners:game_tree_rule_planner",
+    "probabilistic-rule": "cosim.planners:probabilistic_rule_planner",
     "keep-lane": "cosim.planners:keep_lane_planner",
     "sumo": "cosim.planners:sumo_planner",
     "ppo": "cosim.rl:ppo_planner",

@@ -53,17 +53,31 @@ def nnmpc_planner(config: RunConfig) -> Planner:
 
 
 def game_tree_planner(config: RunConfig) -> Planner:
-    """The game-theoretic baseline on the NNMPC's candidates and safety rules."""
-    from nnmpc.baselines import GameTreePlanner
+    """The game tree after Isele 2019, a method of its own (``nnmpc.literature.game_tree``)."""
+    from nnmpc.literature.game_tree import GameTreePlanner
 
-    return GameTreePlanner(nnmpc_params(config), vehicle=vehicle_params(config))
+    return GameTreePlanner(vehicle=vehicle_params(config), v_ref=config.planner.v_ref)
 
 
 def probabilistic_planner(config: RunConfig) -> Planner:
-    """The probabilistic baseline on the NNMPC's candidates and safety rules."""
-    from nnmpc.baselines import ProbabilisticPlanner
+    """The yielding classifier after Wei et al. 2013 (``nnmpc.literature.probabilistic``)."""
+    from nnmpc.literature.probabilistic import ProbabilisticPlanner
 
-    return ProbabilisticPlanner(nnmpc_params(config), vehicle=vehicle_params(config))
+    return ProbabilisticPlanner(vehicle=vehicle_params(config), v_ref=config.planner.v_ref)
+
+
+def game_tree_rule_planner(config: RunConfig) -> Planner:
+    """The game tree's decision rule on the NNMPC's candidates and safety rules."""
+    from nnmpc.baselines import GameTreeRulePlanner
+
+    return GameTreeRulePlanner(nnmpc_params(config), vehicle=vehicle_params(config))
+
+
+def probabilistic_rule_planner(config: RunConfig) -> Planner:
+    """The probabilistic decision rule on the NNMPC's candidates and safety rules."""
+    from nnmpc.baselines import ProbabilisticRulePlanner
+
+    return ProbabilisticRulePlanner(nnmpc_params(config), vehicle=vehicle_params(config))
 
 
 def keep_lane_planner(config: RunConfig) -> Planner:

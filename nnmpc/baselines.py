@@ -1,4 +1,7 @@
-"""The paper's two cooperation-aware baselines (paper §IV-D), as planners.
+"""The decision rules of the paper's two baselines (paper §IV-D) on the NNMPC's candidates:
+``game-tree-rule`` and ``probabilistic-rule``, an ablation of the NNMPC's choice.  The methods
+as their own sources describe them are :mod:`nnmpc.literature` (``game-tree``,
+``probabilistic``).
 
 Both interact with one target-lane vehicle at a time, re-chosen every planning step, and share
 the NNMPC's candidates (spiral lane changes, nudges, keep-lane, accelerate, decelerate), its
@@ -51,9 +54,11 @@ import numpy as np
 from nnmpc.evaluation import Candidate, Evaluation
 from nnmpc.geometry import norm2
 from nnmpc.interface import AgentEstimate, PlannerInput
+from nnmpc.literature.probabilistic import p_yield
+from nnmpc.literature.scene import observed_accel
 from nnmpc.merge_first import least_cost
 from nnmpc.nnmpc import NNMPCParams, NNMPCPlanner
-from nnmpc.prediction import ConstantVelocityPredictor, history_step, resample_history
+from nnmpc.prediction import ConstantVelocityPredictor
 from nnmpc.vehicle import BicycleParams
 
 
@@ -87,15 +92,6 @@ def target_lane_followers(
         if 0.0 <= gap <= rng:
             out.append((gap, a))
     return [a for _, a in sorted(out, key=lambda g: g[0])]
-
-
-def observed_accel(agent: AgentEstimate, history_dt: float, dt: float, window: int) -> float:
-    """Mean acceleration [m/s^2] along the agent's motion over the last ``window`` steps ``dt``
-    (a track shorter than that extended back at its current velocity: no acceleration seen)."""
-    stride = max(1, int(round(dt / history_dt)))
-    h = resample_history(agent.history, stride, window + 2, history_step(agent.v, agent.psi, dt))
-    v = np.linalg.norm(np.diff(h, axis=0), axis=1) / dt
-    return float((v[-1] - v[0]) / (dt * (len(v) - 1)))
 
 
 class ResponsePredictor(ConstantVelocityPredictor):
@@ -163,10 +159,10 @@ def _own_choice(params: NNMPCParams | None) -> NNMPCParams:
     return replace(params or NNMPCParams(), merge_first=False)
 
 
-class GameTreePlanner(NNMPCPlanner):
+class GameTreeRulePlanner(NNMPCPlanner):
     """Ego intentions x the interacting driver's yield / not yield, belief-weighted (docstring)."""
 
-    name = "game-tree"
+    name = "game-tree-rule"
 
     def __init__(
         self,
@@ -267,15 +263,10 @@ class ProbabilisticParams:
             )
 
 
-def p_yield(a_rel: float, mu: float, sigma: float) -> float:
-    """1 - Phi((a_rel - mu) / sigma): the share of the yielding Gaussian above ``a_rel``."""
-    return 0.5 * math.erfc((a_rel - mu) / (sigma * math.sqrt(2.0)))
-
-
-class ProbabilisticPlanner(NNMPCPlanner):
+class ProbabilisticRulePlanner(NNMPCPlanner):
     """Merge when the interacting driver is likely yielding, else wait or try the next gap."""
 
-    name = "probabilistic"
+    name = "probabilistic-rule"
 
     def __init__(
         self,

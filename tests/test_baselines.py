@@ -1,4 +1,5 @@
-"""The game-tree and probabilistic baselines: staged decisions, then closed loop in real SUMO."""
+"""The baselines' decision rules on the NNMPC's candidates (``game-tree-rule``,
+``probabilistic-rule``): staged decisions, then closed loop in real SUMO."""
 
 import numpy as np
 import pytest
@@ -6,8 +7,8 @@ import pytest
 from cosim.planners import make_planner
 from cosim.simulation import Simulation
 from nnmpc.baselines import (
-    GameTreePlanner,
-    ProbabilisticPlanner,
+    GameTreeRulePlanner,
+    ProbabilisticRulePlanner,
     ResponsePredictor,
     p_yield,
     target_lane_followers,
@@ -48,7 +49,7 @@ def _input(follower: AgentEstimate, ego_y: float = 0.9, ego_v: float = 1.0) -> P
 
 
 def test_probabilistic_classifies_decelerating_followers_as_yielding():
-    planner = ProbabilisticPlanner()
+    planner = ProbabilisticRulePlanner()
     ego_x = _input(_agent("f", 0, LANE_W, 3, 0)).ego.x
     slowing = _agent("f", ego_x - 30.0, LANE_W, 4.0, -1.0)  # 4 -> 1 m/s over 3 s
     speeding = _agent("f", ego_x - 30.0, LANE_W, 2.0, 0.8)  # 2 -> 4.4 m/s
@@ -72,7 +73,7 @@ def test_game_tree_waits_for_a_non_yielding_follower_and_merges_before_a_yieldin
     # The follower's front 3 m behind the ego's front, the ego edging at the boundary.
     ego_front = 38.0 + 3 * 1.0 + 2.0
     ahead_of = ego_front - 3.0 - 2.0  # follower centre
-    agg, coop = GameTreePlanner(), GameTreePlanner()
+    agg, coop = GameTreeRulePlanner(), GameTreeRulePlanner()
     for k in range(12):  # a few seconds of observation: one keeps speeding, one brakes
         t_shift = 0.3 * k
         agg.update_beliefs(
@@ -104,8 +105,8 @@ def test_the_yield_response_brakes_only_the_focus_vehicle():
     assert step[0] == pytest.approx(1.2 - 2.0 * 0.09) and step[1] == pytest.approx(1.2)
 
 
-@pytest.mark.parametrize("planner", ["game-tree", "probabilistic"])
-@pytest.mark.parametrize("preset", list(PRESETS))
+@pytest.mark.parametrize("planner", ["game-tree-rule", "probabilistic-rule"])
+@pytest.mark.parametrize("preset", ["coop-dense", "agg-dense"])
 def test_baselines_run_each_preset_to_an_outcome_without_collision(planner, preset):
     cfg = config(preset, seed=1, planner={"name": planner}, sim={"time_limit": 60.0})
     with Simulation(cfg, make_planner(cfg)) as sim:

@@ -85,10 +85,14 @@ def test_nnmpc_tracker_and_vehicle_keys_reach_the_planner_the_tracker_and_the_eg
         sim.step()
         ego = sim.state.index("ego")
         assert sim.state.length[ego] == pytest.approx(4.6)
-    for cls in ("game-tree", "probabilistic"):
+    for cls in ("game-tree-rule", "probabilistic-rule"):
         baseline = make_planner(resolve_config("coop-sparse", planner=cls, values=dict(
             (("vehicle.length", 4.6), ("nnmpc.lambda_v", 2000.0)))))  # fmt: skip
         assert baseline.vehicle.length == 4.6 and baseline.params.lambda_v == 2000
+    for cls in ("game-tree", "probabilistic"):  # the literature methods: the vehicle and v_ref
+        own = make_planner(resolve_config("coop-sparse", planner=cls, values={
+            "vehicle.a_max": 2.5, "planner.v_ref": 6.0}))  # fmt: skip
+        assert (own.model.a_max, own.model.v_ref) == (2.5, 6.0)
 
 
 def test_a_value_the_section_has_anyway_is_dropped_so_equal_configurations_key_alike():

@@ -82,9 +82,9 @@ def test_switched_off_and_unreadable_device_files_give_empty_columns(tmp_path):
 
 
 def test_sumos_lane_aligned_overlap_is_left_out_where_the_true_boxes_are_apart():
-    # coop-dense seed 38, the game tree: once in its lane change the ego, at an angle,
+    # coop-dense seed 38, the game tree's rule: once in its lane change the ego, at an angle,
     # overlaps a neighbour's box along the lane in SUMO's reckoning (TTC 0) while the true
     # boxes are apart; the run succeeds without a collision.
-    s = cosim.run("coop-dense", planner="game-tree", seed=38).summary
+    s = cosim.run("coop-dense", planner="game-tree-rule", seed=38).summary
     assert s["outcome"] == "success" and not s["collided_with"]
     assert s["ssm_box_overlaps"] >= 1 and s["ttc_min_s"] > 0.0

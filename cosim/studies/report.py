@@ -839,15 +839,15 @@ def _paired_section(df: pd.DataFrame) -> list[str]:
         "",
         _paired_md(paired),
         "",
-        "What the planners share: the baselines (nnmpc.baselines) are built on the NNMPC "
-        "of the same profile. They take its candidates (the intentions and their spirals), "
-        "its safety rules (distance, margins, terminal set, road edge), its trackers and "
-        "the same filtered observations; they differ only in how a candidate is chosen: "
-        "the game tree by a belief-weighted game against one driver's yield / not yield, "
-        "the probabilistic planner by a yield probability from that driver's relative "
-        "acceleration. A baseline row with planner.profile=paper runs on the paper "
-        "profile's candidates and rules, so that it compares like with like with the "
-        "paper's NNMPC.",
+        "The baselines: game-tree and probabilistic are the paper's two comparison methods "
+        "as their sources describe them (nnmpc.literature): each with its own actions, its "
+        "own IDM prediction of the one driver it interacts with, its own collision check "
+        "and motion, nothing of the NNMPC's; their Paper columns are the paper's figures "
+        "for them. game-tree-rule and probabilistic-rule (nnmpc.baselines) are the same "
+        "decision rules on the NNMPC of the same profile: its candidates, safety rules, "
+        "terminal set and hand-over, with only the choice differing (an ablation of the "
+        "NNMPC's choice, not the paper's comparison). A rule row with planner.profile=paper "
+        "runs on the paper profile's candidates and rules.",
         "",
     ]
 
