@@ -1,6 +1,6 @@
 """The reinforcement-learning baseline: a PPO policy (stable-baselines3) as a planner.
 
-``--planner ppo`` loads ``planner.model``'s policy when it names a ``.zip`` file, else the
+``--planner ppo`` loads the policy file ``planner.model`` names, or with ``default`` the
 shipped one (``POLICY``, trained by ``make ppo-policy``: ``training ppo``).  The policy was
 trained in ``cosim/LaneChange-v0`` with ``ENV_KWARGS`` (discrete meta-actions, normalised
 observations, 0.2 s decisions): every ``DECISION_PERIOD`` it reads the same observation from the
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.config import RunConfig, vehicle_params
-from cosim.meta_actions import MetaActionPlanner
+from cosim.meta_actions import META_ACTIONS, MetaActionPlanner
 from cosim.observation import Observer
 from nnmpc.interface import PlannerInput, PlannerOutput, RoadContext
 
@@ -29,15 +29,89 @@ ENV_KWARGS = {"action_type": "discrete", "normalize": True, "decision_period": D
               "n_vehicles": N_VEHICLES}  # fmt: skip
 
 
-def load_policy(path: Path):
-    """The PPO policy saved at ``path`` (a stable-baselines3 ``.zip``), on the CPU."""
+MAX_DATA_BYTES = 1 << 20  # a policy zip's ``data`` (JSON hyper-parameters) is far smaller
+MAX_WEIGHTS_BYTES = 64 << 20
+
+
+def _refuse(path: Path, why: str) -> KeyError:
+    return KeyError(f"planner.model {str(path)!r} is not a usable PPO policy: {why}")
+
+
+def _plain(value: object) -> bool:
+    """Whether ``value`` is plain JSON without stable-baselines3's serialized (pickled) entries."""
+    if isinstance(value, dict):
+        return ":serialized:" not in value and all(_plain(v) for v in value.values())
+    if isinstance(value, list):
+        return all(_plain(v) for v in value)
+    return value is None or isinstance(value, str | int | float | bool)
+
+
+def load_policy(path: Path, observation_space, action_space):
+    """The PPO policy saved at ``path`` (a stable-baselines3 ``.zip``) as data, on the CPU.
+
+    Nothing in the file runs: stable-baselines3's own ``PPO.load`` decodes every serialized
+    (cloudpickle) entry of the zip's ``data``, so a crafted file ran code.  Here ``data`` is read
+    as JSON and none of its serialized entries is decoded; the policy network is built from
+    ``observation_space`` and ``action_space`` (this planner's, which the policy must have been
+    trained on: the spaces' plain shape and size in ``data`` are checked against them) and the
+    plain ``policy_kwargs`` (``net_arch`` only), and its weights come from ``policy.pth``, read
+    with ``torch.load(weights_only=True)``.  A file that is not such a policy raises
+    ``KeyError`` naming it and why.
+    """
+    import io
+    import json
+    import warnings
+    import zipfile
+
     try:
-        from stable_baselines3 import PPO
+        import torch
+        from stable_baselines3.common.policies import ActorCriticPolicy
     except ImportError:
         raise KeyError("planner ppo needs stable-baselines3: pip install -e '.[rl]'") from None
-    if not Path(path).is_file():
+    path = Path(path)
+    if not path.is_file():
         raise KeyError(f"no PPO policy at {str(path)!r} (make ppo-policy trains one)")
-    return PPO.load(str(path), device="cpu")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            sizes = {i.filename: i.file_size for i in zf.infolist()}
+            for name, bound in (("data", MAX_DATA_BYTES), ("policy.pth", MAX_WEIGHTS_BYTES)):
+                if name not in sizes:
+                    raise _refuse(path, f"the zip has no {name!r}")
+                if sizes[name] > bound:
+                    raise _refuse(path, f"its {name!r} is {sizes[name]} bytes, over {bound}")
+            data = json.loads(zf.read("data"))
+            weights = zf.read("policy.pth")
+    except (zipfile.BadZipFile, OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise _refuse(path, f"{type(exc).__name__}: {exc}") from None
+    if not isinstance(data, dict):
+        raise _refuse(path, "its 'data' is not a JSON object")
+    kwargs = data.get("policy_kwargs") or {}
+    if not isinstance(kwargs, dict) or not _plain(kwargs) or set(kwargs) - {"net_arch"}:
+        raise _refuse(path, "its policy_kwargs are not a plain net_arch (only that is read)")
+    obs_shape = (data.get("observation_space") or {}).get("_shape")
+    n_actions = (data.get("action_space") or {}).get("n")
+    if obs_shape != list(observation_space.shape) or str(n_actions) != str(action_space.n):
+        raise _refuse(
+            path,
+            f"it was trained on observations {obs_shape} and {n_actions} actions, this planner "
+            f"gives {list(observation_space.shape)} and {action_space.n}",
+        )
+    try:
+        with warnings.catch_warnings():  # torch's note on the pickle protocol: one line only
+            warnings.simplefilter("ignore")
+            state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+    except Exception:  # noqa: BLE001 (torch refuses a non-tensor pickle in several ways)
+        raise _refuse(path, "policy.pth holds something other than tensors") from None
+    try:
+        policy = ActorCriticPolicy(observation_space, action_space, lambda _: 0.0, **kwargs)
+        policy.load_state_dict(state)
+    except (RuntimeError, TypeError, ValueError, AttributeError) as exc:
+        first = (str(exc).strip().splitlines() or [""])[0]
+        raise _refuse(
+            path, f"policy.pth does not fit: {type(exc).__name__}: {first[:200]}"
+        ) from None
+    policy.set_training_mode(False)
+    return policy
 
 
 class PPOPlanner(MetaActionPlanner):
@@ -74,9 +148,13 @@ class PPOPlanner(MetaActionPlanner):
 
 
 def ppo_planner(config: RunConfig) -> PPOPlanner:
-    """``--planner ppo``: the policy of ``planner.model`` if it is a ``.zip``, else ``POLICY``."""
+    """``--planner ppo``: the shipped ``POLICY`` (``planner.model=default``) or the policy file
+    ``planner.model`` names (any other value: a file that must be a policy, else ``KeyError``)."""
+    from gymnasium import spaces
+
     model = config.planner.model
-    path = Path(model) if model.endswith(".zip") else POLICY
+    path = POLICY if model == "default" else Path(model)
     vehicle = vehicle_params(config)
     observer = Observer(N_VEHICLES, vehicle, config.sensors.range, normalize=True)
-    return PPOPlanner(load_policy(path), observer, config.planner.v_ref)
+    policy = load_policy(path, observer.space, spaces.Discrete(len(META_ACTIONS)))
+    return PPOPlanner(policy, observer, config.planner.v_ref)

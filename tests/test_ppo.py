@@ -53,3 +53,85 @@ def test_bad_ppo_input_is_one_line_with_status_2(tmp_path, args, needle):
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and needle in lines[0], res.stderr
     assert not (tmp_path / "out").exists()
+
+
+class _Payload:
+    """Unpickling this creates ``marker``: what a crafted policy file would run."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _crafted(tmp_path, edit) -> str:
+    """The shipped policy zip with its ``data`` JSON changed by ``edit`` (and its name)."""
+    import base64
+    import pickle
+    import zipfile
+
+    from cosim.rl import POLICY
+
+    marker = tmp_path / "ran"
+    evil = {":type:": "<class 'x'>", ":serialized:": base64.b64encode(
+        pickle.dumps(_Payload(str(marker)))).decode()}  # fmt: skip
+    out = tmp_path / "crafted.zip"
+    with zipfile.ZipFile(POLICY) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            body = src.read(info.filename)
+            if info.filename == "data":
+                data = json.loads(body)
+                edit(data, evil)
+                body = json.dumps(data).encode()
+            dst.writestr(info.filename, body)
+    return str(out)
+
+
+def test_a_policy_file_is_data_a_serialized_payload_never_runs(tmp_path):
+    from cosim.config import resolve_config
+    from cosim.rl import load_policy, ppo_planner
+
+    def anywhere(data, evil):  # under a key stable-baselines3 would decode, and a new one
+        data["lr_schedule"] = data["clip_range"] = data["extra"] = evil
+
+    path = _crafted(tmp_path, anywhere)
+    cfg = resolve_config("coop-sparse", planner="ppo", values={"planner.model": path})
+    planner = ppo_planner(cfg)  # loads: the payloads are never decoded
+    assert not (tmp_path / "ran").exists() and planner.policy is not None
+    shipped = ppo_planner(resolve_config("coop-sparse", planner="ppo"))
+    import torch
+
+    for a, b in zip(planner.policy.state_dict().values(), shipped.policy.state_dict().values(),
+                    strict=True):  # fmt: skip
+        assert torch.equal(a, b)
+
+    def in_kwargs(data, evil):  # the one entry read: refused, not decoded
+        data["policy_kwargs"] = {"net_arch": [64, 64], "activation_fn": evil}
+
+    with pytest.raises(KeyError, match="policy_kwargs"):
+        load_policy(
+            _crafted(tmp_path, in_kwargs), shipped.observer.space, planner.policy.action_space
+        )
+    assert not (tmp_path / "ran").exists()
+
+
+def test_a_policy_whose_weights_carry_a_pickle_payload_is_refused_in_one_line(tmp_path):
+    import pickle
+    import zipfile
+
+    from cosim.rl import POLICY
+
+    bad = tmp_path / "policy.zip"
+    with zipfile.ZipFile(POLICY) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            body = src.read(info.filename)
+            if info.filename == "policy.pth":
+                body = pickle.dumps(_Payload(str(tmp_path / "ran")))
+            dst.writestr(info.filename, body)
+    for model in (str(bad), str(tmp_path / "nothing.ZIP"), "/nonexistent/mypolicy"):
+        res = _run("cosim", "run", "--scenario", "coop-sparse", "--planner", "ppo", "--set",
+                   f"planner.model={model}", "--out", str(tmp_path / "out"), "--quiet")  # fmt: skip
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and model in lines[0], res.stderr
+    assert not (tmp_path / "ran").exists() and not (tmp_path / "out").exists()
