@@ -36,6 +36,11 @@ _VARS = (
 _active: SumoBridge | None = None  # libsumo runs one simulation per process
 
 
+class SumoRefused(ValueError):
+    """SUMO refused to start the run (its reason in the message): bad input, reported in one
+    line (``cosim run``: exit status 2; a batch: an ``error`` row with this line)."""
+
+
 @dataclass(frozen=True)
 class Departure:
     """A vehicle SUMO has just inserted, with its driver's parameters (``vType`` / ``param``)."""
@@ -103,6 +108,10 @@ class SumoBridge:
             cmd += ssm.sumo_options(self._ssm_dir / "ssm.xml", EGO_ID)
         try:
             libsumo.start(cmd)
+        except libsumo.TraCIException as exc:  # SUMO's reason, not a fault of ours
+            self._drop_ssm_dir()
+            reason = (str(exc).strip().splitlines() or ["no reason given"])[0]
+            raise SumoRefused(f"SUMO refused the run at start: {reason}") from None
         except BaseException:
             self._drop_ssm_dir()
             raise

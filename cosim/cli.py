@@ -224,6 +224,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from cosim.bridge import SumoRefused
     from cosim.runner import run_to_dir
 
     config = config_from_args(args)
@@ -231,6 +232,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         summary = run_to_dir(config, args.out, progress=not args.quiet)
     except KeyError as exc:
         raise UserError(exc.args[0]) from None
+    except SumoRefused as exc:  # the input, as SUMO read it
+        raise UserError(str(exc)) from None
     if args.animate:
         from cosim.views.animate import animate
 

@@ -10,6 +10,8 @@ DataFrames (pandas imported only when asked for).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cosim.config import RunConfig
@@ -147,8 +149,10 @@ class Recorder:
         out.update({k: extra[k] for k in head})
         out.update(comfort_metrics(accel, steer, config.sim.step_length, vehicle))
         out.update(ride_metrics(t, steer, accel))
-        out["planner_step_ms_median"] = float(np.nanmedian(step_ms))
-        out["planner_step_ms_p99"] = float(np.nanpercentile(step_ms, 99))
+        timed = np.asarray(step_ms, dtype=float)
+        timed = timed[np.isfinite(timed)]  # none: a run that never planned (refused at start)
+        out["planner_step_ms_median"] = float(np.median(timed)) if len(timed) else math.nan
+        out["planner_step_ms_p99"] = float(np.percentile(timed, 99)) if len(timed) else math.nan
         out.update(prediction_errors(ego))
         out.update({k: v for k, v in extra.items() if k not in head})
         out.update({f"version_{k}": v for k, v in versions().items()})

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from cosim.bridge import SumoRefused
 from cosim.config import RunConfig
 from cosim.planners import make_planner
 from cosim.safe_files import describe, open_own
@@ -203,6 +204,8 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
                 bar.total = max(bar.n, 1e-9)
                 bar.set_description(sim.outcome)
             bar.close()
+        if sim.context is None and sim.outcome == "error":  # never started: nothing to keep
+            raise SumoRefused(sim.referee.detail.splitlines()[0])
         summary = sim.summary(wall)  # a failed run still fills the folder
         log.info("%s after %.1f s simulated, %.1f s wall", summary["outcome"], sim.t, wall)
         traj = sim.recorder.trajectories()
@@ -210,7 +213,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         sim.recorder.ego_log().to_parquet(tmp / "ego.parquet", index=False)
         sim.recorder.plans_log().to_parquet(tmp / "plans.parquet", index=False)
         sim.recorder.candidates_log().to_parquet(tmp / "candidates.parquet", index=False)
-        if hasattr(sim, "context"):
+        if sim.context is not None:
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if config.sim.fcd_output:
             end = sim.t + config.sim.step_length  # SUMO's end: its clock after the last step
@@ -218,7 +221,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
                 tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, end
             )
             retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())
-        if len(traj) and hasattr(sim, "context"):
+        if len(traj) and sim.context is not None:
             plot_run(traj, sim.context, summary, tmp / "plot.png", sim.recorder.ego_log())
         (tmp / "summary.json").write_text(json.dumps(json_safe(summary), indent=1))
     return summary

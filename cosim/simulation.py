@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim import ssm
-from cosim.bridge import Departure, SumoBridge
+from cosim.bridge import Departure, SumoBridge, SumoRefused
 from cosim.config import RunConfig, tracker_params, vehicle_params
 from cosim.cooperation import CooperationLayer
 from cosim.ego import BicycleEgo, SumoEgo
@@ -307,9 +307,14 @@ class Simulation:
             interrupt = _interrupt_behind(exc)
             if interrupt is not None:  # Ctrl-C or SIGTERM inside compiled code: not a fault
                 raise interrupt from None
-            # the first line says what failed, the rest where (summary.json, the batch row)
+            # the first line says what failed, the rest where (summary.json, the batch row);
+            # SUMO's refusal is its one line
             self.referee.outcome = "error"
-            self.referee.detail = f"{type(exc).__name__}: {exc}\n{traceback.format_exc().rstrip()}"
+            self.referee.detail = (
+                str(exc)
+                if isinstance(exc, SumoRefused)
+                else f"{type(exc).__name__}: {exc}\n{traceback.format_exc().rstrip()}"
+            )
         return time.perf_counter() - t0
 
     def summary(self, wall_time_s: float) -> dict:

@@ -400,3 +400,33 @@ def test_a_brought_demand_replaces_our_traffic_and_meets_our_cooperativeness(tmp
                            "--closure-pos", "130", "--routes", str(demand),
                            "--out", str(tmp_path / "run"))  # fmt: skip
         assert code == 2 and needle in err and len(err.splitlines()) == 1, err
+
+
+def test_demand_sumo_refuses_is_one_line_naming_its_reason_in_run_batch_and_api(tmp_path):
+    import cosim
+    from cosim.studies.runs import RunSpec, run_one
+
+    routes = tmp_path / "bad.rou.xml"
+    routes.write_text(
+        '<routes><vType id="bad" minGap="-10"/><flow id="f" type="bad" begin="0" end="100" '
+        'number="5" from="incoming" to="outgoing"/></routes>'
+    )
+    net = DATA / "ramp_merge_2lane.net.xml"
+    out = tmp_path / "run"
+    code, err = _cosim(
+        "run", "--net", str(net), "--closed-lane", "merging_0", "--closure-pos", "190",
+        "--routes", str(routes), "--planner", "sumo", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 1 and "minGap" in lines[0] and "SUMO" in lines[0], err
+    assert not out.exists()
+    spec = ScenarioSpec(name="bad", net_file=str(net), closed_lane_id="merging_0",
+                        closure_pos=190.0, routes_file=str(routes))  # fmt: skip
+    res = cosim.run(spec, planner="sumo")
+    assert res.outcome == "error" and res.summary["detail"] == lines[0].removeprefix(
+        "cosim: error: "
+    )
+    fields = (("name", "bad"), ("net_file", str(net)), ("closed_lane_id", "merging_0"),
+              ("closure_pos", 190.0), ("routes_file", str(routes)))  # fmt: skip
+    row, path = run_one(RunSpec("bad", "sumo", 0, net=fields))
+    assert row["outcome"] == "error" and row["detail"] == res.summary["detail"] and path is None

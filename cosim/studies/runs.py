@@ -144,4 +144,5 @@ def run_one(spec: RunSpec) -> tuple[dict, pd.DataFrame | None]:
         summary = sim.summary(sim.run_captured())
     except Exception as exc:  # the spec itself is bad, or SUMO refused the scenario
         return error_row(spec, f"{type(exc).__name__}: {exc}"), None
-    return {**_flat(summary), **spec.columns()}, sim.recorder.ego_path(sim.context)
+    path = sim.recorder.ego_path(sim.context) if sim.context is not None else None
+    return {**_flat(summary), **spec.columns()}, path
