@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import os
 import shlex
 import sys
@@ -310,8 +311,10 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     if args.scheduler and args.executor != "dask":
         raise UserError("--scheduler needs --executor dask")
     timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
-    if not timeout > 0:
-        raise UserError(f"--run-timeout must be > 0 s, got {args.run_timeout}")
+    if not (math.isfinite(timeout) and timeout > 0):
+        raise UserError(
+            f"--run-timeout must be a finite number of seconds > 0, got {args.run_timeout}"
+        )
     grid = parse_grid(args.grid)
     base = toml_values(args.config) if args.config else {}
     keys = [item.partition("=")[0].strip() for item in args.overrides]

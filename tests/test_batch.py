@@ -217,6 +217,8 @@ def test_grid_specs_share_seeds_and_equal_configurations_run_once(tmp_path):
         (["--grid", "nosuch.key=1,2"], "'nosuch.key'"),
         (["--grid", "sensors.perception_scale"], "'sensors.perception_scale'"),
         (["--run-timeout", "0"], "--run-timeout"),
+        (["--run-timeout", "inf"], "--run-timeout"),
+        (["--run-timeout", "nan"], "--run-timeout"),
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
         (["--planners", "nosuch.module:factory"], "'nosuch.module:factory'"),
         (["--runs", "0"], "--runs"),
