@@ -62,3 +62,41 @@ def test_a_journal_line_that_is_not_an_entry_is_named(tmp_path):
         (tmp_path / JOURNAL).write_text(text)
         with pytest.raises(ValueError, match=f"line {line} is not"):
             read_results(tmp_path)
+
+
+def test_a_run_key_covers_the_contents_of_the_files_the_run_reads(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from cosim.rl import POLICY
+    from cosim.studies.runs import RunSpec
+    from nnmpc.sgan import DEFAULT_MODEL
+
+    model = tmp_path / "mine.pt"
+    shutil.copy(DEFAULT_MODEL, model)
+    net = Path(__file__).parent / "data" / "nets" / "ramp_merge_2lane.net.xml"
+    routes = tmp_path / "demand.rou.xml"
+    routes.write_text('<routes><vType id="car"/></routes>')
+    fields = (("name", "ramp"), ("net_file", str(net)), ("closed_lane_id", "merging_0"),
+              ("closure_pos", 190.0), ("routes_file", str(routes)))  # fmt: skip
+    policy = tmp_path / "policy.zip"
+    shutil.copy(POLICY, policy)
+    specs = {
+        model: RunSpec("coop-sparse", "nnmpc", 0, (f"planner.model={model}",)),
+        routes: RunSpec("ramp", "sumo", 0, net=fields),
+        policy: RunSpec("coop-sparse", "ppo", 0, (f"planner.model={policy}",)),
+    }
+    before = {path: spec.key for path, spec in specs.items()}
+    assert before == {path: RunSpec(*_fields(spec)).key for path, spec in specs.items()}
+    for path in specs:  # the same path, other contents: another run
+        with open(path, "ab") as f:
+            f.write(b" ")
+    after = {path: RunSpec(*_fields(spec)).key for path, spec in specs.items()}
+    assert all(after[p] != before[p] for p in specs)
+    # a baseline reads no checkpoint: the network's file does not enter its key
+    rule = RunSpec("coop-sparse", "game-tree", 0, (f"planner.model={model}",))
+    assert rule.key == RunSpec("coop-sparse", "game-tree", 0, (f"planner.model={model}",)).key
+
+
+def _fields(spec):
+    return spec.scenario, spec.planner, spec.seed, spec.overrides, spec.base, spec.net

@@ -9,6 +9,7 @@ import functools
 import hashlib
 import itertools
 import json
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +17,45 @@ import pandas as pd
 
 from cosim.config import RunConfig, parse_assignments, resolve_config
 from sumo_scenarios import ScenarioSpec
+
+
+def input_digests(config: RunConfig) -> dict[str, str]:
+    """SHA-1 of every file the run of ``config`` reads besides the code: a brought network and
+    routes file, the NNMPC's Social-GAN checkpoint, the PPO policy ("missing" for a file that
+    is not there: the run then fails on it)."""
+    files = {"net": config.scenario.net_file, "routes": config.scenario.routes_file}
+    planner = config.planner
+    if planner.name == "nnmpc" and planner.predictor == "sgan":
+        from cosim.config import predictor_model
+        from nnmpc.sgan import model_path
+
+        files["model"] = str(model_path(predictor_model(config)))
+    elif planner.name == "ppo":
+        from cosim.rl import POLICY
+
+        files["policy"] = str(POLICY if planner.model == "default" else planner.model)
+    return {name: _file_digest(path) for name, path in files.items() if path}
+
+
+def _file_digest(path: str) -> str:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return "missing"
+    return _digest(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=256)
+def _digest(path: str, mtime_ns: int, size: int) -> str:
+    """The file's SHA-1, computed once per (path, modification time, size)."""
+    h = hashlib.sha1()
+    try:
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+    except OSError:
+        return "unreadable"
+    return h.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -41,10 +81,15 @@ class RunSpec:
 
     @functools.cached_property
     def key(self) -> str:
-        """``scenario/planner/seed/digest``: equal for specs whose configurations are equal.
+        """``scenario/planner/seed/digest``: equal for specs whose configurations and input
+        files' contents (:func:`input_digests`) are equal: a run whose routes file, network,
+        policy or checkpoint was edited since is a new run, not a resumed one.
 
         Cached: resolving the configuration is the costly part, and a batch asks often."""
-        text = json.dumps(self.config().key_dict(), sort_keys=True, default=str)
+        cfg = self.config()
+        text = json.dumps(
+            {"config": cfg.key_dict(), "files": input_digests(cfg)}, sort_keys=True, default=str
+        )
         digest = hashlib.sha1(text.encode()).hexdigest()[:10]
         return f"{self.scenario}/{self.planner}/{self.seed}/{digest}"
 
