@@ -35,6 +35,7 @@ horizons (``rollout_steps``).
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import pickle
 import warnings
@@ -304,11 +305,13 @@ class CheckpointError(ValueError):
 
 
 def save_checkpoint(path: Path, cfg: SGANConfig, generator: Generator, **extra) -> None:
-    """Write ``generator`` with its config (and ``extra`` entries) atomically to ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save({"config": cfg.to_dict(), "generator": generator.state_dict(), **extra}, tmp)
-    tmp.replace(path)
+    """Write ``generator`` with its config (and ``extra`` entries) atomically to ``path``, never
+    through a link (:func:`nnmpc.safe_write.write_own`)."""
+    from nnmpc.safe_write import write_own
+
+    buf = io.BytesIO()
+    torch.save({"config": cfg.to_dict(), "generator": generator.state_dict(), **extra}, buf)
+    write_own(path, buf.getvalue())
 
 
 def model_path(model: Path | str) -> Path:

@@ -118,3 +118,39 @@ def test_replay_runs_from_known_names_not_from_the_folders_configuration(tmp_pat
     assert victim.read_text() == "not cosim's"
     assert not any("replay.sumocfg" in a or "output" in a for a in cmd)
     assert "--device.fcd-replay.file=fcd.xml" in cmd and "--step-length=0.05" in cmd
+
+
+def test_write_own_replaces_files_and_refuses_links_and_folders(tmp_path):
+    from nnmpc.safe_write import write_own
+
+    victim = _victim(tmp_path)
+    write_own(tmp_path / "new.txt", "one")
+    write_own(tmp_path / "new.txt", b"two")  # a file of ours is replaced
+    assert (tmp_path / "new.txt").read_text() == "two"
+    (tmp_path / "link").symlink_to(victim)
+    (tmp_path / "dir").mkdir()
+    for target in ("link", "dir"):
+        with pytest.raises(OSError):
+            write_own(tmp_path / target, "x")
+    assert victim.read_text() == "not cosim's" and (tmp_path / "link").is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir", "link", "new.txt", "victim.txt"]
+
+
+def test_a_checkpoint_and_a_report_are_never_written_through_a_planted_link(tmp_path):
+    from nnmpc.sgan import Generator, SGANConfig, save_checkpoint
+    from training.train import ARCHITECTURES
+
+    victim = _victim(tmp_path)
+    (tmp_path / "best.pt").symlink_to(victim)
+    tiny = SGANConfig(**ARCHITECTURES["compact"])
+    with pytest.raises(OSError):
+        save_checkpoint(tmp_path / "best.pt", tiny, Generator(tiny))
+    out = tmp_path / "study"
+    assert _call(cosim_main, *BATCH, "--runs", "1", "--out", str(out))[0] == 0
+    for name in ("success.png", "report.md"):
+        (out / name).unlink(missing_ok=True)
+        (out / name).symlink_to(victim)
+        code, err = _call(cosim_main, "report", str(out))
+        assert code == 2 and len(err) == 1 and name in err[0], err
+        (out / name).unlink()
+    assert victim.read_text() == "not cosim's"

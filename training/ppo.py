@@ -21,6 +21,7 @@ smaller network (``POLICY_NET``).  The output folder holds ``policy.zip`` (the p
 from __future__ import annotations
 
 import csv
+import io
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -30,6 +31,7 @@ import numpy as np
 from cosim.meta_actions import META_ACTIONS, GapRule
 from cosim.reward import RewardWeights
 from cosim.rl import ENV_KWARGS
+from nnmpc.safe_write import save_figure_as, write_own
 
 PRESETS = ("coop-sparse", "coop-dense", "agg-sparse", "agg-dense")
 OVERRIDES = {"sensors.truth": True, "sim.ssm": False, "sim.time_limit": 60.0}
@@ -203,16 +205,17 @@ def train(
                 gamma=GAMMA, policy_kwargs={"net_arch": POLICY_NET})  # fmt: skip
     if demos:
         figures["clone_agreement"] = clone(model, shown, seed)
-        model.save(str(out / "cloned.zip"))  # the policy before PPO, to compare with
+        _save_policy(model, out / "cloned.zip")  # the policy before PPO, to compare with
     figures["before_ppo_s"] = time.perf_counter() - t0
     model.learn(total_timesteps=steps, callback=Curve())
     wall = time.perf_counter() - t0
     venv.close()
-    model.save(str(out / "policy.zip"))
-    with open(out / "curve.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=["timesteps", "return", "outcome", "t"])
-        writer.writeheader()
-        writer.writerows(rows)
+    _save_policy(model, out / "policy.zip")
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=["timesteps", "return", "outcome", "t"])
+    writer.writeheader()
+    writer.writerows(rows)
+    write_own(out / "curve.csv", text.getvalue())
     plot_curve(rows, out / "curve.png", wall, steps, demos)
     return {"steps": steps, "envs": envs, "seed": seed, "wall_s": wall, "episodes": len(rows),
             **figures, "policy": str(out / "policy.zip")}  # fmt: skip
@@ -247,5 +250,12 @@ def plot_curve(
     a1.set_title(f"PPO in cosim/LaneChange-v0 (four presets), {start}:\n{steps} decisions, "
                  f"{wall / 60:.0f} min in all", fontsize=10)  # fmt: skip
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure_as(fig, path, dpi=110)
     plt.close(fig)
+
+
+def _save_policy(model, path: Path) -> None:
+    """``model`` (stable-baselines3) saved as a policy zip at ``path``, never through a link."""
+    buf = io.BytesIO()
+    model.save(buf)
+    write_own(path, buf.getvalue())

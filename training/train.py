@@ -35,6 +35,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from cosim.usage import check_writable
+from nnmpc.safe_write import save_figure_as, write_own
 from nnmpc.sgan import (
     CheckpointError,
     Discriminator,
@@ -295,7 +296,7 @@ def train(
             history=history,
             seed=seed,
         )
-        (out / HISTORY).write_text(json.dumps(history, indent=1))
+        write_own(out / HISTORY, json.dumps(history, indent=1))
         plot_history(history, out / CURVE)
     measure = (
         f"rollout ADE over {val_rollout} planner steps" if val_rollout else "one-call ADE"
@@ -332,10 +333,8 @@ def plot_history(history: list[dict], path: Path) -> None:
     more = loss.get_legend_handles_labels()
     ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=7, loc="upper right")
     fig.tight_layout()
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=110)
+    save_figure_as(fig, path, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
 
 
 def _stale(history: list[dict], patience: int) -> bool:

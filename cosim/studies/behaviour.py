@@ -20,6 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from nnmpc.safe_write import save_figure_as  # noqa: E402
+
 PAPER_PRED_ERROR = 1.703  # [m] the paper's mean real-time prediction error (Fig. 9)
 PRED_COLUMNS = ("pred_error_lng_m", "pred_error_lat_m")
 # The report's namings, passed in (``cosim.studies.report`` imports this module): a row's
@@ -98,7 +100,7 @@ def save_figure(fig: plt.Figure, ax: plt.Axes, path: Path) -> None:
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_figure_as(fig, path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 import gymnasium as gym
 
 from cosim.studies.bench import BENCH_SCENARIO, ENV_OVERRIDES, pin_to_one_core
+from nnmpc.safe_write import save_figure_as
 
 OURS = "cosim/LaneChange-v0"
 THEIRS = "highway-env merge-v0"
@@ -117,7 +118,7 @@ def plot(res: dict, path: Path) -> None:
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    save_figure_as(fig, path, dpi=120)
     plt.close(fig)
 
 

@@ -53,6 +53,7 @@ from cosim.studies.behaviour import (  # noqa: E402
 )
 from cosim.studies.store import HISTORY, read_paths, read_results  # noqa: E402
 from cosim.views.plot import OUTCOME_COLOURS  # noqa: E402
+from nnmpc.safe_write import save_figure_as, write_own  # noqa: E402
 
 PAPER_PLANNERS = {"nnmpc": "Ours", "game-tree": "Game tree", "probabilistic": "Probabilistic"}
 COMFORT = {  # our column -> the paper's heading (its "angular" columns are the steering's)
@@ -790,7 +791,7 @@ def _paths_figure(
     # wrapped to the figure's width (one scenario column is 3.2 in wide)
     fig.suptitle(textwrap.fill(title, max(30, int(14 * fig.get_figwidth()))), fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_figure_as(fig, path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -985,7 +986,5 @@ def write_report(folder: Path) -> Path:
     _bar_figure(t1, extra, folder / "time.png", "time")
     _paths_figure(df, paths, folder / "paths.png", extra)
     out = folder / "report.md"
-    tmp = folder / ".report.md.tmp"
-    tmp.write_text("\n".join(lines))
-    tmp.replace(out)
+    write_own(out, "\n".join(lines))
     return out

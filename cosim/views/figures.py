@@ -37,6 +37,7 @@ from cosim.runner import road_from_json  # noqa: E402
 from cosim.views.plot import draw_road  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
 from nnmpc.interface import RoadContext  # noqa: E402
+from nnmpc.safe_write import save_figure_as  # noqa: E402
 
 RUN_FILES = ("summary.json", "trajectories.parquet", "ego.parquet", "plans.parquet", "road.json")
 FIGURES = ("prediction_error.png", "predictions.png", "planned_vs_executed.png", "candidates.png")
@@ -142,7 +143,7 @@ def prediction_error_figure(run: Run, path: Path) -> None:
     ax2.set_ylabel("[m]")
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure_as(fig, path)
     plt.close(fig)
 
 
@@ -162,7 +163,7 @@ def _finish_xy(fig, ax, path: Path, title: str) -> None:
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure_as(fig, path)
     plt.close(fig)
 
 
@@ -241,7 +242,7 @@ def planned_vs_executed_figure(run: Run, path: Path, every: int = 5) -> None:
     ax2.legend(fontsize=8)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, t_end))
     fig.colorbar(sm, ax=[ax, ax2], label="planning time [s]", fraction=0.03)
-    fig.savefig(path)
+    save_figure_as(fig, path)
     plt.close(fig)
 
 
