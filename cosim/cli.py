@@ -188,7 +188,8 @@ def net_scenario(args: argparse.Namespace) -> dict | None:
         raise UserError("--net needs --closed-lane and --closure-pos")
     for flag, path in (("network", args.net), ("routes", args.routes)):
         if path is not None and not path.is_file():
-            raise UserError(f"{flag} file {str(path)!r} does not exist")
+            what = "is not a regular file" if path.exists() else "does not exist"
+            raise UserError(f"{flag} file {str(path)!r} {what}")
     return {
         "name": args.net.name.removesuffix(".gz").removesuffix(".net.xml"),
         "net_file": str(args.net.resolve()),
@@ -300,8 +301,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             planner_factory(name)
         except KeyError as exc:
             raise UserError(exc.args[0]) from None
-    if args.runs < 1:
-        raise UserError(f"--runs must be >= 1, got {args.runs}")
+    if not 1 <= args.runs < 2**31:
+        raise UserError(f"--runs must be in [1, 2^31), got {args.runs}")
     if args.workers < 1:
         raise UserError(f"--workers must be >= 1, got {args.workers}")
     if not 0 <= args.seed < 2**31 - args.runs:
@@ -404,12 +405,15 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_lanes(args: argparse.Namespace) -> int:
+    from cosim.usage import json_safe
     from sumo_scenarios.lanes import closure_lanes, format_lanes
 
     if not args.net.is_file():
-        raise UserError(f"network file {str(args.net)!r} does not exist")
+        what = "is not a regular file" if args.net.exists() else "does not exist"
+        raise UserError(f"network file {str(args.net)!r} {what}")
     rows = closure_lanes(args.net, args.edge)
-    print(json.dumps(rows, indent=1) if args.json else format_lanes(rows, args.net))
+    text = json.dumps(json_safe(rows), indent=1, allow_nan=False)  # NaN is not JSON: null
+    print(text if args.json else format_lanes(rows, args.net))
     return 0
 
 

@@ -577,9 +577,13 @@ def toml_values(path: str | Path) -> dict[str, Any]:
         data = tomllib.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise ValueError(f"cannot read configuration file {str(path)!r}: {exc}") from None
+    except RecursionError:  # tables nested thousands deep
+        raise ValueError(f"configuration file {str(path)!r} is nested too deeply") from None
     values: dict[str, Any] = {}
 
     def walk(prefix: str, table: dict) -> None:
+        if prefix.count(".") >= 2:  # section.field, or summary.json's scenario.road.field
+            raise ValueError(f"{path}: {prefix!r} is nested deeper than any configuration key")
         for name, value in table.items():
             key = f"{prefix}.{name}" if prefix else name
             if isinstance(value, dict):

@@ -167,6 +167,8 @@ class LaneChangeEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict]:
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+            raise ValueError(f"seed must be an integer or None, got {seed!r}")
         super().reset(seed=seed)
         self._stop()
         self._drop_scene()  # the next episode's road may differ
@@ -280,6 +282,9 @@ class LaneChangeEnv(gym.Env):
                 raise ValueError(f"action must be an integer in [0, {n}), got {action!r}")
             return arr.reshape(())
         shape = self.action_space.shape
+        raw = np.asarray(action) if not isinstance(action, str | bytes) else np.asarray(None)
+        if raw.dtype.kind not in "iuf":  # complex, strings, booleans, objects: not a command
+            raise ValueError(f"action must be real numbers of shape {shape}, got {raw.dtype}")
         try:
             arr = np.asarray(action, dtype=np.float32)
         except (TypeError, ValueError):

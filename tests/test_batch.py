@@ -222,6 +222,7 @@ def test_grid_specs_share_seeds_and_equal_configurations_run_once(tmp_path):
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
         (["--planners", "nosuch.module:factory"], "'nosuch.module:factory'"),
         (["--runs", "0"], "--runs"),
+        (["--runs", "100000000000"], "--runs"),
         (["--set", "scenario.seed=5"], "scenario.seed"),
         (["--grid", "planner.name=nnmpc,sumo"], "planner.name"),
         (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:9"], "tcp://127.0.0.1:9"),

@@ -206,3 +206,16 @@ def test_keys_added_later_leave_a_stored_runs_key_as_it_was_at_their_neutral_val
     assert plain.key == RunSpec("coop-dense", "nnmpc", 4, ("sim.ssm=true",)).key
     assert plain.key != RunSpec("coop-dense", "nnmpc", 4, ("sensors.truth=true",)).key
     assert plain.config().to_dict()["sim"]["ssm"] is True  # summary.json still says it
+
+
+def test_a_config_file_nested_too_deeply_is_one_clear_error(tmp_path):
+    from cosim.config import toml_values
+
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + "{b = " * 5000 + "1" + "}" * 5000 + "\n")
+    with pytest.raises(ValueError, match="nested too deeply"):
+        toml_values(deep)
+    three = tmp_path / "three.toml"
+    three.write_text("[planner.x.y]\nz = 1\n")
+    with pytest.raises(ValueError, match="nested deeper"):
+        toml_values(three)

@@ -101,11 +101,15 @@ def test_non_finite_or_misshapen_actions_are_refused_and_the_episode_goes_on():
     for bad, needle in (
         ([np.nan, 0.0], "finite"), ([0.0, np.inf], "finite"), ([0.0], r"shape \(2,\)"),
         (np.zeros((2, 1)), r"shape \(2,\)"), ("fast", "numbers of shape"), (None, r"shape \(2,\)"),
+        ([1j, 0.0], "real numbers"), ([True, False], "real numbers"), (["1", "2"], "real numbers"),
     ):  # fmt: skip
         with pytest.raises(ValueError, match=needle):
             env.step(bad)
     obs, reward, *_ = env.step(np.zeros(2, dtype=np.float32))  # the refused ones changed nothing
     assert np.isfinite(obs).all() and np.isfinite(reward)
+    for seed in (True, 1.5, "3"):  # not a seed: refused, not run as seed 1
+        with pytest.raises(ValueError, match="seed"):
+            env.reset(seed=seed)
     env.close()
 
 
