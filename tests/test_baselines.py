@@ -15,7 +15,6 @@ from nnmpc.baselines import (
 )
 from nnmpc.geometry import Polyline
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
-from sumo_scenarios import PRESETS
 from tests.helpers import config
 
 LANE_W = 3.2
