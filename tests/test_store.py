@@ -56,12 +56,38 @@ def test_a_rerun_run_replaces_its_row_and_its_path(tmp_path):
     assert len(paths) == 37 and (paths["d"] == 1.0).all()
 
 
+def _line(**row) -> str:
+    import json
+
+    base = {"run_key": "agg-dense/nnmpc/3/0123456789", "scenario": "agg-dense", "seed": 3,
+            "planner": "nnmpc", "outcome": "success", "time_to_merge_s": 4.5}  # fmt: skip
+    return json.dumps({"row": {**base, **row}, "path": None}) + "\n"
+
+
 def test_a_journal_line_that_is_not_an_entry_is_named(tmp_path):
-    for text, line in (('{"row": {"run_key": "a"}}\nnot json\n', 2), ('{"row": {}}\n', 1),
-                       ("[1, 2]\n", 1)):  # fmt: skip
+    good = _line()
+    cases = [
+        (good + "not json\n", 2, "not an object"),
+        ('{"row": {}}\n', 1, "seed"),
+        ("[1, 2]\n", 1, "not an object"),
+        ('{"row": ' + "[" * 100_000 + "]" * 100_000 + "}\n", 1, "not an object"),  # deep
+        (_line(run_key=["a"]), 1, "run_key"),
+        (_line(run_key="coop-sparse/nnmpc/3/0123456789"), 1, "run_key"),  # another run's key
+        (_line(seed=10**30), 1, "seed"),
+        (_line(seed=True), 1, "seed"),
+        (_line(outcome=None), 1, "outcome"),
+        (_line(detail=[[1]]), 1, "plain value"),
+        (good + _line(seed=4, run_key="agg-dense/nnmpc/4/0", time_to_merge_s="soon"), 2,
+         "'time_to_merge_s' is text"),
+    ]  # fmt: skip
+    for text, line, why in cases:
         (tmp_path / JOURNAL).write_text(text)
-        with pytest.raises(ValueError, match=f"line {line} is not"):
+        with pytest.raises(ValueError, match=f"line {line} is not a cosim journal entry: .*{why}"):
             read_results(tmp_path)
+        with pytest.raises(ValueError, match=f"line {line}"):
+            ResultStore(tmp_path)  # a batch refuses the folder the same way, in one line
+    (tmp_path / JOURNAL).write_text(good)
+    assert read_results(tmp_path)["seed"].tolist() == [3]
 
 
 def test_a_run_key_covers_the_contents_of_the_files_the_run_reads(tmp_path):

@@ -51,14 +51,67 @@ def read_journal(folder: Path, repair: bool = False) -> list[dict]:
     if repair and len(complete) < len(data):
         os.truncate(path, len(complete))
     entries = []
+    kinds: dict[str, str] = {}  # column -> the kind of value the lines so far gave it
     for number, line in enumerate(complete.splitlines(), 1):
         try:
             entry = json.loads(line)
-            entry["row"]["run_key"]  # noqa: B018 - what every entry must have
-        except (ValueError, TypeError, KeyError):
-            raise ValueError(f"{str(path)!r} line {number} is not a cosim journal entry") from None
+        except (ValueError, RecursionError):
+            entry = None
+        problem = entry_problem(entry, kinds)
+        if problem:
+            raise ValueError(
+                f"{str(path)!r} line {number} is not a cosim journal entry: {problem} (remove "
+                "the line, or the file to lose the runs it holds)"
+            )
         entries.append(entry)
     return entries
+
+
+OUTCOMES = ("success", "collision", "timeout", "error")
+_KIND = {bool: "bool", int: "number", float: "number", str: "text"}
+
+
+def entry_problem(entry: object, kinds: dict[str, str] | None = None) -> str:
+    """What makes ``entry`` not a journal entry (empty if nothing): ``{"row": {...}, "path":
+    {column: [numbers]} | None}``, the row flat (JSON scalars), its ``run_key``
+    ``scenario/planner/seed/digest`` agreeing with its own ``scenario``, ``planner`` and
+    ``seed`` (an integer in [0, 2^31)), ``outcome`` one of ``OUTCOMES``; with ``kinds``, each
+    column's values of one kind (number, text, bool) across the entries seen, updated."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("row"), dict):
+        return "not an object with a row"
+    if set(entry) - {"row", "path"}:
+        return f"unknown fields {sorted(set(entry) - {'row', 'path'})}"
+    row = entry["row"]
+    for name, value in row.items():
+        if type(value) is list and all(v is None or type(v) in _KIND for v in value):
+            value = None  # a --set list (planner.add=a,b): plain values, kind unchecked
+        if value is not None and type(value) not in _KIND:
+            return f"{name!r} is not a plain value"
+        if type(value) is int and not -(2**63) <= value < 2**63:
+            return f"{name!r} = {value} is out of range"
+        if kinds is not None and value is not None:
+            kind = kinds.setdefault(name, _KIND[type(value)])
+            if kind != _KIND[type(value)]:
+                return f"{name!r} is {_KIND[type(value)]} where earlier lines have {kind}"
+    seed = row.get("seed")
+    if type(seed) is not int or not 0 <= seed < 2**31:
+        return f"seed {seed!r} is not an integer in [0, 2^31)"
+    key = row.get("run_key")
+    if not isinstance(key, str) or key.rsplit("/", 3)[:3] != [
+        str(row.get("scenario")), str(row.get("planner")), str(seed),
+    ]:  # fmt: skip
+        return f"run_key {key!r} is not this row's scenario/planner/seed"
+    if row.get("outcome") not in OUTCOMES:
+        return f"outcome {row.get('outcome')!r} is not one of {', '.join(OUTCOMES)}"
+    path = entry.get("path")
+    if path is not None:
+        if not isinstance(path, dict) or not all(isinstance(c, list) for c in path.values()):
+            return "path is not columns of numbers"
+        if len({len(c) for c in path.values()}) > 1 or not all(
+            v is None or type(v) in (int, float) for c in path.values() for v in c
+        ):
+            return "path is not columns of numbers of one length"
+    return ""
 
 
 class ResultStore:
