@@ -163,6 +163,7 @@ def atomic_dir(
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     try:
         with _claimed(out):
+            _drop_stale_siblings(out)
             if tmp.is_symlink():
                 tmp.unlink()
             shutil.rmtree(tmp, ignore_errors=True)
@@ -181,6 +182,29 @@ def atomic_dir(
             except OSError:
                 break
         raise
+
+
+def _drop_stale_siblings(out: Path) -> None:
+    """Remove the hidden siblings ``.NAME.tmp-PID`` of ``out`` that a run killed outright (its
+    process gone) left behind; a live run's is left alone."""
+    for stale in out.parent.glob(f".{out.name}.tmp-*"):
+        pid = stale.name.rsplit("-", 1)[-1]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        if stale.is_symlink() or not stale.is_dir():
+            stale.unlink(missing_ok=True)
+        else:
+            shutil.rmtree(stale, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
 
 
 def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:

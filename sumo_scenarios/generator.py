@@ -953,7 +953,7 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     if net.parent == folder:  # the build folder is renamed into the cache: a relative name
         layout["net_file"] = net.name
     if spec.routes_file:  # the user's demand, checked, beside ours in the cache
-        _check_demand(Path(spec.routes_file), _read_net(net))
+        _check_demand(Path(spec.routes_file), _read_net(net), spec.max_demand)
         shutil.copyfile(spec.routes_file, folder / DEMAND)
         layout["demand"] = str(Path(spec.routes_file).resolve())
     layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
@@ -961,9 +961,14 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     (folder / "layout.json").write_text(json.dumps(layout, indent=1))
 
 
-def _check_demand(path: Path, net) -> None:
+DEMAND_WINDOW = 3600.0  # [s] the first hour of a brought demand, which max_demand bounds
+
+
+def _check_demand(path: Path, net, max_demand: int) -> None:
     """``ScenarioError`` naming what in the routes file ``path`` SUMO would refuse on ``net``:
-    not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the network."""
+    not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the network;
+    or more than ``max_demand`` vehicles departing in its first ``DEMAND_WINDOW`` seconds
+    (:func:`demand_in_window`), which SUMO would hold in memory as pending insertions."""
     try:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
@@ -983,6 +988,50 @@ def _check_demand(path: Path, net) -> None:
                         f"routes file {str(path)!r}: edge {e!r} (in a <{el.tag}>) is not in "
                         "the network"
                     )
+    count = demand_in_window(root, DEMAND_WINDOW)
+    if count > max_demand:
+        raise ScenarioError(
+            f"routes file {str(path)!r} departs about {count:.3g} vehicles in its first "
+            f"{DEMAND_WINDOW:.0f} s, more than scenario.max_demand = {max_demand} (raise it "
+            "with --set scenario.max_demand=N if the machine can hold them)"
+        )
+
+
+def _number(el, name: str, default: float) -> float:
+    try:
+        value = float(el.get(name, default))
+    except (TypeError, ValueError):
+        return default  # SUMO itself refuses the file then, with its reason
+    return value if math.isfinite(value) else default
+
+
+def demand_in_window(root, window: float) -> float:
+    """How many vehicles the routes ``root`` departs in [0, ``window``] s: one per
+    ``<vehicle>`` / ``<trip>`` / ``<person>`` departing in it, and per ``<flow>`` its share of
+    the window (``number`` spread over [begin, end], or ``vehsPerHour`` / ``perHour``,
+    ``period``, ``probability`` per second over its overlap with the window; SUMO's default
+    end, 24 h)."""
+    total = 0.0
+    for el in root.iter():
+        if el.tag in ("vehicle", "trip", "person"):
+            depart = (
+                _number(el, "depart", 0.0) if el.get("depart") not in (None, "triggered") else 0.0
+            )
+            total += depart <= window
+        elif el.tag == "flow":
+            begin, end = _number(el, "begin", 0.0), _number(el, "end", 86400.0)
+            overlap = max(0.0, min(end, window) - max(begin, 0.0))
+            if el.get("number") is not None:
+                span = max(end - begin, 1e-9)
+                total += _number(el, "number", 0.0) * min(1.0, overlap / span)
+            elif el.get("vehsPerHour") is not None or el.get("perHour") is not None:
+                rate = _number(el, "vehsPerHour", _number(el, "perHour", 0.0))
+                total += rate * overlap / 3600.0
+            elif el.get("period") is not None:
+                total += overlap / max(_number(el, "period", 1.0), 1e-9)
+            elif el.get("probability") is not None:
+                total += overlap * min(max(_number(el, "probability", 0.0), 0.0), 1.0)
+    return total
 
 
 def validate_xml(path: Path, schema: str) -> None:

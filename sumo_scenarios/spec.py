@@ -186,12 +186,19 @@ class ScenarioSpec:
         "with net_file: SUMO routes (vehicles, flows, trips) of your own, instead "
         "of the generated background traffic; empty: generate it",
     )
+    max_demand: int = param(
+        20000, NO_UNIT,
+        "most vehicles a brought routes file may depart in its first hour (SUMO holds every "
+        "pending insertion in memory: 1e9 of them took all 23 GB); raise it for a bigger one",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
         _check_range("scenario.ego_gap", self.ego_gap, VEHICLE_LENGTH + 0.5, 500.0)
         _check_range("scenario.goal_offset", self.goal_offset, 5.0, 2000.0)
         if self.ego_speed != -1.0:
             _check_range("scenario.ego_speed", self.ego_speed, 0.0, 40.0)
+        if type(self.max_demand) is not int or not 1 <= self.max_demand <= 10**7:
+            raise ValueError(f"scenario.max_demand must be in [1, 1e7], got {self.max_demand!r}")
         if not 0 <= self.seed < 2**31:  # SUMO's --seed is a 32-bit int
             raise ValueError(f"scenario.seed must be in [0, 2^31), got {self.seed!r}")
         if self.kind not in KINDS:

@@ -430,3 +430,22 @@ def test_demand_sumo_refuses_is_one_line_naming_its_reason_in_run_batch_and_api(
               ("closure_pos", 190.0), ("routes_file", str(routes)))  # fmt: skip
     row, path = run_one(RunSpec("bad", "sumo", 0, net=fields))
     assert row["outcome"] == "error" and row["detail"] == res.summary["detail"] and path is None
+
+
+def test_demand_beyond_the_bound_is_refused_before_sumo_loads_it(tmp_path):
+    routes = tmp_path / "huge.rou.xml"
+    routes.write_text(
+        '<routes><flow id="f" begin="0" end="100" number="1000000000" from="incoming" '
+        'to="outgoing"/></routes>'
+    )
+    net = DATA / "ramp_merge_2lane.net.xml"
+    out = tmp_path / "run"
+    args = ["run", "--net", str(net), "--closed-lane", "merging_0", "--closure-pos", "190",
+            "--routes", str(routes), "--planner", "sumo", "--out", str(out), "--quiet"]  # fmt: skip
+    code, err = _cosim(*args)
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 1 and "scenario.max_demand = 20000" in lines[0], err
+    assert not out.exists()
+    routes.write_text(routes.read_text().replace("1000000000", "50"))  # within the bound
+    code, err = _cosim(*args, "--set", "sim.time_limit=2")
+    assert code == 0, err

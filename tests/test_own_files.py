@@ -154,3 +154,14 @@ def test_a_checkpoint_and_a_report_are_never_written_through_a_planted_link(tmp_
         assert code == 2 and len(err) == 1 and name in err[0], err
         (out / name).unlink()
     assert victim.read_text() == "not cosim's"
+
+
+def test_a_dead_runs_temporary_folder_is_cleaned_by_the_next_run(tmp_path):
+    out = tmp_path / "run"
+    stale = tmp_path / ".run.tmp-999999999"  # no such process
+    stale.mkdir()
+    (stale / "trajectories.parquet").write_text("half")
+    live = tmp_path / f".run.tmp-{os.getppid()}"  # a live process's: left alone
+    live.mkdir()
+    assert _call(cosim_main, "run", *QUICK, "--out", str(out), "--quiet")[0] == 0
+    assert not stale.exists() and live.is_dir() and (out / "summary.json").is_file()
