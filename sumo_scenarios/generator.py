@@ -925,9 +925,9 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
     return count
 
 
-def _inflate(path: Path, out: Path, limit: int) -> Path:
+def _inflate(path: Path, out: Path, limit: int, what: str = "network") -> Path:
     """``path`` (gzip) decompressed into ``out``; ``ScenarioError`` beyond ``limit`` bytes (a
-    gzip bomb) or for a file that is not gzip."""
+    gzip bomb) or for a file that is not gzip (``what`` names it)."""
     try:
         with gzip.open(path, "rb") as src, open(out, "wb") as dst:
             size = 0
@@ -935,12 +935,11 @@ def _inflate(path: Path, out: Path, limit: int) -> Path:
                 size += len(chunk)
                 if size > limit:
                     raise ScenarioError(
-                        f"network {str(path)!r} decompresses to more than {limit >> 20} MiB; "
-                        "refused"
+                        f"{what} {str(path)!r} decompresses to more than {limit >> 20} MiB; refused"
                     )
                 dst.write(chunk)
     except (OSError, EOFError, zlib.error) as exc:
-        raise ScenarioError(f"cannot read network {str(path)!r}: not gzip ({exc})") from None
+        raise ScenarioError(f"cannot read {what} {str(path)!r}: not gzip ({exc})") from None
     return out
 
 
@@ -953,8 +952,11 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     if net.parent == folder:  # the build folder is renamed into the cache: a relative name
         layout["net_file"] = net.name
     if spec.routes_file:  # the user's demand, checked, beside ours in the cache
-        _check_demand(Path(spec.routes_file), _read_net(net), spec.max_demand)
-        shutil.copyfile(spec.routes_file, folder / DEMAND)
+        if spec.routes_file.endswith(".gz"):  # read as SUMO reads it: the plain copy
+            _inflate(Path(spec.routes_file), folder / DEMAND, MAX_NET_BYTES, "routes file")
+        else:
+            shutil.copyfile(spec.routes_file, folder / DEMAND)
+        _check_demand(folder / DEMAND, _read_net(net), spec.max_demand, spec.routes_file)
         layout["demand"] = str(Path(spec.routes_file).resolve())
     layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
     layout["spec"] = spec.to_dict()
@@ -964,20 +966,22 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
 DEMAND_WINDOW = 3600.0  # [s] the first hour of a brought demand, which max_demand bounds
 
 
-def _check_demand(path: Path, net, max_demand: int) -> None:
+def _check_demand(path: Path, net, max_demand: int, name: str | None = None) -> None:
     """``ScenarioError`` naming what in the routes file ``path`` SUMO would refuse on ``net``:
     not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the network;
     or more than ``max_demand`` vehicles departing in its first ``DEMAND_WINDOW`` seconds
-    (:func:`demand_in_window`), which SUMO would hold in memory as pending insertions."""
+    (:func:`demand_in_window`), which SUMO would hold in memory as pending insertions.  The
+    messages name the user's file ``name`` (its plain copy ``path`` is read)."""
+    shown = Path(name or path)
     try:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
-        raise ScenarioError(f"cannot read routes file {str(path)!r}: {exc}") from None
-    _expect_root(path, root.tag, "routes", "routes file", "a routes file's")
+        raise ScenarioError(f"cannot read routes file {str(shown)!r}: {exc}") from None
+    _expect_root(shown, root.tag, "routes", "routes file", "a routes file's")
     for el in root.iter():
         if el.tag in ("vehicle", "flow", "trip") and el.get("id") in (EGO_ID, BROKEN_ID):
             raise ScenarioError(
-                f"routes file {str(path)!r} has a {el.tag} {el.get('id')!r}: that id is the "
+                f"routes file {str(shown)!r} has a {el.tag} {el.get('id')!r}: that id is the "
                 "scenario's own, rename it"
             )
         edges = (el.get("edges") or "").split() + [el.get(a) for a in ("from", "to", "via")]
@@ -985,13 +989,13 @@ def _check_demand(path: Path, net, max_demand: int) -> None:
             for e in edge.split():
                 if not net.hasEdge(e):
                     raise ScenarioError(
-                        f"routes file {str(path)!r}: edge {e!r} (in a <{el.tag}>) is not in "
+                        f"routes file {str(shown)!r}: edge {e!r} (in a <{el.tag}>) is not in "
                         "the network"
                     )
     count = demand_in_window(root, DEMAND_WINDOW)
     if count > max_demand:
         raise ScenarioError(
-            f"routes file {str(path)!r} departs about {count:.3g} vehicles in its first "
+            f"routes file {str(shown)!r} departs about {count:.3g} vehicles in its first "
             f"{DEMAND_WINDOW:.0f} s, more than scenario.max_demand = {max_demand} (raise it "
             "with --set scenario.max_demand=N if the machine can hold them)"
         )

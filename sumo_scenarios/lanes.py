@@ -16,12 +16,16 @@ with ``upstream(L)`` [m] the length of ``L``'s chain before it and ``reach(N)`` 
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 from sumo_scenarios.generator import (
+    INFLATED_NET,
+    MAX_NET_BYTES,
     ScenarioError,
     _chain,
     _follow,
+    _inflate,
     _read_net,
     _why_it_ends,
     admits,
@@ -66,7 +70,7 @@ def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | 
     neighbours, each with ``usable`` and ``closure_pos_m`` [m] or ``why`` not), in edge order.
     ``spec`` gives ``ego_gap`` and ``goal_offset`` (the defaults if None).  ``ScenarioError``
     for an unreadable network or an unknown edge."""
-    net = _read_net(Path(net_path))
+    net = _read_plain_net(Path(net_path))
     spec = spec or ScenarioSpec()
     if edge is not None:
         if not net.hasEdge(edge):
@@ -125,3 +129,11 @@ def format_lanes(rows: list[dict], net_path: Path) -> str:
             "--out runs/mine"
         )
     return "\n".join(lines)
+
+
+def _read_plain_net(path: Path):
+    """The network at ``path``, a ``.net.xml.gz`` decompressed first (as a run reads it)."""
+    if not path.name.endswith(".gz"):
+        return _read_net(path)
+    with tempfile.TemporaryDirectory(prefix="cosim-lanes-") as tmp:
+        return _read_net(_inflate(path, Path(tmp) / INFLATED_NET, MAX_NET_BYTES))

@@ -449,3 +449,23 @@ def test_demand_beyond_the_bound_is_refused_before_sumo_loads_it(tmp_path):
     routes.write_text(routes.read_text().replace("1000000000", "50"))  # within the bound
     code, err = _cosim(*args, "--set", "sim.time_limit=2")
     assert code == 0, err
+
+
+def test_gzipped_networks_and_routes_are_read_wherever_sumo_reads_them(tmp_path):
+    import gzip
+
+    net = tmp_path / "ramp.net.xml.gz"
+    net.write_bytes(gzip.compress((DATA / "ramp_merge_2lane.net.xml").read_bytes()))
+    routes = tmp_path / "d.rou.xml.gz"
+    routes.write_bytes(gzip.compress(
+        b'<routes><flow id="f" begin="0" end="100" number="5" from="incoming" to="outgoing"/>'
+        b"</routes>"))  # fmt: skip
+    code, err = _cosim("lanes", str(net), "--json")
+    assert code == 0, err
+    out = tmp_path / "run"
+    code, err = _cosim(
+        "run", "--net", str(net), "--closed-lane", "merging_0", "--closure-pos", "190",
+        "--routes", str(routes), "--planner", "sumo", "--set", "sim.time_limit=2",
+        "--out", str(out), "--quiet",
+    )  # fmt: skip
+    assert code == 0 and (out / "summary.json").is_file(), err
