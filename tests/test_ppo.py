@@ -129,7 +129,13 @@ def test_a_policy_whose_weights_carry_a_pickle_payload_is_refused_in_one_line(tm
             if info.filename == "policy.pth":
                 body = pickle.dumps(_Payload(str(tmp_path / "ran")))
             dst.writestr(info.filename, body)
-    for model in (str(bad), str(tmp_path / "nothing.ZIP"), "/nonexistent/mypolicy"):
+    empty = tmp_path / "empty.zip"
+    with zipfile.ZipFile(empty, "w"):
+        pass
+    (tmp_path / "weights.pt").write_bytes(b"not a zip")
+    models = (str(bad), str(empty), str(tmp_path / "weights.pt"), str(tmp_path / "nothing.ZIP"),
+              "/nonexistent/mypolicy")  # fmt: skip
+    for model in models:
         res = _run("cosim", "run", "--scenario", "coop-sparse", "--planner", "ppo", "--set",
                    f"planner.model={model}", "--out", str(tmp_path / "out"), "--quiet")  # fmt: skip
         lines = res.stderr.strip().splitlines()
