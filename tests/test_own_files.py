@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -165,3 +166,40 @@ def test_a_dead_runs_temporary_folder_is_cleaned_by_the_next_run(tmp_path):
     live.mkdir()
     assert _call(cosim_main, "run", *QUICK, "--out", str(out), "--quiet")[0] == 0
     assert not stale.exists() and live.is_dir() and (out / "summary.json").is_file()
+
+
+# Every place the packages write a file, and why it cannot write through a link: a new writer
+# must come through nnmpc.safe_write / cosim.safe_files, or be listed here with its reason.
+WRITERS = {
+    "cosim/runner.py": "into the fresh hidden folder of atomic_dir, renamed over --out",
+    "cosim/views/plot.py": "plot.png, into the run's fresh atomic_dir folder",
+    "cosim/views/replay.py": "fcd.xml's header, inside the run's fresh atomic_dir folder",
+    "cosim/views/animate.py": "a video to a temporary unlinked first, renamed over --out",
+    "cosim/studies/bench.py": "a store in a TemporaryDirectory of its own",
+    "cosim/studies/store.py": "through open_own (O_NOFOLLOW | O_EXCL), renamed",
+    "cosim/safe_files.py": "the helper itself",
+    "nnmpc/safe_write.py": "the helper itself",
+    "nnmpc/compiled.py": "the compiled kernel's cache, mkstemp then os.replace",
+    "nnmpc/sgan.py": "a checkpoint into memory, then write_own",
+    "training/dataset.py": "into the dataset's fresh atomic folder",
+    "training/ppo.py": "a policy into memory, then write_own",
+    "sumo_scenarios/generator.py": "into the scenario cache's fresh build folder",
+}
+WRITE_CALL = re.compile(
+    r"savefig\(|write_text\(|write_bytes\(|to_csv\(|to_parquet\(|torch\.save\(|\.save\("
+    r"|open\([^)]*[\"'][wax]b?[\"']"
+)
+
+
+def test_every_writer_is_a_safe_one_or_listed_with_its_reason():
+    root = Path(__file__).resolve().parent.parent
+    found = set()
+    for package in ("cosim", "nnmpc", "training", "sumo_scenarios"):
+        for path in sorted((root / package).rglob("*.py")):
+            rel = path.relative_to(root).as_posix()
+            for line in path.read_text().splitlines():
+                code = line.split("#", 1)[0]
+                if WRITE_CALL.search(code):
+                    found.add(rel)
+                    assert rel in WRITERS, f"{rel}: {line.strip()} (write it with write_own)"
+    assert found == set(WRITERS), set(WRITERS) - found  # the list names no writer that left

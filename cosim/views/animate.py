@@ -28,6 +28,7 @@ from cosim.runner import road_from_json  # noqa: E402
 from cosim.views.plot import OUTCOME_COLOURS, draw_road, road_view  # noqa: E402
 from nnmpc.geometry import box_corners  # noqa: E402
 from nnmpc.interface import RoadContext  # noqa: E402
+from nnmpc.safe_write import save_figure_as  # noqa: E402
 from sumo_scenarios import BROKEN_ID, EGO_ID  # noqa: E402
 
 FPS = 10  # frames per simulated second: real time at the default 0.05 s step, every 2nd step
@@ -175,11 +176,12 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    tmp.unlink(missing_ok=True)  # a stale one, or a link planted there: removed, not followed
     try:
         if out.suffix == ".png":
             when = times[len(times) // 2] if at is None else at
             draw(times[np.argmin(np.abs(times - when))])
-            scene.fig.savefig(tmp, bbox_inches="tight")
+            save_figure_as(scene.fig, out, bbox_inches="tight")
         else:
             if out.suffix == ".mp4":
                 matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
@@ -193,7 +195,7 @@ def animate(folder: Path, out: Path | None = None, fps: int = FPS, at: float | N
                 animation.FuncAnimation(scene.fig, draw, frames=frames, blit=False).save(
                     tmp, writer=writer, progress_callback=lambda i, n: bar.update(1)
                 )
-        tmp.replace(out)
+            tmp.replace(out)  # over a link at ``out``, never through it
     finally:
         tmp.unlink(missing_ok=True)
         plt.close(scene.fig)
