@@ -590,6 +590,8 @@ def toml_values(path: str | Path) -> dict[str, Any]:
                 walk(key, value)
             elif not prefix:
                 raise ValueError(f"{path}: {name!r} must be a table such as [road]")
+            elif isinstance(value, float) and not math.isfinite(value):  # 1e400 reads as inf
+                raise ValueError(f"{path}: {key} = {value} is not a finite number")
             else:
                 values[key] = tuple(value) if isinstance(value, list) else value
 

@@ -215,6 +215,10 @@ def test_a_config_file_nested_too_deeply_is_one_clear_error(tmp_path):
     deep.write_text("a = " + "{b = " * 5000 + "1" + "}" * 5000 + "\n")
     with pytest.raises(ValueError, match="nested too deeply"):
         toml_values(deep)
+    huge = tmp_path / "huge.toml"
+    huge.write_text("[sim]\ntime_limit = 1e400\n")
+    with pytest.raises(ValueError, match="sim.time_limit = inf is not a finite number"):
+        toml_values(huge)
     three = tmp_path / "three.toml"
     three.write_text("[planner.x.y]\nz = 1\n")
     with pytest.raises(ValueError, match="nested deeper"):
