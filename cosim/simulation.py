@@ -307,14 +307,10 @@ class Simulation:
             interrupt = _interrupt_behind(exc)
             if interrupt is not None:  # Ctrl-C or SIGTERM inside compiled code: not a fault
                 raise interrupt from None
-            # the first line says what failed, the rest where (summary.json, the batch row);
-            # SUMO's refusal is its one line
+            # the first line says what failed, the rest where; SUMO's refusal is its one line
             self.referee.outcome = "error"
-            self.referee.detail = (
-                str(exc)
-                if isinstance(exc, SumoRefused)
-                else f"{type(exc).__name__}: {exc}\n{traceback.format_exc().rstrip()}"
-            )
+            where = "" if isinstance(exc, SumoRefused) else traceback.format_exc().rstrip()
+            self.referee.detail = f"{type(exc).__name__}: {exc}\n{where}" if where else str(exc)
         return time.perf_counter() - t0
 
     def summary(self, wall_time_s: float) -> dict:

@@ -55,10 +55,10 @@ def test_the_extended_profile_is_the_default_and_the_paper_profile_switches_ever
 
 
 def test_merge_first_is_the_nnmpcs_own_rule_of_choice():
-    from nnmpc.baselines import GameTreePlanner, ProbabilisticPlanner
+    from nnmpc.baselines import GameTreeRulePlanner, ProbabilisticRulePlanner
 
     assert NNMPCParams().merge_first and not _params("planner.profile=paper").merge_first
-    for cls in (GameTreePlanner, ProbabilisticPlanner):  # the baselines decide by their own
+    for cls in (GameTreeRulePlanner, ProbabilisticRulePlanner):  # the rules decide by their own
         assert not cls(NNMPCParams()).params.merge_first
         assert cls(NNMPCParams()).params == dataclasses.replace(NNMPCParams(), merge_first=False)
 

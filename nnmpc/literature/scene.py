@@ -311,7 +311,7 @@ def step_world(
     le, bd = scene.length, scene.boundary
     in_tgt = w.de > bd  # the ego's centre in the target lane: every driver answers it
     over_src, over_tgt = overlaps(w, scene, p)
-    rear_e, front_e = w.se - le / 2.0, w.se + le / 2.0
+    rear_e = w.se - le / 2.0
     m = p.speed_margin
     # j: follows l, or the ego ahead of it when it yields or the ego has cut in
     ego_leads_j = (w.se > w.sj) & (in_tgt | j_yields)
@@ -322,24 +322,7 @@ def step_world(
     ego_leads_k = in_tgt & (w.se > w.sk) & (w.se < w.sj)
     gap_k = np.where(ego_leads_k, rear_e, w.sj - lj / 2.0) - (w.sk + lk / 2.0)
     ak = idm_accel(w.vk, w.vk + m, gap_k, w.vk - np.where(ego_leads_k, w.ve, w.vj), p)
-    # the ego: IDM at v_ref towards the nearest thing ahead in every lane it overlaps; in the
-    # source lane it waits wait_gap short of what is ahead (room to pull out), and closes to
-    # merge_gap only while it pulls out
-    gap_e = np.full_like(w.se, FAR)
-    lead_ve = np.asarray(w.ve, dtype=float).copy()
-    kept = np.where(d_goal > bd, p.merge_gap, p.wait_gap) - p.idm_s0
-    to_tgt = over_tgt | (d_goal > bd)  # merging, it matches the target lane's cars ahead
-    for s_c, v_c, l_c, cond in (
-        (w.so, w.vo, kept, over_src),
-        (w.sl - ll / 2.0, w.vl, 0.0, to_tgt),
-        (w.sj - lj / 2.0, w.vj, 0.0, to_tgt & (w.sj > w.se)),
-        (w.sk - lk / 2.0, w.vk, 0.0, to_tgt & (w.sk > w.se)),
-    ):
-        g = s_c - l_c - front_e
-        nearer = cond & (g < gap_e) & (s_c > rear_e)
-        gap_e = np.where(nearer, g, gap_e)
-        lead_ve = np.where(nearer, v_c, lead_ve)
-    a_idm = idm_accel(w.ve, np.full_like(w.ve, model.v_ref), gap_e, w.ve - lead_ve, p)
+    a_idm = _ego_idm(w, scene, d_goal, over_src, over_tgt, model)
     want_a = np.clip(np.minimum(a_cmd, a_idm), model.a_min, model.a_max)
     ae = w.ae + np.clip(want_a - w.ae, -model.jerk * dt, model.jerk * dt)
 
@@ -372,6 +355,35 @@ def step_world(
     new.merged = w.merged | just_merged
     new.crashed = w.crashed | crash
     return new, cost
+
+
+def _ego_idm(
+    w: World, scene: Scene, d_goal: np.ndarray, over_src: np.ndarray, over_tgt: np.ndarray,
+    model: Model,
+) -> np.ndarray:  # fmt: skip
+    """The ego's IDM acceleration [m/s^2] per branch (module docstring): towards the nearest
+    thing ahead in every lane it overlaps, or merges into."""
+    p = model.world
+    lj, lk, ll = _lengths(scene)
+    bd, rear_e, front_e = scene.boundary, w.se - scene.length / 2.0, w.se + scene.length / 2.0
+    # the ego: IDM at v_ref towards the nearest thing ahead in every lane it overlaps; in the
+    # source lane it waits wait_gap short of what is ahead (room to pull out), and closes to
+    # merge_gap only while it pulls out
+    gap_e = np.full_like(w.se, FAR)
+    lead_ve = np.asarray(w.ve, dtype=float).copy()
+    kept = np.where(d_goal > bd, p.merge_gap, p.wait_gap) - p.idm_s0
+    to_tgt = over_tgt | (d_goal > bd)  # merging, it matches the target lane's cars ahead
+    for s_c, v_c, l_c, cond in (
+        (w.so, w.vo, kept, over_src),
+        (w.sl - ll / 2.0, w.vl, 0.0, to_tgt),
+        (w.sj - lj / 2.0, w.vj, 0.0, to_tgt & (w.sj > w.se)),
+        (w.sk - lk / 2.0, w.vk, 0.0, to_tgt & (w.sk > w.se)),
+    ):
+        g = s_c - l_c - front_e
+        nearer = cond & (g < gap_e) & (s_c > rear_e)
+        gap_e = np.where(nearer, g, gap_e)
+        lead_ve = np.where(nearer, v_c, lead_ve)
+    return idm_accel(w.ve, np.full_like(w.ve, model.v_ref), gap_e, w.ve - lead_ve, p)
 
 
 def _contact(w: World, scene: Scene, p: WorldParams) -> tuple[np.ndarray, np.ndarray]:
