@@ -90,21 +90,21 @@ def test_profiles_pair_with_the_same_profile_and_nnmpc_only_keys_pair_with_the_d
         _runs("nnmpc", range(6), [40.0] * 6, **{"planner.profile": "paper"})
         + _runs("nnmpc", range(6), [41.0] * 6)
         + _runs("nnmpc", range(6), [42.0] * 6, **{"planner.predictor": "cv"})
-        + _runs("game-tree", range(6), [50.0] * 6, **{"planner.profile": "paper"})
-        + _runs("game-tree", range(6), [51.0] * 6)
+        + _runs("game-tree-rule", range(6), [50.0] * 6, **{"planner.profile": "paper"})
+        + _runs("game-tree-rule", range(6), [51.0] * 6)
         # other noise: paired with no NNMPC run here
         + _runs("sumo", range(6), [52.0] * 6, localization_scale=2.0)
         # another scenario: paired with nothing
-        + _runs("game-tree", range(6), [53.0] * 6, scenario="agg-dense")
+        + _runs("game-tree-rule", range(6), [53.0] * 6, scenario="agg-dense")
     )
     pt = paired_table(pd.DataFrame(rows))
     got = pt.loc[pt["measure"] == "Completion time", ["nnmpc", "baseline", "baseline_mean"]]
     assert sorted(map(tuple, got.values.tolist())) == [
-        ("nnmpc localization_scale=1", "game-tree localization_scale=1", 51.0),
-        ("nnmpc localization_scale=1 predictor=cv", "game-tree localization_scale=1", 51.0),
+        ("nnmpc localization_scale=1", "game-tree-rule localization_scale=1", 51.0),
+        ("nnmpc localization_scale=1 predictor=cv", "game-tree-rule localization_scale=1", 51.0),
         (
             "nnmpc localization_scale=1 profile=paper",
-            "game-tree localization_scale=1 profile=paper",
+            "game-tree-rule localization_scale=1 profile=paper",
             50.0,
         ),
     ]
@@ -223,3 +223,19 @@ def test_lost_early_merges_count_the_gaps_a_baseline_took_early_and_the_nnmpc_mi
     assert math.isnan(_one(pt)["lost_early"])  # counted for the merge time only
     assert pt["p_holm"].notna().sum() == pt["p"].notna().sum() == 2
     assert (pt["p_holm"] >= pt["p"]).all()
+
+
+def test_a_method_of_its_own_pairs_with_every_nnmpc_profile_a_rule_with_its_own():
+    seeds = range(8)
+    df = pd.DataFrame(
+        _runs("nnmpc", seeds, [40.0 + s for s in seeds], **{"planner.profile": "extended"})
+        + _runs("nnmpc", seeds, [45.0 + s for s in seeds], **{"planner.profile": "paper"})
+        + _runs("game-tree", seeds, [50.0 + s for s in seeds])  # no profile: reads none
+        + _runs("game-tree-rule", seeds, [48.0 + s for s in seeds], **{"planner.profile": "paper"})
+    )
+    pt = paired_table(df)
+    pairs = set(zip(pt["nnmpc"], pt["baseline"], strict=True))
+    lit = [p for p in pairs if p[1].startswith("game-tree") and "rule" not in p[1]]
+    rule = [p for p in pairs if "rule" in p[1]]
+    assert len(lit) == 2 and len({p[0] for p in lit}) == 2  # both NNMPC profiles
+    assert len(rule) == 1 and "paper" in rule[0][0] and "paper" in rule[0][1]

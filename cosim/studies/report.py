@@ -194,6 +194,10 @@ def table_one(df: pd.DataFrame) -> pd.DataFrame:
 
 # Keys only NNMPC reads: its runs are paired with baselines whatever their values.
 NNMPC_ONLY = ("planner.predictor", "planner.model")  # (add / drop switch the baselines' too)
+# The profile's keys, and the baselines that read none of them (methods of their own, not built
+# on the NNMPC): those pair with every NNMPC profile, whatever the keys say.
+PROFILE_KEYS = ("planner.profile", "planner.add", "planner.drop")
+PROFILE_FREE = ("game-tree", "probabilistic", "ppo", "sumo", "keep-lane")
 PAIRED_MEASURES = {"completion_time_s": "Completion time", "time_to_merge_s": "Merge time"}
 
 
@@ -284,7 +288,10 @@ def paired_table(df: pd.DataFrame) -> pd.DataFrame | None:
         for base_conf, base in groups:
             if base_conf["planner"] == "nnmpc" or base_conf["scenario"] != nn_conf["scenario"]:
                 continue
-            if not all(_same(nn_conf[c], base_conf[c]) for c in match):
+            free = base_conf["planner"] in PROFILE_FREE
+            if not all(
+                _same(nn_conf[c], base_conf[c]) for c in match if not (free and c in PROFILE_KEYS)
+            ):
                 continue
             seeds = nn.index.intersection(base.index)
             if not len(seeds):
