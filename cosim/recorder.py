@@ -11,6 +11,7 @@ DataFrames (pandas imported only when asked for).
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 import numpy as np
 
@@ -46,6 +47,9 @@ def prediction_errors(ego_rows: list[dict]) -> dict[str, float | None]:
         finite = np.array([v for v in values if v is not None and np.isfinite(v)], dtype=float)
         out[f"pred_error_{part}_m"] = float(finite.mean()) if len(finite) else None
     return out
+
+
+TIMEOUT_WINDOW = 20.0  # [s] the end of a timed-out run its detail describes
 
 
 class Recorder:
@@ -136,7 +140,12 @@ class Recorder:
             "planner": planner.name,
             "seed": config.scenario.seed,
             "outcome": referee.outcome,
-            "detail": referee.detail,
+            "detail": referee.detail
+            or (
+                self.timeout_reason(referee.target, referee.merged)
+                if referee.outcome == "timeout"
+                else ""
+            ),
             "completion_time_s": referee.completion_time,
             "time_to_merge_s": time_to_merge(t, in_target) if success else None,
         }
@@ -211,6 +220,34 @@ class Recorder:
         df = pd.DataFrame({k: np.concatenate(v) if v else [] for k, v in cols.items()})
         df["vehicle_id"] = df["vehicle_id"].astype(str)
         return df
+
+    def timeout_reason(self, target: int, merged: bool, window: float = TIMEOUT_WINDOW) -> str:
+        """Why a run timed out, from its last ``window`` seconds: how far the ego moved and
+        where, and for a planner with candidates how many planning steps had no feasible lane
+        change and what rejected them most often (the reason before its "@time")."""
+        rows = [r for r in self.ego_rows if r["t"] >= self.ego_rows[-1]["t"] - window]
+        if not rows:
+            return ""
+        span = rows[-1]["t"] - rows[0]["t"]
+        moved = math.hypot(rows[-1]["x_true"] - rows[0]["x_true"],
+                           rows[-1]["y_true"] - rows[0]["y_true"])  # fmt: skip
+        where = ("in the target lane, short of the goal" if rows[-1]["lane_index"] == target
+                 else "merged once, back out of the target lane" if merged
+                 else "without having merged")  # fmt: skip
+        text = f"in its last {span:.0f} s the ego moved {moved:.1f} m, {where}"
+        t0 = rows[0]["t"]
+        lane_changes = [c for c in self.candidate_rows
+                        if c["t"] >= t0 and c["candidate"].startswith("target")]  # fmt: skip
+        if lane_changes:
+            steps = {c["t"] for c in lane_changes}
+            open_steps = {c["t"] for c in lane_changes if not c["reject"]}
+            reasons = Counter(c["reject"].split("@")[0] for c in lane_changes if c["reject"])
+            text += (f"; no lane change was feasible at {len(steps) - len(open_steps)} of its "
+                     f"{len(steps)} planning steps")  # fmt: skip
+            if reasons:
+                why, n = reasons.most_common(1)[0]
+                text += f", rejected most often by {why} ({100 * n / reasons.total():.0f} %)"
+        return text
 
     def ego_log(self):
         import pandas as pd

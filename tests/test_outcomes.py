@@ -1,6 +1,7 @@
 """Outcomes against the real SUMO: staged collisions, presets, determinism."""
 
 import json
+import math
 
 import libsumo
 import numpy as np
@@ -77,6 +78,18 @@ def test_presets_run_to_an_outcome(preset, planner):
         i, b = st.index(EGO_ID), st.index(BROKEN_ID)
         gap = st.s[b, sim.source] - st.s[i, sim.source] - 4.0
         assert 0.5 < gap < 4.0 and st.v[i] < 0.1
+        # the timeout says why: it stood, never merged; and, with candidates, what blocked them
+        detail = sim.summary(0.0)["detail"]
+        assert "the ego moved 0.0 m, without having merged" in detail, detail
+        t_end = sim.recorder.ego_rows[-1]["t"]
+        sim.recorder.candidate_rows += [
+            {"t": t_end - k, "candidate": "target-12m", "cost": math.nan, "chosen": False,
+             "reject": "collision:broken@0.9s" if k % 4 else "terminal"}
+            for k in range(8)
+        ]  # fmt: skip
+        detail = sim.summary(0.0)["detail"]
+        assert "no lane change was feasible at 8 of its 8 planning steps" in detail, detail
+        assert "rejected most often by collision:broken (75 %)" in detail, detail
 
 
 def _strip(summary: dict) -> dict:
