@@ -142,7 +142,7 @@ class Recorder:
             "outcome": referee.outcome,
             "detail": referee.detail
             or (
-                self.timeout_reason(referee.target, referee.merged)
+                timeout_reason(self.ego_rows, self.candidate_rows, referee.target, referee.merged)
                 if referee.outcome == "timeout"
                 else ""
             ),
@@ -221,34 +221,6 @@ class Recorder:
         df["vehicle_id"] = df["vehicle_id"].astype(str)
         return df
 
-    def timeout_reason(self, target: int, merged: bool, window: float = TIMEOUT_WINDOW) -> str:
-        """Why a run timed out, from its last ``window`` seconds: how far the ego moved and
-        where, and for a planner with candidates how many planning steps had no feasible lane
-        change and what rejected them most often (the reason before its "@time")."""
-        rows = [r for r in self.ego_rows if r["t"] >= self.ego_rows[-1]["t"] - window]
-        if not rows:
-            return ""
-        span = rows[-1]["t"] - rows[0]["t"]
-        moved = math.hypot(rows[-1]["x_true"] - rows[0]["x_true"],
-                           rows[-1]["y_true"] - rows[0]["y_true"])  # fmt: skip
-        where = ("in the target lane, short of the goal" if rows[-1]["lane_index"] == target
-                 else "merged once, back out of the target lane" if merged
-                 else "without having merged")  # fmt: skip
-        text = f"in its last {span:.0f} s the ego moved {moved:.1f} m, {where}"
-        t0 = rows[0]["t"]
-        lane_changes = [c for c in self.candidate_rows
-                        if c["t"] >= t0 and c["candidate"].startswith("target")]  # fmt: skip
-        if lane_changes:
-            steps = {c["t"] for c in lane_changes}
-            open_steps = {c["t"] for c in lane_changes if not c["reject"]}
-            reasons = Counter(c["reject"].split("@")[0] for c in lane_changes if c["reject"])
-            text += (f"; no lane change was feasible at {len(steps) - len(open_steps)} of its "
-                     f"{len(steps)} planning steps")  # fmt: skip
-            if reasons:
-                why, n = reasons.most_common(1)[0]
-                text += f", rejected most often by {why} ({100 * n / reasons.total():.0f} %)"
-        return text
-
     def ego_log(self):
         import pandas as pd
 
@@ -321,3 +293,36 @@ class Recorder:
         xy = np.array([(r["x_true"], r["y_true"]) for r in self.ego_rows])[keep]
         s, d = context.road_frame(xy)
         return pd.DataFrame({"t": t[keep], "s": s, "d": d})
+
+
+def timeout_reason(
+    ego_rows: list[dict], candidate_rows: list[dict], target: int, merged: bool,
+    window: float = TIMEOUT_WINDOW,
+) -> str:  # fmt: skip
+    """Why a run timed out, from its last ``window`` seconds of ``ego_rows`` (the recorder's,
+    ``ego.parquet``'s) and ``candidate_rows``: how far the ego moved and where, and for a
+    planner with candidates how many planning steps had no feasible lane
+    change and what rejected them most often (the reason before its "@time")."""
+    rows = [r for r in ego_rows if r["t"] >= ego_rows[-1]["t"] - window]
+    if not rows:
+        return ""
+    span = rows[-1]["t"] - rows[0]["t"]
+    moved = math.hypot(rows[-1]["x_true"] - rows[0]["x_true"],
+                       rows[-1]["y_true"] - rows[0]["y_true"])  # fmt: skip
+    where = ("in the target lane, short of the goal" if rows[-1]["lane_index"] == target
+             else "merged once, back out of the target lane" if merged
+             else "without having merged")  # fmt: skip
+    text = f"in its last {span:.0f} s the ego moved {moved:.1f} m, {where}"
+    t0 = rows[0]["t"]
+    lane_changes = [c for c in candidate_rows
+                    if c["t"] >= t0 and c["candidate"].startswith("target")]  # fmt: skip
+    if lane_changes:
+        steps = {c["t"] for c in lane_changes}
+        open_steps = {c["t"] for c in lane_changes if not c["reject"]}
+        reasons = Counter(c["reject"].split("@")[0] for c in lane_changes if c["reject"])
+        text += (f"; no lane change was feasible at {len(steps) - len(open_steps)} of its "
+                 f"{len(steps)} planning steps")  # fmt: skip
+        if reasons:
+            why, n = reasons.most_common(1)[0]
+            text += f", rejected most often by {why} ({100 * n / reasons.total():.0f} %)"
+    return text

@@ -174,15 +174,16 @@ def buggy_nnmpc(config: RunConfig) -> Planner:
     return Buggy(predictor=ConstantVelocityPredictor())
 
 
-def straight_road(theta: float = 0.0) -> RoadContext:
+def straight_road(theta: float = 0.0, dead_end: float = 180.0, goal: float = 200.0) -> RoadContext:
     """Two 3.2 m lanes 300 m long at heading ``theta`` [rad]: the source lane's centre through
-    the origin, the target lane to its left, the dead end at 180 m, the goal at 200 m."""
+    the origin, the target lane to its left, the dead end ``dead_end`` and the goal ``goal``
+    metres along."""
     t = np.array([math.cos(theta), math.sin(theta)])
     n = np.array([-math.sin(theta), math.cos(theta)])
     s = np.linspace(0, 300, 61)[:, None]
     src = Polyline(s * t)
     tgt = Polyline(s * t + 3.2 * n)
-    return RoadContext((src, tgt), 0, 1, 3.2, 180.0 * t, theta, 200.0 * t + 3.2 * n)
+    return RoadContext((src, tgt), 0, 1, 3.2, dead_end * t, theta, goal * t + 3.2 * n)
 
 
 def track(vid, x, y, v, psi=0.0, dt=0.05, n_hist=60) -> AgentEstimate:

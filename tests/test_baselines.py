@@ -13,22 +13,12 @@ from nnmpc.baselines import (
     p_yield,
     target_lane_followers,
 )
-from nnmpc.geometry import Polyline
-from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
-from tests.helpers import config
+from nnmpc.interface import AgentEstimate, PlannerInput
+from tests.helpers import config, straight_road
 
 LANE_W = 3.2
 HIST_DT = 0.05
 DEAD_END_X = 60.0
-
-
-def _road() -> RoadContext:
-    xs = np.linspace(-100.0, 300.0, 81)
-    lanes = tuple(Polyline(np.column_stack([xs, np.full_like(xs, y)])) for y in (0.0, LANE_W))
-    return RoadContext(
-        lanes=lanes, source=0, target=1, lane_width=LANE_W,
-        dead_end=np.array([DEAD_END_X, 0.0]), road_heading=0.0, goal=np.array([120.0, LANE_W]),
-    )  # fmt: skip
 
 
 def _agent(vid: str, x0: float, y: float, v0: float, accel: float, seconds: float = 3.0):
@@ -44,7 +34,9 @@ def _input(follower: AgentEstimate, ego_y: float = 0.9, ego_v: float = 1.0) -> P
     ego = _agent("ego", 38.0, ego_y, ego_v, 0.0)
     broken = AgentEstimate("broken", DEAD_END_X + 2.0, 0.0, 0.0, 0.0, history=np.tile(
         [DEAD_END_X + 2.0, 0.0], (60, 1)))  # fmt: skip
-    return PlannerInput(3.0, ego, (follower, broken), _road(), HIST_DT)
+    return PlannerInput(
+        3.0, ego, (follower, broken), straight_road(dead_end=DEAD_END_X, goal=120.0), HIST_DT
+    )
 
 
 def test_probabilistic_classifies_decelerating_followers_as_yielding():

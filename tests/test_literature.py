@@ -12,13 +12,12 @@ import cosim
 from cosim.planners import make_planner
 from cosim.runner import run_to_dir
 from cosim.simulation import Simulation
-from nnmpc.geometry import Polyline
-from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
+from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.literature.game_tree import GameTreeParams, GameTreePlanner
 from nnmpc.literature.probabilistic import ProbabilisticParams, ProbabilisticPlanner, p_yield
 from nnmpc.literature.scene import Model, WorldParams, scene_of, step_world, world_of
 from sumo_scenarios import PRESETS, ScenarioSpec
-from tests.helpers import config
+from tests.helpers import config, straight_road
 
 DATA = Path(__file__).parent / "data" / "nets"
 
@@ -26,15 +25,6 @@ LANE_W = 3.2
 HIST_DT = 0.05
 DEAD_END_X = 60.0
 EGO_X = 45.0
-
-
-def _road() -> RoadContext:
-    xs = np.linspace(-100.0, 300.0, 81)
-    lanes = tuple(Polyline(np.column_stack([xs, np.full_like(xs, y)])) for y in (0.0, LANE_W))
-    return RoadContext(
-        lanes=lanes, source=0, target=1, lane_width=LANE_W,
-        dead_end=np.array([DEAD_END_X, 0.0]), road_heading=0.0, goal=np.array([120.0, LANE_W]),
-    )  # fmt: skip
 
 
 def _agent(vid: str, x_now: float, y: float, v_now: float, accel: float, seconds: float = 3.0):
@@ -51,7 +41,9 @@ def _input(*others: AgentEstimate, ego_y: float = 0.6, ego_v: float = 1.0, t: fl
     ego = _agent("ego", EGO_X, ego_y, ego_v, 0.0)
     broken = AgentEstimate("broken", DEAD_END_X + 2.0, 0.0, 0.0, 0.0, history=np.tile(
         [DEAD_END_X + 2.0, 0.0], (60, 1)))  # fmt: skip
-    return PlannerInput(t, ego, (*others, broken), _road(), HIST_DT)
+    return PlannerInput(
+        t, ego, (*others, broken), straight_road(dead_end=DEAD_END_X, goal=120.0), HIST_DT
+    )
 
 
 def test_the_lane_picture_names_the_gap_and_the_source_lane_obstacle():
