@@ -57,9 +57,8 @@ sgan-model: $(STAMP)
 # (at most 100; about 6 minutes an epoch on one thread, 10 on two under load). Its training
 # folder is committed (training/checkpoints/sgan_paper: last.pt, best.pt, history.json,
 # curve.png), so the target resumes where the last session stopped; shipped as
-# nnmpc/models/sgan_paper_size.pt (planner.model=paper-size, the paper profile's network) once
-# it has converged (until then the shipped file is its epoch 13, which the paper profile's
-# evaluation ran with).
+# nnmpc/models/sgan_paper_size.pt (planner.model=paper-size, the paper profile's network): its
+# epoch 38, the best of 40 (stopped on a plateau, two epochs short of the patience).
 SGAN_PAPER_EPOCHS ?= 100
 sgan-paper-model: $(STAMP)
 	test -d data/sgan || $(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
