@@ -106,9 +106,10 @@ def run(
     Files are written only when ``out`` is given: then the folder ``cosim run --out`` writes
     (replaced if it holds an earlier run).  A failure inside the simulation is outcome
     ``error`` with the reason in ``summary["detail"]``, as on the command line; bad input raises
-    ``ValueError`` (or ``KeyError`` for an unknown planner) before anything runs.
+    ``ValueError`` (or ``KeyError`` for an unknown planner) before anything runs, and so does
+    SUMO's refusal to start the run (``cosim.bridge.SumoRefused``, SUMO's reason in one line).
     """
-    from cosim.runner import prepare, run_to_dir
+    from cosim.runner import prepare, raise_if_refused, run_to_dir
     from cosim.usage import json_safe
 
     _check_types(scenario, planner, seed, overrides, config, out)
@@ -126,7 +127,9 @@ def run(
         )
     cfg = apply_values(cfg, {"sim.fcd_output": False})
     sim = prepare(cfg)
-    summary = json_safe(sim.summary(sim.run_captured()))  # as summary.json has it
+    wall = sim.run_captured()
+    raise_if_refused(sim)
+    summary = json_safe(sim.summary(wall))  # as summary.json has it
     rec = sim.recorder
     return RunResult(
         summary, rec.trajectories(), rec.ego_log(), rec.plans_log(), rec.candidates_log()

@@ -184,6 +184,14 @@ def atomic_dir(
         raise
 
 
+def raise_if_refused(sim: Simulation) -> None:
+    """``SumoRefused`` (a ``ValueError``) with the first line of the reason when the run never
+    started (SUMO refused it, or the scenario's vehicles could not be inserted): bad input, not
+    a result to keep."""
+    if sim.context is None and sim.outcome == "error":
+        raise SumoRefused(sim.referee.detail.splitlines()[0])
+
+
 def _drop_stale_siblings(out: Path) -> None:
     """Remove the hidden siblings ``.NAME.tmp-PID`` of ``out`` that a run killed outright (its
     process gone) left behind; a live run's is left alone."""
@@ -228,8 +236,7 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
                 bar.total = max(bar.n, 1e-9)
                 bar.set_description(sim.outcome)
             bar.close()
-        if sim.context is None and sim.outcome == "error":  # never started: nothing to keep
-            raise SumoRefused(sim.referee.detail.splitlines()[0])
+        raise_if_refused(sim)
         summary = sim.summary(wall)  # a failed run still fills the folder
         log.info("%s after %.1f s simulated, %.1f s wall", summary["outcome"], sim.t, wall)
         traj = sim.recorder.trajectories()

@@ -7,6 +7,7 @@ licences in its SOURCES.md).
 import contextlib
 import io
 import json
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -422,14 +423,13 @@ def test_demand_sumo_refuses_is_one_line_naming_its_reason_in_run_batch_and_api(
     assert not out.exists()
     spec = ScenarioSpec(name="bad", net_file=str(net), closed_lane_id="merging_0",
                         closure_pos=190.0, routes_file=str(routes))  # fmt: skip
-    res = cosim.run(spec, planner="sumo")
-    assert res.outcome == "error" and res.summary["detail"] == lines[0].removeprefix(
-        "cosim: error: "
-    )
+    reason = lines[0].removeprefix("cosim: error: ")
+    with pytest.raises(ValueError, match=re.escape(reason)):
+        cosim.run(spec, planner="sumo")
     fields = (("name", "bad"), ("net_file", str(net)), ("closed_lane_id", "merging_0"),
               ("closure_pos", 190.0), ("routes_file", str(routes)))  # fmt: skip
     row, path = run_one(RunSpec("bad", "sumo", 0, net=fields))
-    assert row["outcome"] == "error" and row["detail"] == res.summary["detail"] and path is None
+    assert row["outcome"] == "error" and row["detail"] == reason and path is None
 
 
 def test_demand_beyond_the_bound_is_refused_before_sumo_loads_it(tmp_path):
