@@ -16,7 +16,7 @@ from nnmpc.interface import AgentEstimate, PlannerInput
 from nnmpc.literature.game_tree import GameTreeParams, GameTreePlanner
 from nnmpc.literature.probabilistic import ProbabilisticParams, ProbabilisticPlanner, p_yield
 from nnmpc.literature.scene import Model, WorldParams, scene_of, step_world, world_of
-from sumo_scenarios import PRESETS, ScenarioSpec
+from sumo_scenarios import ScenarioSpec
 from tests.helpers import config, straight_road
 
 DATA = Path(__file__).parent / "data" / "nets"
@@ -127,7 +127,7 @@ def test_bad_parameters_are_refused(make):
 
 
 @pytest.mark.parametrize("planner", ["game-tree", "probabilistic"])
-@pytest.mark.parametrize("preset", list(PRESETS))
+@pytest.mark.parametrize("preset", ["coop-sparse", "agg-dense"])  # Table I runs all four
 def test_each_preset_runs_to_an_outcome_with_the_methods_diagnostics(planner, preset):
     cfg = config(preset, seed=1, planner={"name": planner}, sim={"time_limit": 60.0})
     with Simulation(cfg, make_planner(cfg)) as sim:
