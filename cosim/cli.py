@@ -152,6 +152,10 @@ def _build_parser() -> argparse.ArgumentParser:
     lanes.add_argument("net", type=Path, help="a SUMO network (.net.xml)")
     lanes.add_argument("--edge", help="only this edge's lanes (an id may begin with '-')")
     lanes.add_argument("--json", action="store_true", help="print one JSON list")
+    lanes.add_argument(
+        "--limit", type=int, default=40,
+        help="list at most this many lanes, the best closures first (default 40; 0: all)",
+    )  # fmt: skip
 
     anim = sub.add_parser("animate", help="an MP4 (or GIF) of a run folder, about real time")
     anim.add_argument("folder", type=Path, help="a cosim run --out folder")
@@ -413,7 +417,9 @@ def _cmd_lanes(args: argparse.Namespace) -> int:
         raise UserError(f"network file {str(args.net)!r} {what}")
     rows = closure_lanes(args.net, args.edge)
     text = json.dumps(json_safe(rows), indent=1, allow_nan=False)  # NaN is not JSON: null
-    print(text if args.json else format_lanes(rows, args.net))
+    if args.limit < 0:
+        raise UserError(f"--limit must be >= 0, got {args.limit}")
+    print(text if args.json else format_lanes(rows, args.net, args.limit))
     return 0
 
 

@@ -87,7 +87,8 @@ def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | 
             continue  # nowhere to change to
         for lane in lanes:
             row = {"lane": lane.getID(), "edge": e.getID(), "length_m": round(lane.getLength(), 1),
-                   "admits": permissions(lane), "usable": admits(lane)}  # fmt: skip
+                   "speed_m_s": round(lane.getSpeed(), 2), "admits": permissions(lane),
+                   "usable": admits(lane)}  # fmt: skip
             if admits(lane):
                 chain_lanes, gaps = _follow(net, lane, spec.ego_gap + 150.0, 0.0)
                 upstream = _chain(chain_lanes, gaps)["offsets"][-1]
@@ -99,10 +100,28 @@ def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | 
     return rows
 
 
-def format_lanes(rows: list[dict], net_path: Path) -> str:
-    """``closure_lanes``' rows as a table, with a command for the first usable case."""
-    lines = [f"{'lane':24s} {'length':>8s}  {'admits':18s} target lanes (closure-pos range [m])"]
+def rank(row: dict) -> tuple:
+    """Sort key of a lane for a closure, best first: usable with a usable target lane, then the
+    faster road (its speed limit: a motorway before a side street), then the longer reach of
+    the target lane's chain and the wider range of closure positions."""
+    targets = [row[s] for s in ("right", "left") if row.get(s) and row[s]["usable"]]
+    if not row["usable"] or not targets:
+        return (1, 0.0, 0.0, 0.0)
+    best = max(targets, key=lambda n: (n["reach_m"], n["closure_pos_m"][1] - n["closure_pos_m"][0]))
+    width = best["closure_pos_m"][1] - best["closure_pos_m"][0]
+    return (0, -row.get("speed_m_s", 0.0), -best["reach_m"], -width)
+
+
+def format_lanes(rows: list[dict], net_path: Path, limit: int = 40) -> str:
+    """``closure_lanes``' rows as a table, best closures first (:func:`rank`), at most ``limit``
+    of them (0: all), with a command for the best."""
+    rows = sorted(rows, key=rank)
+    width = max([18, *(len(r["admits"]) for r in rows if not r["usable"])])
+    lines = [
+        f"{'lane':24s} {'length':>8s}  {'admits':{width}s} target lanes (closure-pos range [m])"
+    ]
     example = None
+    shown = rows if limit <= 0 else rows[:limit]
     for row in rows:
         targets = []
         for side in ("right", "left"):
@@ -116,11 +135,15 @@ def format_lanes(rows: list[dict], net_path: Path) -> str:
                     example = (row["lane"], n["lane"], side, round((lo + hi) / 2))
             else:
                 targets.append(f"{side} {n['lane']}: no, {n['why']}")
-        admits_text = "cars" if row["usable"] else row["admits"][:18]
+        if row not in shown:
+            continue
+        admits_text = "cars" if row["usable"] else row["admits"]
         what = "; ".join(targets) if row["usable"] else "(cannot be closed: not a car lane)"
-        lines.append(f"{row['lane']:24s} {row['length_m']:7.1f}m  {admits_text:18s} {what}")
+        lines.append(f"{row['lane']:24s} {row['length_m']:7.1f}m  {admits_text:{width}s} {what}")
     if not rows:
         lines.append("(no edge with two lanes passenger cars may use)")
+    if len(shown) < len(rows):
+        lines.append(f"... {len(rows) - len(shown)} more lanes (--limit 0 lists all, --json too)")
     if example:
         lane, target, side, pos = example
         flag = "" if side == "left" else f" --target-lane={target}"

@@ -469,3 +469,22 @@ def test_gzipped_networks_and_routes_are_read_wherever_sumo_reads_them(tmp_path)
         "--out", str(out), "--quiet",
     )  # fmt: skip
     assert code == 0 and (out / "summary.json").is_file(), err
+
+
+def test_cosim_lanes_lists_the_best_closures_first_and_up_to_its_limit(tmp_path):
+    from sumo_scenarios.lanes import format_lanes
+
+    def row(lane, speed, reach, usable=True, admits="passenger"):
+        n = {"lane": lane + "_t", "usable": True, "reach_m": reach, "closure_pos_m": [0, 50]}
+        return {"lane": lane, "edge": lane, "length_m": 60.0, "speed_m_s": speed,
+                "admits": admits, "usable": usable, "left": n}  # fmt: skip
+
+    rows = [row("side_0", 8.3, 900.0), row("bus_0", 30.0, 2000.0, False, "bus " * 8),
+            row("motorway_0", 33.3, 2000.0), row("short_0", 33.3, 300.0)]  # fmt: skip
+    text = format_lanes(rows, Path("net.xml"), limit=2)
+    lines = text.splitlines()
+    assert [ln.split()[0] for ln in lines[1:3]] == ["motorway_0", "short_0"]
+    assert "2 more lanes" in lines[3] and "--closed-lane=motorway_0" in lines[4]
+    assert "bus bus bus bus bus bus bus bus" in format_lanes(rows, Path("net.xml"), limit=0)
+    code, err = _cosim("lanes", str(DATA / "ramp_merge_2lane.net.xml"), "--limit", "-1")
+    assert code == 2 and "--limit" in err
