@@ -578,7 +578,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
     if spec.net_file and closure_local > closed.getLength():
         raise ScenarioError(
             f"closure position {closure_local} m is past the end of lane {lane_id!r} "
-            f"({closed.getLength():.1f} m)"
+            f"({closed.getLength():.1f} m)" + _closure_range_hint(net_path, lane_id, spec)
         )
     # Generated: the whole road from its start.  Brought: room for the queue behind the ego.
     # (at least the traffic's window, ego_start behind the ego's start and road.length -
@@ -626,9 +626,12 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
             if 0 <= beside < len(road) and not admits(road[beside])
             else ""
         )
+        on_edge = ", ".join(
+            f"{ln.getID()} ({'cars' if admits(ln) else permissions(ln)})" for ln in road
+        )
         raise ScenarioError(
-            f"lane {lane_id!r} has no neighbouring target lane at index {beside}{why}"
-            + _wider_edge_hint(net, closed, net_path)
+            f"lane {lane_id!r} has no neighbouring target lane at index {beside}{why}; the lanes "
+            f"of its edge, right to left: {on_edge}" + _wider_edge_hint(net, closed, net_path)
         )
     # Every lane followed through its own connections: one chain per physical lane.
     chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
@@ -641,6 +644,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         raise ScenarioError(
             f"the ego would start {ego_s:.1f} m along the source chain: move the closure "
             f"downstream or shorten scenario.ego_gap"
+            + (_closure_range_hint(net_path, lane_id, spec) if spec.net_file else "")
         )
     tgt = chains[tgt_index]
     # The goal: goal_offset ahead of the ego's start; on a ramp, as far past the lane's end as
@@ -684,6 +688,25 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         "goal_s": goal_s,
         "goal_xy": [float(goal_xy[0]), float(goal_xy[1])],
     }
+
+
+def _closure_range_hint(net_path: Path, lane_id: str, spec: ScenarioSpec) -> str:
+    """The closure positions ``cosim lanes`` finds for ``lane_id`` (towards each neighbour),
+    for a message; "" if it finds none."""
+    from sumo_scenarios.lanes import closure_lanes  # lanes builds on this module
+
+    edge = lane_id.rsplit("_", 1)[0]
+    try:
+        rows = closure_lanes(net_path, edge, spec)
+    except ScenarioError:
+        return ""
+    ranges = [
+        f"towards {row[side]['lane']} {row[side]['closure_pos_m'][0]:g}-"
+        f"{row[side]['closure_pos_m'][1]:g} m"
+        for row in rows if row["lane"] == lane_id
+        for side in ("left", "right") if row.get(side) and row[side]["usable"]
+    ]  # fmt: skip
+    return f"; valid --closure-pos on {lane_id!r}: {', '.join(ranges)}" if ranges else ""
 
 
 def _wider_edge_hint(net, lane, net_path: Path, ahead: float = 2000.0) -> str:

@@ -488,3 +488,15 @@ def test_cosim_lanes_lists_the_best_closures_first_and_up_to_its_limit(tmp_path)
     assert "bus bus bus bus bus bus bus bus" in format_lanes(rows, Path("net.xml"), limit=0)
     code, err = _cosim("lanes", str(DATA / "ramp_merge_2lane.net.xml"), "--limit", "-1")
     assert code == 2 and "--limit" in err
+
+
+def test_a_refused_closure_names_the_valid_positions_and_the_lanes_there(tmp_path):
+    net = str(DATA / "ramp_merge_2lane.net.xml")
+    out = str(tmp_path / "run")
+    code, err = _cosim("run", "--net", net, "--closed-lane", "merging_0", "--closure-pos", "500",
+                       "--out", out, "--quiet")  # fmt: skip
+    assert code == 2 and "valid --closure-pos on 'merging_0': towards merging_1 0-200.1 m" in err
+    code, err = _cosim("run", "--net", net, "--closed-lane", "merging_2", "--closure-pos", "50",
+                       "--out", out, "--quiet")  # fmt: skip
+    assert code == 2 and "merging_0 (cars), merging_1 (cars), merging_2 (cars)" in err, err
+    assert not (tmp_path / "run").exists()
