@@ -44,9 +44,32 @@ def prepare(config: RunConfig) -> Simulation:
     # the scenario first: a wrong lane is told at once, not after the planner's first compile
     files = build(config.scenario)
     log.info("scenario %s seed %d: %s", config.scenario.name, config.scenario.seed, files.net_file)
+    if files.demand_file is not None:
+        _warn_if_no_early_demand(files.demand_file, config)
     planner = make_planner(config)
     log.info("planner %s (%s)", config.planner.name, type(planner).__name__)
     return Simulation(config, planner, files=files)
+
+
+def _warn_if_no_early_demand(demand: Path, config: RunConfig) -> None:
+    """A warning when no vehicle of a brought routes file departs within the run's time limit
+    (demand from 15:00:00 gives a run with the ego and the broken car alone)."""
+    from xml.etree import ElementTree
+
+    from sumo_scenarios.generator import first_departure
+
+    limit = config.sim.time_limit
+    try:
+        first = first_departure(ElementTree.parse(demand).getroot())
+    except (ElementTree.ParseError, OSError):
+        return  # the build checked it; SUMO names what is wrong
+    if first > limit:
+        log.warning(
+            "cosim: warning: no vehicle of routes file %r departs within the run's %g s "
+            "(sim.time_limit; the first at %g s): the target lane will be empty; shift its "
+            "departures towards 0 s",
+            config.scenario.routes_file, limit, first,
+        )  # fmt: skip
 
 
 # What a run folder holds: the outputs of run_to_dir and the video ``cosim animate`` puts beside

@@ -1032,6 +1032,18 @@ def _number(el, name: str, default: float) -> float:
     return value if math.isfinite(value) else default
 
 
+def first_departure(root) -> float:
+    """The earliest departure [s] the routes ``root`` schedules (a vehicle's ``depart``, a
+    flow's ``begin``); inf when it schedules none."""
+    times = [
+        _number(el, "begin" if el.tag == "flow" else "depart", 0.0)
+        for el in root.iter()
+        if el.tag in ("vehicle", "trip", "person", "flow")
+        and el.get("depart") not in ("triggered", "containerTriggered")
+    ]  # fmt: skip
+    return min(times, default=math.inf)
+
+
 def demand_in_window(root, window: float) -> float:
     """How many vehicles the routes ``root`` departs in [0, ``window``] s: one per
     ``<vehicle>`` / ``<trip>`` / ``<person>`` departing in it, and per ``<flow>`` its share of

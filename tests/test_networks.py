@@ -500,3 +500,18 @@ def test_a_refused_closure_names_the_valid_positions_and_the_lanes_there(tmp_pat
                        "--out", out, "--quiet")  # fmt: skip
     assert code == 2 and "merging_0 (cars), merging_1 (cars), merging_2 (cars)" in err, err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_routes_file_departing_after_the_run_is_warned_of(tmp_path, caplog):
+    routes = tmp_path / "late.rou.xml"
+    routes.write_text('<routes><flow id="f" begin="50300" end="50400" number="5" '
+                      'from="incoming" to="outgoing"/></routes>')  # fmt: skip
+    args = ["run", "--net", str(DATA / "ramp_merge_2lane.net.xml"), "--closed-lane", "merging_0",
+            "--closure-pos", "190", "--routes", str(routes), "--planner", "sumo",
+            "--set", "sim.time_limit=2", "--out", str(tmp_path / "run"), "--quiet"]  # fmt: skip
+    code, err = _cosim(*args)  # (a warning of the log: stderr outside pytest's capture)
+    assert code == 0 and "no vehicle of routes file" in caplog.text, (err, caplog.text)
+    caplog.clear()
+    routes.write_text(routes.read_text().replace("50300", "0").replace("50400", "100"))
+    code, err = _cosim(*args)
+    assert code == 0 and "no vehicle" not in caplog.text, caplog.text
