@@ -13,11 +13,16 @@ def test_adding_a_run_appends_a_line_and_rewrites_no_table(tmp_path):
     store = ResultStore(tmp_path)
     store.add(*_store_row(0))
     store.flush()
-    table = (tmp_path / RESULTS).stat()
+
+    def written(path):  # what a rewrite changes (reading it changes the access time only)
+        st = path.stat()
+        return st.st_ino, st.st_size, st.st_mtime_ns
+
+    table = written(tmp_path / RESULTS)
     more = ResultStore(tmp_path)
     for k in (1, 2):
         more.add(*_store_row(k))
-    assert (tmp_path / RESULTS).stat() == table  # untouched while the batch runs
+    assert written(tmp_path / RESULTS) == table  # untouched while the batch runs
     assert len((tmp_path / JOURNAL).read_text().splitlines()) == 2
     assert sorted(read_results(tmp_path)["seed"]) == [0, 1, 2]  # tables, then the journal
     assert sorted(read_paths(tmp_path).groupby("run_key").size()) == [37, 37, 37]
