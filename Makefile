@@ -58,7 +58,7 @@ sgan-model: $(STAMP)
 # folder is committed (training/checkpoints/sgan_paper: last.pt, best.pt, history.json,
 # curve.png), so the target resumes where the last session stopped; shipped as
 # nnmpc/models/sgan_paper_size.pt (planner.model=paper-size, the paper profile's network): its
-# epoch 38, the best of 40 (stopped on a plateau, two epochs short of the patience).
+# epoch 38, the best of 40 (stopped by hand on a plateau, 8 epochs before the patience ran out).
 SGAN_PAPER_EPOCHS ?= 100
 sgan-paper-model: $(STAMP)
 	test -d data/sgan || $(BIN)/training dataset --out data/sgan --scenes 400 --seed 1
