@@ -621,18 +621,7 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         tgt_index = spec.resolved_target_lane - lo
     if not 0 <= tgt_index <= hi - lo or abs(tgt_index - src_index) != 1:
         beside = closed.getIndex() + (tgt_index - src_index)
-        why = (
-            f": lane {road[beside].getID()!r} admits {permissions(road[beside])}"
-            if 0 <= beside < len(road) and not admits(road[beside])
-            else ""
-        )
-        on_edge = ", ".join(
-            f"{ln.getID()} ({'cars' if admits(ln) else permissions(ln)})" for ln in road
-        )
-        raise ScenarioError(
-            f"lane {lane_id!r} has no neighbouring target lane at index {beside}{why}; the lanes "
-            f"of its edge, right to left: {on_edge}" + _wider_edge_hint(net, closed, net_path)
-        )
+        raise ScenarioError(_no_target_message(net, closed, beside, net_path))
     # Every lane followed through its own connections: one chain per physical lane.
     chains = [_chain(*_follow(net, ln, upstream, downstream)) for ln in road[lo : hi + 1]]
     _routes(net, chains)
@@ -688,6 +677,24 @@ def _layout(spec: ScenarioSpec, net_path: Path) -> dict:
         "goal_s": goal_s,
         "goal_xy": [float(goal_xy[0]), float(goal_xy[1])],
     }
+
+
+def _no_target_message(net, closed, beside: int, net_path: Path) -> str:
+    """Why ``closed`` has no target lane at index ``beside`` of its edge, with the edge's lanes
+    and, on a one-lane edge, where along the road a wider one is."""
+    road = closed.getEdge().getLanes()
+    why = (
+        f": lane {road[beside].getID()!r} admits {permissions(road[beside])}"
+        if 0 <= beside < len(road) and not admits(road[beside])
+        else ""
+    )
+    on_edge = ", ".join(
+        f"{ln.getID()} ({'cars' if admits(ln) else permissions(ln)})" for ln in road
+    )
+    return (
+        f"lane {closed.getID()!r} has no neighbouring target lane at index {beside}{why}; the "
+        f"lanes of its edge, right to left: {on_edge}" + _wider_edge_hint(net, closed, net_path)
+    )
 
 
 def _closure_range_hint(net_path: Path, lane_id: str, spec: ScenarioSpec) -> str:

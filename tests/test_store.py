@@ -118,15 +118,16 @@ def test_a_run_key_covers_the_contents_of_the_files_the_run_reads(tmp_path):
         policy: RunSpec("coop-sparse", "ppo", 0, (f"planner.model={policy}",)),
     }
     before = {path: spec.key for path, spec in specs.items()}
+    rule_before = RunSpec("coop-sparse", "game-tree", 0, (f"planner.model={model}",)).key
     assert before == {path: RunSpec(*_fields(spec)).key for path, spec in specs.items()}
     for path in specs:  # the same path, other contents: another run
         with open(path, "ab") as f:
             f.write(b" ")
     after = {path: RunSpec(*_fields(spec)).key for path, spec in specs.items()}
     assert all(after[p] != before[p] for p in specs)
-    # a baseline reads no checkpoint: the network's file does not enter its key
+    # a baseline reads no checkpoint: the edited network file leaves its key as it was
     rule = RunSpec("coop-sparse", "game-tree", 0, (f"planner.model={model}",))
-    assert rule.key == RunSpec("coop-sparse", "game-tree", 0, (f"planner.model={model}",)).key
+    assert rule.key == rule_before
 
 
 def _fields(spec):

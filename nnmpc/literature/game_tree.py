@@ -34,6 +34,7 @@ import numpy as np
 
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
 from nnmpc.literature.scene import (
+    OBS_DT,
     STANDING,
     Model,
     Scene,
@@ -48,7 +49,6 @@ from nnmpc.literature.scene import (
 )
 from nnmpc.vehicle import BicycleParams
 
-OBS_DT = 0.3  # [s] the step over which accelerations are observed
 LATERAL = ("keep", "signal", "merge")
 
 
@@ -95,8 +95,7 @@ class GameTreePlanner(Planner):
     ) -> None:
         super().__init__()
         self.params = params or GameTreeParams()
-        vehicle = vehicle or BicycleParams()
-        self.model = Model(self.params.world, v_ref, vehicle.a_min, vehicle.a_max, vehicle.jerk_max)
+        self.model = Model.of(self.params.world, vehicle, v_ref)
         self.belief: dict[str, float] = {}
         self._last_update = -math.inf
 

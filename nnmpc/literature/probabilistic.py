@@ -35,6 +35,7 @@ import numpy as np
 
 from nnmpc.interface import Planner, PlannerInput, PlannerOutput
 from nnmpc.literature.scene import (
+    OBS_DT,
     STANDING,
     Model,
     Scene,
@@ -46,8 +47,6 @@ from nnmpc.literature.scene import (
     world_of,
 )
 from nnmpc.vehicle import BicycleParams
-
-OBS_DT = 0.3  # [s] the step over which accelerations are observed
 
 
 @dataclass(frozen=True)
@@ -95,8 +94,7 @@ class ProbabilisticPlanner(Planner):
     ) -> None:
         super().__init__()
         self.params = params or ProbabilisticParams()
-        vehicle = vehicle or BicycleParams()
-        self.model = Model(self.params.world, v_ref, vehicle.a_min, vehicle.a_max, vehicle.jerk_max)
+        self.model = Model.of(self.params.world, vehicle, v_ref)
 
     def yield_probability(self, inp: PlannerInput, scene: Scene) -> float:
         """P(yield) of the interacting driver (stage 1; 1 without one)."""

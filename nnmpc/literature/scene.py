@@ -45,9 +45,11 @@ import numpy as np
 
 from nnmpc.interface import AgentEstimate, PlannerInput, RoadContext
 from nnmpc.prediction import history_step, resample_history
+from nnmpc.vehicle import BicycleParams
 
 SIGNAL_BAND = 0.2  # [m] the ego's edge this near the lane boundary (or beyond) signals
 STANDING = 0.5  # [m/s] a driver behind the signalling ego slower than this has stopped for it
+OBS_DT = 0.3  # [s] the step over which both baselines observe accelerations
 FAR = 1e4  # [m] where a car that is not there is put (ahead for a leader, behind for a follower)
 
 
@@ -111,6 +113,12 @@ class Model:
     a_min: float
     a_max: float
     jerk: float
+
+    @classmethod
+    def of(cls, world: WorldParams, vehicle: BicycleParams | None, v_ref: float) -> Model:
+        """The model of ``world`` with ``vehicle``'s bounds (the defaults if None)."""
+        vehicle = vehicle or BicycleParams()
+        return cls(world, v_ref, vehicle.a_min, vehicle.a_max, vehicle.jerk_max)
 
 
 def idm_accel(
