@@ -24,6 +24,7 @@ from cosim.config import RunConfig
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline
 from sumo_scenarios import EGO_ID, ScenarioFiles, frames
+from sumo_scenarios.length_map import LengthMap, shape_ratio
 
 _VARS = (
     libsumo.constants.VAR_POSITION,
@@ -59,6 +60,12 @@ def sumo_state_time() -> float:
     return round(libsumo.simulation.getTime() - libsumo.simulation.getDeltaT(), 6)
 
 
+def _drawn_length(shape) -> float:
+    """[m] the length of a lane's drawn ``shape`` (its points)."""
+    pts = np.asarray(shape, dtype=float).reshape(-1, 2)
+    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
+
+
 def close_active() -> None:
     """Close the libsumo simulation running in this process, if there is one: an environment's
     ``reset`` takes libsumo over from an earlier environment (whose next step then says so)."""
@@ -80,6 +87,9 @@ class SumoBridge:
         # SUMO's SSM device's encounters of the ego (cosim.ssm), read when the simulation closes
         self.ssm_conflicts: list[tuple[str, str, float, float | None]] = []
         self._ssm_dir: Path | None = None
+        # where lanes' lengths and shapes disagree, the map on which distances are SUMO's
+        # (sumo_scenarios.length_map); None: SUMO's coordinates as they are
+        self.length_map: LengthMap | None = None
 
     def start(self) -> None:
         global _active
@@ -117,6 +127,30 @@ class SumoBridge:
             raise
         _active = self
         self.running = True
+        self.length_map = self._length_map()
+
+    def _length_map(self) -> LengthMap | None:
+        """The length map along the source chain, if some edge of the layout needs one."""
+        layout = self.files.layout
+        ratio = {}  # edge -> its length over its lanes' mean drawn length
+        for edge in {lid.rsplit("_", 1)[0] for c in layout["chains"] for lid in c["lanes"]}:
+            lanes = [f"{edge}_{i}" for i in range(libsumo.edge.getLaneNumber(edge))]
+            drawn = np.mean([_drawn_length(libsumo.lane.getShape(lid)) for lid in lanes])
+            ratio[edge] = shape_ratio(float(drawn), libsumo.lane.getLength(lanes[0]))
+        ref = layout["chains"][layout["source_index"]]
+        ends = np.add(ref["offsets"], ref["lengths"])
+        gaps = list(np.subtract(ref["offsets"][1:], ends[:-1]))
+        return LengthMap.along(
+            [np.asarray(libsumo.lane.getShape(lid)) for lid in ref["lanes"]],
+            [ratio[lid.rsplit("_", 1)[0]] for lid in ref["lanes"]],
+            gaps,
+            list(ratio.values()),
+        )
+
+    def to_map(self, xy) -> np.ndarray:
+        """World points (n, 2) [m] (SUMO's) on the map the run works on (see ``length_map``)."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        return xy if self.length_map is None else self.length_map.to_map(xy)[0]
 
     def close(self) -> None:
         global _active
@@ -136,7 +170,9 @@ class SumoBridge:
     def chain_lines(self) -> tuple[Polyline, ...]:
         """Each lane chain of the layout as one polyline of its lanes' shapes, as SUMO has them."""
         return tuple(
-            Polyline(np.concatenate([np.asarray(libsumo.lane.getShape(lid)) for lid in c["lanes"]]))
+            Polyline(
+                self.to_map(np.concatenate([libsumo.lane.getShape(lid) for lid in c["lanes"]]))
+            )
             for c in self.files.layout["chains"]
         )
 
@@ -178,6 +214,9 @@ class SumoBridge:
             rows.append((pos[0], pos[1], r[angle_var], r[speed_var], r[length_var], r[width_var]))
         arr = np.array(rows, dtype=float).reshape(-1, 6)
         psi = frames.nav_deg_to_heading(arr[:, 2])
+        if self.length_map is not None and len(arr):
+            front, psi = self.length_map.to_map(arr[:, :2], psi)
+            arr[:, :2] = front
         cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
         return TrafficState.build(
             sumo_state_time(), ids, np.column_stack([cx, cy]), psi, arr[:, 3], arr[:, 4],
@@ -215,6 +254,9 @@ class SumoBridge:
     def move_ego(self, x: float, y: float, psi: float, v: float, length: float) -> None:
         """The ego's centre (x, y) [m], heading ``psi`` [rad] and speed ``v`` [m/s] into SUMO."""
         fx, fy = frames.centre_to_front(x, y, psi, length)
+        if self.length_map is not None:
+            front, heading = self.length_map.to_world(np.array([[fx, fy]]), np.array([psi]))
+            (fx, fy), psi = front[0], float(heading[0])
         libsumo.vehicle.moveToXY(
             EGO_ID, "", -1, fx, fy, frames.heading_to_nav_deg(psi), keepRoute=2
         )

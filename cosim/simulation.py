@@ -178,7 +178,7 @@ class Simulation:
             raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
         self.bridge.size_ego(self.vehicle.length, self.vehicle.width)
         st = self.state = self.bridge.snapshot(self.road)
-        goal = self.files.layout["goal_xy"]
+        goal = self.bridge.to_map(self.files.layout["goal_xy"])[0]
         self.context = closure_context(st, lanes, self.source, self.target, self.road.lane_width,
                                        goal)  # fmt: skip
         # the goal and the broken car's front along the target lane, for the referee

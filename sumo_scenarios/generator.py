@@ -50,7 +50,7 @@ SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
 # curvature * SHAPE_END of each other, so their lanes' ends meet (they were 0.24 m apart)
 SHAPE_END = 0.5
 DEMAND = "demand.rou.xml"  # a brought network's own routes, copied into the cache
-LAYOUT_VERSION = 9  # bump when the layout or the routes change meaning
+LAYOUT_VERSION = 10  # bump when the layout or the routes change meaning
 # a background driver's vType attributes drawn per vehicle (_driver_params), and the lane-change
 # model's switches turned off for traffic.lane_changes = false
 VTYPE_PARAMS = ("maxSpeed", "tau", "accel", "decel", "delta", "minGap")
@@ -61,12 +61,18 @@ MAX_NET_BYTES = 2 << 30  # a brought network decompresses to at most this (LuST:
 # speeds are at most 40), so that it may depart at the traffic's speed; our planner sets its speed
 EGO_MAX_SPEED = 50.0
 POS_EPS = 0.01  # [m] kept between a position and its lane's end
+MIN_SHAPE = 0.01  # [m] a junction lane drawn shorter than this is not part of a chain (_vias)
 VCLASS = "passenger"  # the class of every vehicle we generate (SUMO's default for a vType)
 CONTINUING = "sLR"  # connection directions that go on along the road: straight, partly L / R
 
 
 class ScenarioError(ValueError):
     """A scenario cannot be built from the given spec or network."""
+
+
+def is_internal(lane_or_edge_id: str) -> bool:
+    """Whether an id names a junction's internal lane or edge (SUMO's ":<junction>_...")."""
+    return lane_or_edge_id.startswith(":")
 
 
 @dataclass(frozen=True)
@@ -78,14 +84,18 @@ class LaneChain:
     length: float  # [m]
     lengths: tuple[float, ...]  # [m] of each lane
 
-    def locate(self, s: float) -> tuple[str, float]:
+    def locate(self, s: float, normal: bool = False) -> tuple[str, float]:
         """SUMO (lane_id, pos) of chain arc length ``s``, clamped into the lane.
 
-        An ``s`` inside a junction (between one lane's end and the next one's start) maps to the
-        end of the lane before it, ``POS_EPS`` short of it: SUMO refuses stops past a lane's end.
+        An ``s`` inside a junction gap (between one lane's end and the next one's start), or
+        with ``normal`` on a junction's own lane (where no vehicle may depart), maps to the end
+        of the lane before it, ``POS_EPS`` short of it: SUMO refuses stops past a lane's end.
         """
         k = int(np.searchsorted(self.offsets, s, side="right") - 1)
         k = min(max(k, 0), len(self.lane_ids) - 1)
+        while normal and k > 0 and is_internal(self.lane_ids[k]):
+            k -= 1
+            s = self.offsets[k] + self.lengths[k]
         return self.lane_ids[k], float(np.clip(s - self.offsets[k], 0.0, self.lengths[k] - POS_EPS))
 
     @classmethod
@@ -412,43 +422,60 @@ def _offset(before, after) -> float:
     return abs(((x1 - x0) * (qy - y1) - (y1 - y0) * (qx - x1)) / norm)
 
 
-def _links(net, lane, forward: bool, turns: bool) -> list[tuple[object, float]]:
-    """(lane, junction length) of the connections out of (``forward``) or into ``lane`` from or
-    to lanes our vehicles may use: those that go on along the road (no turn) if there are any;
-    else, with ``turns``, the turning ones (a ramp that joins at an angle)."""
+def _vias(net, conn) -> tuple[list, float]:
+    """The junction lanes connection ``conn`` crosses on, in driving order, and the length [m]
+    of those too short to draw (SUMO gives a joint of two edges a lane 0.1 m long whose shape
+    has no length): they are left out of a chain and their length kept as a gap."""
+    lanes, gap, via = [], 0.0, conn.getViaLaneID()
+    for _ in range(16):  # a junction splits a connection at most at its internal junctions
+        if not via:
+            break
+        lane = net.getLane(via)
+        if sumolib.geomhelper.polyLength(lane.getShape()) > MIN_SHAPE:
+            lanes.append(lane)
+        else:
+            gap += lane.getLength()
+        onward = [c for c in lane.getOutgoing() if c.getToLane() is conn.getToLane()]
+        via = onward[0].getViaLaneID() if onward else ""
+    return lanes, gap
+
+
+def _links(net, lane, forward: bool, turns: bool) -> list[tuple[object, list, float]]:
+    """(lane, junction lanes between, gap [m]: :func:`_vias`) of the connections out of
+    (``forward``) or into ``lane`` from or to lanes our vehicles may use: those that go on
+    along the road (no turn) if there are any; else, with ``turns``, the turning ones (a ramp
+    that joins at an angle)."""
     conns = lane.getOutgoing() if forward else lane.getIncomingConnections()
     straight, turning = [], []
     for c in conns:
         other = c.getToLane() if forward else c.getFromLane()
         if other.getEdge().getFunction() == "internal" or not admits(other):
             continue
-        via = c.getViaLaneID()
-        link = (other, net.getLane(via).getLength() if via else 0.0)
-        (straight if c.getDirection() in CONTINUING else turning).append(link)
+        (straight if c.getDirection() in CONTINUING else turning).append((other, *_vias(net, c)))
     return straight or (turning if turns else [])
 
 
-def _nearest(net, lane, forward: bool, turns: bool) -> tuple[object, float] | None:
+def _nearest(net, lane, forward: bool, turns: bool) -> tuple[object, list, float] | None:
     """The connected lane best aligned with ``lane`` (least lateral offset, then id)."""
     links = _links(net, lane, forward, turns)
     if not links:
         return None
     return min(
         links,
-        key=lambda lg: (
-            _offset(lane, lg[0]) if forward else _offset(lg[0], lane),
-            lg[0].getID(),
+        key=lambda link: (
+            _offset(lane, link[0]) if forward else _offset(link[0], lane),
+            link[0].getID(),
         ),
     )
 
 
-def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
-    """The lane that physically continues ``lane``, and the junction length between; None where
-    ``lane`` ends.  The continuation is the best aligned lane it connects to without turning
-    (a lane whose connections all turn ends the chain: a turn lane), and ``lane`` must in turn
-    be the best aligned of that lane's own predecessors: where two lanes flow into one (a lane
-    drop, the end of an acceleration lane), the one that goes straight on continues and the
-    other ends."""
+def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, list, float] | None:
+    """The lane that physically continues ``lane``, the junction lanes and the gap between
+    (:func:`_vias`); None where ``lane`` ends.  The continuation is the best aligned lane it
+    connects to without turning (a lane whose connections all turn ends the chain: a turn
+    lane), and ``lane`` must in turn be the best aligned of that lane's own predecessors: where
+    two lanes flow into one (a lane drop, the end of an acceleration lane), the one that goes
+    straight on continues and the other ends."""
     nxt = _nearest(net, lane, forward=True, turns=False)
     if nxt is None:
         return None
@@ -456,8 +483,8 @@ def _next_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
     return nxt if back is not None and back[0] is lane else None
 
 
-def _prev_lane(net: sumolib.net.Net, lane) -> tuple[object, float] | None:
-    """The lane that ``lane`` physically continues (see :func:`_next_lane`; upstream a turn
+def _prev_lane(net: sumolib.net.Net, lane) -> tuple[object, list, float] | None:
+    """The lane that ``lane`` physically continues, as :func:`_next_lane` (upstream a turn
     counts, as where a ramp joins at an angle); None where it starts (a lane added along the
     road)."""
     prev = _nearest(net, lane, forward=False, turns=True)
@@ -485,9 +512,11 @@ def _why_it_ends(net, lane) -> str:
 
 def _follow(net, lane, upstream: float, downstream: float) -> tuple[list, list]:
     """The chain of lanes through ``lane``: ``upstream`` m back, ``downstream`` m on, each
-    lane the physical continuation of the one before (:func:`_next_lane`).
+    lane the physical continuation of the one before (:func:`_next_lane`), with the junction
+    lanes between them, so that the chain runs where its drivers do.
 
-    Returns the lanes in driving order and the junction lengths between consecutive lanes.
+    Returns the lanes in driving order and the gaps [m] between consecutive lanes (a junction
+    lane too short to draw, else 0).
     """
     lanes, gaps = [lane], []
     seen = {lane.getEdge().getID()}
@@ -496,19 +525,21 @@ def _follow(net, lane, upstream: float, downstream: float) -> tuple[list, list]:
         prev = _prev_lane(net, lanes[0])
         if prev is None or prev[0].getEdge().getID() in seen:
             break
-        lanes.insert(0, prev[0])
-        gaps.insert(0, prev[1])
-        seen.add(prev[0].getEdge().getID())
-        back += prev[0].getLength() + prev[1]
+        before, vias, gap = prev
+        lanes[:0] = [before, *vias]
+        gaps[:0] = [0.0] * len(vias) + [gap]
+        seen.add(before.getEdge().getID())
+        back += before.getLength() + gap + sum(v.getLength() for v in vias)
     ahead = 0.0
     while ahead < downstream:
         nxt = _next_lane(net, lanes[-1])
         if nxt is None or nxt[0].getEdge().getID() in seen:
             break
-        gaps.append(nxt[1])
-        lanes.append(nxt[0])
-        seen.add(nxt[0].getEdge().getID())
-        ahead += nxt[0].getLength() + nxt[1]
+        after, vias, gap = nxt
+        gaps += [0.0] * len(vias) + [gap]
+        lanes += [*vias, after]
+        seen.add(after.getEdge().getID())
+        ahead += after.getLength() + gap + sum(v.getLength() for v in vias)
     return lanes, gaps
 
 
@@ -532,7 +563,7 @@ def _routes(net, chains: list[dict]) -> None:
     along (a lane drop), or has no connection at all, that chain's edges from there (the
     driver changes lanes before the end); where it only connects elsewhere (a turn lane), that
     connection's edge (the driver turns off)."""
-    base = [c["edges"] for c in chains]
+    base = [[e for e in c["edges"] if not is_internal(e)] for c in chains]
     onward = [
         [c.getToLane().getEdge().getID() for c in _outgoing(net.getLane(chain["lanes"][-1]), True)]
         for chain in chains
@@ -724,7 +755,7 @@ def _wider_edge_hint(net, lane, net_path: Path, ahead: float = 2000.0) -> str:
     lanes, _ = _follow(net, lane, ahead, ahead)
     k = lanes.index(lane)
     for other in (*lanes[k + 1 :], *reversed(lanes[:k])):
-        if sum(map(admits, other.getEdge().getLanes())) >= 2:
+        if not is_internal(other.getID()) and sum(map(admits, other.getEdge().getLanes())) >= 2:
             e = other.getEdge().getID()
             return (
                 f"; edge {lane.getEdge().getID()!r} has one lane for cars, edge {e!r} along the "
@@ -752,8 +783,9 @@ def _walk(net, lane, pos: float) -> tuple[object, float]:
         nxt = _next_lane(net, lane)
         if nxt is None:
             raise ScenarioError(f"position {pos} m runs past the end of lane {lane.getID()!r}")
-        pos -= lane.getLength() + nxt[1]
-        lane = nxt[0]
+        after, vias, gap = nxt
+        pos -= lane.getLength() + gap + sum(v.getLength() for v in vias)
+        lane = after
     return lane, max(pos, 0.0)
 
 
@@ -830,7 +862,12 @@ def _route_edges(chain: dict, lane_id: str) -> str:
     """The route of a vehicle that departs on ``lane_id`` of ``chain``: the chain's route from
     that lane's edge on."""
     edges = chain["route"]
-    return " ".join(edges[chain["lanes"].index(lane_id) :])
+    return " ".join(edges[edges.index(_edge_of(lane_id)) :])
+
+
+def _edge_of(lane_id: str) -> str:
+    """The edge of lane ``<edge>_<index>``."""
+    return lane_id.rsplit("_", 1)[0]
 
 
 def _lane_index(lane_id: str) -> str:
@@ -843,8 +880,8 @@ def _ego_route(layout: dict, lane_id: str) -> str:
     along the target chain to its end (where the goal is, whatever the closed lane does)."""
     src = layout["chains"][layout["source_index"]]
     tgt = layout["chains"][layout["target_index"]]
-    closure_edge = src["edges"][src["lanes"].index(layout["closure_lane"])]
-    start = src["lanes"].index(lane_id)
+    closure_edge = _edge_of(layout["closure_lane"])
+    start = src["route"].index(_edge_of(lane_id))
     head = src["route"][start : src["route"].index(closure_edge) + 1]
     return " ".join(head + tgt["route"][tgt["route"].index(closure_edge) + 1 :])
 
@@ -872,10 +909,10 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
         if s is None and windows[lane_idx][0] <= 0.0:  # upstream inflow: at the chain's start
             lane_id, pos, extra = chain.lane_ids[0], "base", {"departSpeed": "max"}
         elif s is None:  # at the window's start, inside the chain
-            lane_id, local = chain.locate(windows[lane_idx][0] + VEHICLE_LENGTH)
+            lane_id, local = chain.locate(windows[lane_idx][0] + VEHICLE_LENGTH, normal=True)
             pos, extra = f"{local:.3f}", {"departSpeed": "max"}
         else:
-            lane_id, local = chain.locate(centre_to_front_lane_pos(s, VEHICLE_LENGTH))
+            lane_id, local = chain.locate(centre_to_front_lane_pos(s, VEHICLE_LENGTH), normal=True)
             speed = min(t.speed, p["maxSpeed"])
             pos, extra = f"{local:.3f}", {"departSpeed": f"{speed:.4f}", "insertionChecks": "none"}
         route = _route_edges(layout["chains"][lane_idx], lane_id)
@@ -913,10 +950,10 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
             depart += interval
 
     ego_lane, ego_pos = chains[src].locate(
-        centre_to_front_lane_pos(layout["ego_s"], VEHICLE_LENGTH)
+        centre_to_front_lane_pos(layout["ego_s"], VEHICLE_LENGTH), normal=True
     )
     br_lane, br_pos = chains[src].locate(
-        centre_to_front_lane_pos(layout["broken_s"], VEHICLE_LENGTH)
+        centre_to_front_lane_pos(layout["broken_s"], VEHICLE_LENGTH), normal=True
     )
     ego_speed = t.speed if spec.ego_speed < 0 else spec.ego_speed
     vehicles.append((0.0, _element(

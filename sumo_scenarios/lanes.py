@@ -19,6 +19,8 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import sumolib
+
 from sumo_scenarios.generator import (
     INFLATED_NET,
     MAX_NET_BYTES,
@@ -31,6 +33,7 @@ from sumo_scenarios.generator import (
     admits,
     permissions,
 )
+from sumo_scenarios.length_map import disagrees
 from sumo_scenarios.spec import VEHICLE_LENGTH, ScenarioSpec
 
 REACH = 2000.0  # [m] how far a neighbour's chain is followed
@@ -66,7 +69,8 @@ def _neighbour(net, lane, n_lane, upstream: float, spec: ScenarioSpec) -> dict:
 
 def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | None = None):
     """Every lane a closure could use (or those of ``edge``): one dict per lane, ``lane``,
-    ``edge``, ``length_m``, ``admits`` (its vehicle classes), ``right`` and ``left`` (the
+    ``edge``, ``length_m``, ``shape_m`` (the mean drawn length of the edge's lanes), ``admits``
+    (its vehicle classes), ``right`` and ``left`` (the
     neighbours, each with ``usable`` and ``closure_pos_m`` [m] or ``why`` not), in edge order.
     ``spec`` gives ``ego_gap`` and ``goal_offset`` (the defaults if None).  ``ScenarioError``
     for an unreadable network or an unknown edge."""
@@ -85,10 +89,12 @@ def closure_lanes(net_path: Path, edge: str | None = None, spec: ScenarioSpec | 
         lanes = e.getLanes()
         if edge is None and sum(map(admits, lanes)) < 2:
             continue  # nowhere to change to
+        # the edge's lanes' mean drawn length: a bend's inner and outer lanes average out
+        drawn = sum(sumolib.geomhelper.polyLength(ln.getShape()) for ln in lanes) / len(lanes)
         for lane in lanes:
             row = {"lane": lane.getID(), "edge": e.getID(), "length_m": round(lane.getLength(), 1),
-                   "speed_m_s": round(lane.getSpeed(), 2), "admits": permissions(lane),
-                   "usable": admits(lane)}  # fmt: skip
+                   "shape_m": round(drawn, 1), "speed_m_s": round(lane.getSpeed(), 2),
+                   "admits": permissions(lane), "usable": admits(lane)}  # fmt: skip
             if admits(lane):
                 chain_lanes, gaps = _follow(net, lane, spec.ego_gap + 150.0, 0.0)
                 upstream = _chain(chain_lanes, gaps)["offsets"][-1]
@@ -139,9 +145,20 @@ def format_lanes(rows: list[dict], net_path: Path, limit: int = 40) -> str:
             continue
         admits_text = "cars" if row["usable"] else row["admits"]
         what = "; ".join(targets) if row["usable"] else "(cannot be closed: not a car lane)"
-        lines.append(f"{row['lane']:24s} {row['length_m']:7.1f}m  {admits_text:{width}s} {what}")
+        mark = "*" if _drawn_otherwise(row) else " "
+        lines.append(
+            f"{row['lane']:24s} {row['length_m']:7.1f}m{mark} {admits_text:{width}s} {what}"
+        )
     if not rows:
         lines.append("(no edge with two lanes passenger cars may use)")
+    drawn = [r for r in shown if _drawn_otherwise(r)]
+    if drawn:
+        lines.append(
+            f"* {len(drawn)} lane(s) on edges drawn shorter or longer than their length (e.g. "
+            f"{drawn[0]['lane']}: {drawn[0]['length_m']:g} m drawn {drawn[0]['shape_m']:g} m): "
+            "positions are SUMO's, along the length; a run maps the road so that its distances "
+            "are SUMO's"
+        )
     if len(shown) < len(rows):
         lines.append(f"... {len(rows) - len(shown)} more lanes (--limit 0 lists all, --json too)")
     if example:
@@ -152,6 +169,12 @@ def format_lanes(rows: list[dict], net_path: Path, limit: int = 40) -> str:
             "--out runs/mine"
         )
     return "\n".join(lines)
+
+
+def _drawn_otherwise(row: dict) -> bool:
+    """Whether a row's edge is drawn longer or shorter than its length (``shape_m``: the mean
+    drawn length of the edge's lanes)."""
+    return disagrees(row.get("shape_m", row["length_m"]), row["length_m"])
 
 
 def _read_plain_net(path: Path):

@@ -196,3 +196,8 @@ def track(vid, x, y, v, psi=0.0, dt=0.05, n_hist=60) -> AgentEstimate:
 
 def planner_input(ego, agents, road=None, t=0.0) -> PlannerInput:
     return PlannerInput(t, ego, tuple(agents), road or straight_road(), 0.05)
+
+
+def normal_lanes(chain: dict) -> list[str]:
+    """A layout chain's lanes without the junctions' own lanes between them (":<junction>_...")."""
+    return [lane for lane in chain["lanes"] if not lane.startswith(":")]

@@ -161,3 +161,37 @@ def long_motorway(folder: Path) -> Path:
         for i in range(3)
     )
     return _netconvert(folder, "long_motorway", nodes, edges)
+
+
+def wide_junction(folder: Path) -> Path:
+    """Two lanes (``a``, 170 m east) into a junction ``j`` 60 m across, whose own lanes (53-59 m,
+    ``:j_0_0`` and ``:j_0_1``) bend the road 34 degrees left onto ``b`` (two lanes, 190 m); a
+    side road ``l`` leaves ``j`` to the north.  A closure at the start of ``b`` puts the ego's
+    start, and its merge, inside the junction."""
+    nodes = "\n".join(
+        [
+            '<node id="s" x="0" y="0" type="priority"/>',
+            '<node id="j" x="200" y="0" type="priority" shape="170,-12 230,-12 230,12 170,12"/>',
+            '<node id="t" x="380" y="120" type="priority"/>',
+            '<node id="nl" x="200" y="150" type="priority"/>',
+        ]
+    )
+    edges = "\n".join(
+        [
+            f'<edge id="a" from="s" to="j" numLanes="2" speed="13.9" width="{W}" priority="2"/>',
+            f'<edge id="b" from="j" to="t" numLanes="2" speed="13.9" width="{W}" priority="2"/>',
+            f'<edge id="l" from="j" to="nl" numLanes="1" speed="13.9" width="{W}" priority="1"/>',
+        ]
+    )
+    return _netconvert(folder, "wide_junction", nodes, edges)
+
+
+def custom_lengths(folder: Path) -> Path:
+    """Two lanes over edges e0, e1, e2 drawn 100, 50 and 100 m long with the lengths a user
+    gives them in netedit, 300, 400 and 250 m: SUMO's positions run along the lengths."""
+    edges = "\n".join(
+        f'<edge id="e{i}" from="n{i}" to="n{i + 1}" numLanes="2" speed="13.9" width="{W}" '
+        f'length="{length}"/>'
+        for i, length in enumerate((300, 400, 250))
+    )
+    return _netconvert(folder, "custom_lengths", _nodes([0, 100, 150, 250]), edges)

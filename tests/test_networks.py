@@ -12,11 +12,15 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
+import sumo_scenarios.generator
 from cosim.cli import main
 from sumo_scenarios import ScenarioError, ScenarioSpec, build
+from sumo_scenarios.length_map import LengthMap
 from tests import nets
+from tests.helpers import normal_lanes
 
 DATA = Path(__file__).parent / "data" / "nets"
 
@@ -34,6 +38,8 @@ def made(tmp_path_factory):
             nets.turn_lanes,
             nets.lane_drops,
             nets.long_motorway,
+            nets.wide_junction,
+            nets.custom_lengths,
         )  # fmt: skip
     }
 
@@ -97,7 +103,8 @@ def test_a_bus_only_stretch_ends_a_chain_and_traffic_starts_after_it(made, tmp_p
 def test_chains_follow_each_physical_lane_through_an_on_ramp(made, tmp_path):
     # closed: the main road's right lane before the ramp; its lane is acc_1 on the ramp's edge
     files = _build(tmp_path, made["on_ramp"], "up_0", 130.0)
-    chains = [c["lanes"] for c in files.layout["chains"]]
+    chains = [normal_lanes(c) for c in files.layout["chains"]]
+    assert ":m_0_0" in files.layout["chains"][0]["lanes"]  # the junction's own lane between
     assert chains == [["up_0", "acc_1", "down_0"], ["up_1", "acc_2", "down_1"]]
     # the goal lies on the target lane itself, 50 m ahead of the ego's start
     goal = np.array(files.layout["goal_xy"])
@@ -105,7 +112,7 @@ def test_chains_follow_each_physical_lane_through_an_on_ramp(made, tmp_path):
     # closed: the acceleration lane; its chain comes from the ramp and ends where it merges
     files = _build(tmp_path, made["on_ramp"], "acc_0", 110.0)
     src = files.layout["chains"][files.layout["source_index"]]
-    assert src["lanes"] == ["ramp_0", "acc_0"]
+    assert normal_lanes(src) == ["ramp_0", "acc_0"]
     assert src["route"] == ["ramp", "acc", "down"]  # its drivers go on along the road
 
 
@@ -126,7 +133,7 @@ def test_turn_only_target_lane_is_refused_with_the_lane_to_pick(made, tmp_path):
     assert "edge 'a'" in text and "'a_2'" in text and "turn left" in text
     assert "--target-lane a_0" in text
     files = _build(tmp_path, made["turn_lanes"], "a_1", 140.0, target="a_0")
-    assert files.layout["chains"][files.layout["target_index"]]["lanes"] == ["a_0", "b_0"]
+    assert normal_lanes(files.layout["chains"][files.layout["target_index"]]) == ["a_0", "b_0"]
     # drivers on the left-turn lane are routed to turn left, not to leave their lane
     assert files.layout["chains"][2]["route"] == ["a", "l"]
 
@@ -175,7 +182,7 @@ def test_a_routes_file_is_not_a_network(made, tmp_path):
 def test_third_party_lanes_are_followed_as_physical_lanes(tmp_path, net, lane, pos, chain):
     files = _build(tmp_path, DATA / f"{net}.net.xml", lane, pos)
     src = files.layout["chains"][files.layout["source_index"]]
-    assert src["lanes"] == chain
+    assert normal_lanes(src) == chain
 
 
 def test_nnmpc_merges_on_a_third_party_on_ramp(tmp_path):
@@ -515,3 +522,88 @@ def test_a_routes_file_departing_after_the_run_is_warned_of(tmp_path, caplog):
     routes.write_text(routes.read_text().replace("50300", "0").replace("50400", "100"))
     code, err = _cosim(*args)
     assert code == 0 and "no vehicle" not in caplog.text, caplog.text
+
+
+def test_chains_run_through_a_junction_s_own_lanes_to_a_goal_50_m_on(made, tmp_path):
+    files = _build(tmp_path, made["wide_junction"], "a_0", 165)
+    lay = files.layout
+    src, tgt = (lay["chains"][lay[k]] for k in ("source_index", "target_index"))
+    assert src["lanes"] == ["a_0", ":j_0_0", "b_0"] and tgt["lanes"] == ["a_1", ":j_0_1", "b_1"]
+    assert src["route"] == ["a", "b"]  # no junction edge in a route
+    # the ego 30 m behind the broken car, the goal 50 m on across the junction (it was clamped
+    # to the end of a_1, 35 m on, when chains jumped the junction)
+    chain = sumo_scenarios.generator.LaneChain.from_layout(src)
+    lane, pos = chain.locate(lay["ego_s"])
+    ego_xy = np.array(sumo_scenarios.generator._xy_on_chain(
+        sumo_scenarios.generator._read_net(files.net_file), src, lay["ego_s"]))  # fmt: skip
+    assert lane == "a_0" and np.linalg.norm(np.array(lay["goal_xy"]) - ego_xy) > 49.0
+    assert lay["goal_xy"][0] > 180.0  # inside the junction (x 170-230)
+    # a vehicle is never sent to depart on a junction's lane
+    assert all(not edge.startswith(":") for edge, _ in _departures(files))
+
+
+def test_the_ego_merges_inside_a_junction_and_the_merge_is_seen(made, tmp_path):
+    # the closure 5 m into b: the ego starts on the junction's bent lane and merges there
+    out = tmp_path / "junction"
+    code, err = _cosim(
+        "run", "--net", str(made["wide_junction"]), "--closed-lane", "b_0", "--closure-pos", "5",
+        "--seed", "1", "--set", "planner.predictor=cv", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["outcome"] == "success", (err, summary["detail"])
+    assert summary["time_to_merge_s"] is not None and not summary["collided_with"]
+    road = json.loads((out / "road.json").read_text())
+    assert all(len(lane) > 4 for lane in road["lanes"])  # the junction's bend is drawn
+
+
+def test_custom_lane_lengths_give_sumo_s_distances_on_the_map(made, tmp_path, capsys):
+    net = made["custom_lengths"]
+    assert main(["lanes", str(net), "--limit", "0"]) == 0
+    listing = capsys.readouterr().out
+    assert "400.0m*" in listing and "drawn 100 m" in listing
+    out = tmp_path / "custom"
+    code, err = _cosim(
+        "run", "--net", str(net), "--closed-lane", "e1_0", "--closure-pos", "200",
+        "--planner", "sumo", "--seed", "1", "--out", str(out), "--quiet",
+    )  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["outcome"] == "success", (err, summary["detail"])
+    assert not summary["collisions"]
+    # every vehicle's centre on the map lies where SUMO's lane position puts it: the chain
+    # offset of its edge plus its front's position less half its length
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    offset = {"e0": 0.0, "e1": 300.0, "e2": 700.0}
+    errors = []
+    for step in ET.parse(out / "fcd.xml").getroot().iter("timestep"):
+        t = float(step.get("time"))
+        if t not in (5.0, 20.0):
+            continue
+        at = traj[np.isclose(traj.t, t)].set_index("vehicle_id")
+        for v in step.iter("vehicle"):
+            edge = v.get("lane").rsplit("_", 1)[0]
+            if edge in offset and v.get("id") in at.index:
+                s = offset[edge] + float(v.get("pos")) - float(at.loc[v.get("id"), "length"]) / 2
+                errors.append(at.loc[v.get("id"), "x"] - s)
+    assert len(errors) > 20 and np.max(np.abs(errors)) < 0.05
+    road = json.loads((out / "road.json").read_text())
+    assert road["lanes"][0][-1][0] == pytest.approx(950.0, abs=0.1)  # 300 + 400 + 250 m
+
+
+def test_the_length_map_is_inverted_by_its_world_map_and_keeps_directions():
+    shapes = [np.array([[0.0, 0.0], [100.0, 0.0]]), np.array([[100.0, 0.0], [130.0, 40.0]])]
+    lmap = LengthMap(shapes, [3.0, 2.0], [0.0])  # drawn 100 and 50 m, 300 and 100 m long
+    rng = np.random.default_rng(0)
+    xy = np.column_stack([rng.uniform(-10, 140, 50), rng.uniform(-3, 3, 50)])
+    psi = rng.uniform(-0.3, 0.3, 50)
+    mxy, mpsi = lmap.to_map(xy, psi)
+    back, bpsi = lmap.to_world(mxy, mpsi)
+    np.testing.assert_allclose(back, xy, atol=1e-9)
+    np.testing.assert_allclose(bpsi, psi, atol=1e-9)
+    # 300 m along the first lane on the map, its end where the second starts, 100 m more
+    assert lmap.map.length == pytest.approx(400.0)
+    end, _ = lmap.to_map(np.array([[100.0, 0.0]]))
+    assert end[0] == pytest.approx([300.0, 0.0])
+    # a direction across the road stays across it, one along it stays along it
+    _, across = lmap.to_map(np.array([[50.0, 0.0]]), np.array([np.pi / 2]))
+    assert across[0] == pytest.approx(np.pi / 2)
+    assert LengthMap.along(shapes, [1.0, 1.002], [0.0], [1.0, 1.002]) is None

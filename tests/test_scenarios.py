@@ -20,6 +20,7 @@ from sumo_scenarios import (
     validate_xml,
 )
 from sumo_scenarios.generator import POS_EPS, LaneChain
+from tests.helpers import normal_lanes
 
 ROADS = {
     "straight": RoadSpec(),
@@ -163,15 +164,16 @@ def test_onramp_network_the_ego_on_the_ramp_and_the_goal_past_the_lane_end(tmp_p
     spec = dataclasses.replace(get_scenario("coop-dense", 3), kind="onramp")
     files = build(spec, cache=tmp_path)
     lay = files.layout
-    chains = [c["lanes"] for c in lay["chains"]]
+    chains = [normal_lanes(c) for c in lay["chains"]]
     assert chains == [["ramp_0", "acc_0"], ["up_0", "acc_1", "down_0"], ["up_1", "acc_2", "down_1"]]
     assert (lay["source_index"], lay["target_index"]) == (0, 1)
     src = lay["chains"][0]
+    acc = src["lanes"].index("acc_0")
     # the ego starts ego_gap before the acceleration lane begins, on the ramp
-    assert lay["ego_s"] == pytest.approx(src["offsets"][1] - spec.ego_gap)
+    assert lay["ego_s"] == pytest.approx(src["offsets"][acc] - spec.ego_gap)
     # the car marking the lane's end stands at its end; the goal is 20 m past it, on lane 1
-    lane_len = src["lengths"][1]
-    assert lay["broken_s"] == pytest.approx(src["offsets"][1] + lane_len - 2.5, abs=0.01)
+    lane_len = src["lengths"][acc]
+    assert lay["broken_s"] == pytest.approx(src["offsets"][acc] + lane_len - 2.5, abs=0.01)
     goal_x = lay["goal_xy"][0]
     end_x = spec.ego_start + lane_len  # acc starts about at the merge point
     assert 15.0 < goal_x - end_x + 2.5 < 25.0
