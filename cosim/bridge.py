@@ -81,6 +81,7 @@ class SumoBridge:
         self.files = files
         self.fcd_file = fcd_file
         self.dt = config.sim.step_length
+        self.begin = config.scenario.begin  # [s] SUMO's time at the run's t = 0
         self.running = False
         self.ego_arrived = False  # SUMO's driver took the ego to the end of its route
         self.collisions: list[dict] = []  # SUMO's own collision reports
@@ -100,6 +101,12 @@ class SumoBridge:
             str(Path(sumo.SUMO_HOME) / "bin" / "sumo"),
             "--net-file", str(self.files.net_file),
             "--route-files", ",".join(map(str, self.files.route_files)),
+            *(["--additional-files", ",".join(map(str, self.files.additional_files))]
+              if self.files.additional_files else []),
+            *(["--begin", f"{cfg.scenario.warmup_begin:g}"] if cfg.scenario.begin > 0 else []),
+            # a brought demand's backlog on the ego's edge would hold up the ego's insertion:
+            # SUMO inserts an edge's vehicles in order unless eagerly
+            *(["--eager-insert", "true"] if self.files.demand_files else []),
             "--step-length", str(self.dt),
             "--lateral-resolution", str(cfg.sim.lateral_resolution),
             "--seed", str(cfg.scenario.seed),
@@ -176,6 +183,21 @@ class SumoBridge:
             for c in self.files.layout["chains"]
         )
 
+    def now(self) -> float:
+        """[s] the time of the state SUMO holds, counted from the run's begin."""
+        t = sumo_state_time()
+        return round(t - self.begin, 6) if self.begin else t
+
+    def warm_up(self) -> tuple[list[Departure], set[str]]:
+        """SUMO run from its start up to the run's begin (``scenario.warmup``; nothing when the
+        run begins at 0): the vehicles it inserted meanwhile and those that left."""
+        departed, arrived = [], set()
+        while libsumo.simulation.getTime() < self.begin - 1e-9:
+            d, a = self.step(first=True)  # not our run yet: its collisions are not ours
+            departed += d
+            arrived |= a
+        return [d for d in departed if d.vehicle_id not in arrived], arrived
+
     def step(self, first: bool = False) -> tuple[list[Departure], set[str]]:
         """One SUMO step: the vehicles it inserted and the ids of those that left.  SUMO's
         collisions are kept from the second step on (the ``first`` inserts the traffic)."""
@@ -185,7 +207,7 @@ class SumoBridge:
         self.ego_arrived |= EGO_ID in arrived
         for c in [] if first else libsumo.simulation.getCollisions():
             self.collisions.append(
-                {"t": sumo_state_time(), "collider": c.collider, "victim": c.victim, "type": c.type}
+                {"t": self.now(), "collider": c.collider, "victim": c.victim, "type": c.type}
             )
         return departed, arrived
 
@@ -197,6 +219,12 @@ class SumoBridge:
             yield Departure(  # NaN: a driver of a brought demand, without our parameters
                 vid, float(eta_c or "nan"), float(eta_p or "nan"), libsumo.vehicle.getMinGap(vid)
             )
+
+    def remove(self, vehicle_ids: list[str]) -> None:
+        """Take SUMO's vehicles ``vehicle_ids`` off the road."""
+        for vid in vehicle_ids:
+            libsumo.vehicle.unsubscribe(vid)  # a subscription would outlive the vehicle
+            libsumo.vehicle.remove(vid)
 
     def present(self) -> list[str]:
         """The ids of the vehicles in the simulation now."""
@@ -219,7 +247,7 @@ class SumoBridge:
             arr[:, :2] = front
         cx, cy = frames.front_to_centre(arr[:, 0], arr[:, 1], psi, arr[:, 4])
         return TrafficState.build(
-            sumo_state_time(), ids, np.column_stack([cx, cy]), psi, arr[:, 3], arr[:, 4],
+            self.now(), ids, np.column_stack([cx, cy]), psi, arr[:, 3], arr[:, 4],
             arr[:, 5], road,
         )  # fmt: skip
 

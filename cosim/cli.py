@@ -62,8 +62,19 @@ def _closure_options(parser: argparse.ArgumentParser) -> None:
         "--target-lane", help="with --net: target lane id (default: the lane to the left)"
     )
     parser.add_argument(
-        "--routes", type=Path,
-        help="with --net: SUMO routes (vehicles, flows) of your own instead of our traffic",
+        "--routes", type=Path, action="append",
+        help="with --net: SUMO routes (vehicles, flows) of your own instead of our traffic "
+        "(repeat it for several files)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--additional", type=Path, action="append",
+        help="with --net: a SUMO additional file (vTypes, stops, ...) SUMO loads before the "
+        "routes (repeat it for several)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--begin", type=float,
+        help="with --routes: the SUMO time [s] the run begins at; SUMO runs your demand "
+        "scenario.warmup seconds (300) before it",
     )  # fmt: skip
 
 
@@ -185,22 +196,34 @@ def net_scenario(args: argparse.Namespace) -> dict | None:
     """The ``ScenarioSpec`` fields of ``--net`` and the closure options (None without
     ``--net``), or ``UserError`` naming what is missing."""
     if args.net is None:
-        if args.closed_lane or args.closure_pos is not None or args.target_lane or args.routes:
-            raise UserError("--closed-lane, --closure-pos, --target-lane and --routes need --net")
+        if (args.closed_lane or args.closure_pos is not None or args.target_lane or args.routes
+                or args.additional or args.begin is not None):  # fmt: skip
+            raise UserError(
+                "--closed-lane, --closure-pos, --target-lane, --routes, --additional and --begin "
+                "need --net"
+            )
         return None
     if not args.closed_lane or args.closure_pos is None:
         raise UserError("--net needs --closed-lane and --closure-pos")
-    for flag, path in (("network", args.net), ("routes", args.routes)):
-        if path is not None and not path.is_file():
+    routes, extra = args.routes or [], args.additional or []
+    for flag, path in (("network", args.net), *(("routes", p) for p in routes),
+                       *(("additional", p) for p in extra)):  # fmt: skip
+        if not path.is_file():
             what = "is not a regular file" if path.exists() else "does not exist"
             raise UserError(f"{flag} file {str(path)!r} {what}")
+        if "," in str(path.resolve()):  # SUMO's file options are comma-separated lists
+            raise UserError(f"{flag} file {str(path)!r}: SUMO cannot load a name with a comma")
+    if args.begin is not None and not routes:
+        raise UserError("--begin needs --routes: the generated traffic starts with the run")
     return {
         "name": args.net.name.removesuffix(".gz").removesuffix(".net.xml"),
         "net_file": str(args.net.resolve()),
         "closed_lane_id": args.closed_lane,
         "closure_pos": args.closure_pos,
         "target_lane_id": args.target_lane or "",
-        "routes_file": str(args.routes.resolve()) if args.routes else "",
+        "routes_file": ",".join(str(p.resolve()) for p in routes),
+        "additional_files": ",".join(str(p.resolve()) for p in extra),
+        **({"begin": args.begin} if args.begin is not None else {}),
     }
 
 

@@ -247,7 +247,10 @@ PARAMETER_SECTIONS: dict[str, tuple[type, dict[str, str]]] = {
 
 # Keys added after batch stores were keyed by the configuration (``RunConfig.key_dict``), with
 # the value that changes nothing a run computes (``sim.ssm`` only adds columns).
-KEY_NEUTRAL = {"sensors.truth": False, "sim.ssm": True, "scenario.routes_file": ""}
+KEY_NEUTRAL = {
+    "sensors.truth": False, "sim.ssm": True, "scenario.routes_file": "",
+    "scenario.additional_files": "", "scenario.begin": 0.0, "scenario.warmup": 300.0,
+}  # fmt: skip
 
 
 @dataclass(frozen=True, eq=True)

@@ -44,31 +44,32 @@ def prepare(config: RunConfig) -> Simulation:
     # the scenario first: a wrong lane is told at once, not after the planner's first compile
     files = build(config.scenario)
     log.info("scenario %s seed %d: %s", config.scenario.name, config.scenario.seed, files.net_file)
-    if files.demand_file is not None:
-        _warn_if_no_early_demand(files.demand_file, config)
+    if files.demand_files:
+        _warn_if_no_early_demand(files.demand_files, config)
     planner = make_planner(config)
     log.info("planner %s (%s)", config.planner.name, type(planner).__name__)
     return Simulation(config, planner, files=files)
 
 
-def _warn_if_no_early_demand(demand: Path, config: RunConfig) -> None:
-    """A warning when no vehicle of a brought routes file departs within the run's time limit
-    (demand from 15:00:00 gives a run with the ego and the broken car alone)."""
+def _warn_if_no_early_demand(demand: tuple[Path, ...], config: RunConfig) -> None:
+    """A warning when no vehicle of the brought routes files departs before the run's end,
+    ``scenario.begin`` + ``sim.time_limit`` (demand from 15:00:00 in a run from 0 s gives the
+    ego and the broken car alone)."""
     from xml.etree import ElementTree
 
     from sumo_scenarios.generator import first_departure
 
-    limit = config.sim.time_limit
+    end = config.scenario.begin + config.sim.time_limit
     try:
-        first = first_departure(ElementTree.parse(demand).getroot())
+        first = min(first_departure(ElementTree.parse(path).getroot()) for path in demand)
     except (ElementTree.ParseError, OSError):
-        return  # the build checked it; SUMO names what is wrong
-    if first > limit:
+        return  # the build checked them; SUMO names what is wrong
+    if first > end:
         log.warning(
-            "cosim: warning: no vehicle of routes file %r departs within the run's %g s "
-            "(sim.time_limit; the first at %g s): the target lane will be empty; shift its "
-            "departures towards 0 s",
-            config.scenario.routes_file, limit, first,
+            "cosim: warning: no vehicle of routes file %r departs before the run ends at %g s "
+            "(scenario.begin + sim.time_limit; the first at %g s): the target lane will be "
+            "empty; begin the run later (--begin %g)",
+            config.scenario.routes_file, end, first, first + config.scenario.warmup,
         )  # fmt: skip
 
 
@@ -270,9 +271,11 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
         if sim.context is not None:
             (tmp / "road.json").write_text(json.dumps(road_to_json(sim.context)))
         if config.sim.fcd_output:
-            end = sim.t + config.sim.step_length  # SUMO's end: its clock after the last step
+            # SUMO's end: its clock after the last step (the run's t counts from its begin)
+            end = sim.t + config.sim.step_length + config.scenario.begin
             write_replay_files(
-                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, end
+                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, end,
+                config.scenario.warmup_begin,
             )
             retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())
         if len(traj) and sim.context is not None:

@@ -45,6 +45,7 @@ from cosim.recorder import Recorder
 from cosim.referee import Referee
 from cosim.traffic import RoadGeometry, TrafficState
 from cosim.usage import raise_if_terminated
+from nnmpc.geometry import box_corners, boxes_overlap
 from nnmpc.interface import AgentEstimate, Planner, PlannerInput, PlannerOutput, RoadContext
 from nnmpc.tracking import WaypointTracker
 from sumo_scenarios import BROKEN_ID, EGO_ID, ScenarioFiles, TrafficSpec, build
@@ -62,6 +63,17 @@ def closure_context(st: TrafficState, lanes, source: int, target: int, lane_widt
         lanes=lanes, source=source, target=target, lane_width=lane_width, dead_end=rear,
         road_heading=heading, goal=np.asarray(goal_xy, dtype=float),
     )  # fmt: skip
+
+
+def _in_the_way(st: TrafficState) -> list[str]:
+    """The vehicles whose boxes overlap the ego's or the broken car's at the start."""
+    boxes = box_corners(st.xy[:, 0], st.xy[:, 1], st.psi, st.length, st.width)
+    ours = [st.index(EGO_ID), st.index(BROKEN_ID)]
+    hit = np.zeros(len(st.ids), dtype=bool)
+    for i in ours:
+        hit |= boxes_overlap(boxes[i], boxes)
+    hit[ours] = False
+    return [vid for vid, h in zip(st.ids, hit, strict=True) if h]
 
 
 def _target_s(ctx: RoadContext, st: TrafficState) -> tuple[float, float]:
@@ -173,11 +185,22 @@ class Simulation:
         self.coop = CooperationLayer(
             self.road, self.source, self.target, self.config.sim, self._coop_rng
         )
+        self._traffic_changes(*self.bridge.warm_up())  # a brought demand before the begin
         self._traffic_changes(*self.bridge.step(first=True))  # inserts who departs at t = 0
         if missing := sorted({EGO_ID, BROKEN_ID} - set(self.bridge.present())):
             raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
         self.bridge.size_ego(self.vehicle.length, self.vehicle.width)
         st = self.state = self.bridge.snapshot(self.road)
+        if self.files.demand_files and (taken := _in_the_way(st)):
+            # a brought demand's driver where the ego or the broken car is put: the scenario's
+            # cars take their places (ours are never placed there)
+            self.bridge.remove(taken)
+            self._traffic_changes([], set(taken))
+            keep = np.array([vid not in taken for vid in st.ids])
+            st = self.state = TrafficState.build(
+                st.t, [v for v, k in zip(st.ids, keep, strict=True) if k], st.xy[keep],
+                st.psi[keep], st.v[keep], st.length[keep], st.width[keep], self.road,
+            )  # fmt: skip
         goal = self.bridge.to_map(self.files.layout["goal_xy"])[0]
         self.context = closure_context(st, lanes, self.source, self.target, self.road.lane_width,
                                        goal)  # fmt: skip

@@ -50,6 +50,7 @@ SHAPE_STEP = 5.0  # [m] spacing of the shape points of a curved edge
 # curvature * SHAPE_END of each other, so their lanes' ends meet (they were 0.24 m apart)
 SHAPE_END = 0.5
 DEMAND = "demand.rou.xml"  # a brought network's own routes, copied into the cache
+ADDITIONAL = "additional.add.xml"  # and its additional files
 LAYOUT_VERSION = 10  # bump when the layout or the routes change meaning
 # a background driver's vType attributes drawn per vehicle (_driver_params), and the lane-change
 # model's switches turned off for traffic.lane_changes = false
@@ -114,12 +115,14 @@ class ScenarioFiles:
     net_file: Path
     route_file: Path  # ours: the ego, the broken car and (unless demand) the background traffic
     layout: dict
-    demand_file: Path | None = None  # a brought network's own routes (scenario.routes_file)
+    # a brought network's own routes (scenario.routes_file) and additional files, copied
+    demand_files: tuple[Path, ...] = ()
+    additional_files: tuple[Path, ...] = ()
 
     @property
     def route_files(self) -> list[Path]:
-        """What SUMO loads: ours, then the brought demand."""
-        return [self.route_file] + ([self.demand_file] if self.demand_file else [])
+        """What SUMO loads as routes: ours, then the brought demand."""
+        return [self.route_file, *self.demand_files]
 
     @property
     def chains(self) -> list[LaneChain]:
@@ -150,8 +153,17 @@ def build(spec: ScenarioSpec, cache: Path | None = None) -> ScenarioFiles:
     _build_once(folder, "layout.json", lambda tmp: _write_all(spec, tmp))
     layout = json.loads((folder / "layout.json").read_text())
     net = folder / layout["net_file"] if spec.net_file else folder / "road.net.xml"
-    demand = folder / DEMAND if layout.get("demand") else None
-    return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout, demand)
+    demand = tuple(folder / _copy_name(DEMAND, k) for k in range(len(layout.get("demand", []))))
+    extra = tuple(
+        folder / _copy_name(ADDITIONAL, k) for k in range(len(layout.get("additional", [])))
+    )
+    return ScenarioFiles(folder, net, folder / "traffic.rou.xml", layout, demand, extra)
+
+
+def _copy_name(first: str, k: int) -> str:
+    """The cache's name of the ``k``-th brought file of a kind (``first`` for the first)."""
+    stem, dot, ext = first.partition(".")
+    return first if k == 0 else f"{stem}-{k}{dot}{ext}"
 
 
 def _build_once(folder: Path, marker: str, write: Callable[[Path], None]) -> None:
@@ -956,18 +968,20 @@ def _write_routes(spec: ScenarioSpec, layout: dict, path: Path) -> int:
         centre_to_front_lane_pos(layout["broken_s"], VEHICLE_LENGTH), normal=True
     )
     ego_speed = t.speed if spec.ego_speed < 0 else spec.ego_speed
-    vehicles.append((0.0, _element(
+    # with a later begin, the broken car stands from SUMO's start and the ego departs at begin
+    vehicles.append((spec.warmup_begin, _element(
         "vehicle",
-        {"id": BROKEN_ID, "type": "broken_t", "depart": "0.00", "departLane": _lane_index(br_lane),
-         "departPos": f"{br_pos:.3f}", "departSpeed": 0, "insertionChecks": "none"},
+        {"id": BROKEN_ID, "type": "broken_t", "depart": f"{spec.warmup_begin:.2f}",
+         "departLane": _lane_index(br_lane), "departPos": f"{br_pos:.3f}", "departSpeed": 0,
+         "insertionChecks": "none"},
         _element("route", {"edges": _route_edges(layout["chains"][src], br_lane)}),
         _element("stop", {"lane": br_lane, "endPos": f"{br_pos:.3f}", "duration": 1000000}),
     )))  # fmt: skip
-    vehicles.append((0.0, _element(
+    vehicles.append((spec.begin, _element(
         "vehicle",
-        {"id": EGO_ID, "type": "ego_t", "depart": "0.00", "departLane": _lane_index(ego_lane),
-         "departPos": f"{ego_pos:.3f}", "departSpeed": f"{ego_speed:.4f}",
-         "insertionChecks": "none"},
+        {"id": EGO_ID, "type": "ego_t", "depart": f"{spec.begin:.2f}",
+         "departLane": _lane_index(ego_lane), "departPos": f"{ego_pos:.3f}",
+         "departSpeed": f"{ego_speed:.4f}", "insertionChecks": "none"},
         _element("route", {"edges": _ego_route(layout, ego_lane)}),
     )))  # fmt: skip
     vehicles.sort(key=lambda v: v[0])  # SUMO reads route files in departure order
@@ -1018,13 +1032,18 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
     layout = _layout(spec, net)
     if net.parent == folder:  # the build folder is renamed into the cache: a relative name
         layout["net_file"] = net.name
-    if spec.routes_file:  # the user's demand, checked, beside ours in the cache
-        if spec.routes_file.endswith(".gz"):  # read as SUMO reads it: the plain copy
-            _inflate(Path(spec.routes_file), folder / DEMAND, MAX_NET_BYTES, "routes file")
-        else:
-            shutil.copyfile(spec.routes_file, folder / DEMAND)
-        _check_demand(folder / DEMAND, _read_net(net), spec.max_demand, spec.routes_file)
-        layout["demand"] = str(Path(spec.routes_file).resolve())
+    departing = 0  # vehicles of the brought demand in its first hour, over all its files
+    sumo_net = _read_net(net) if spec.route_paths else None
+    for k, path in enumerate(spec.route_paths):  # the user's demand, checked, beside ours
+        copy = _copy_brought(path, folder / _copy_name(DEMAND, k), "routes file")
+        departing += _check_demand(copy, sumo_net, path)
+        _bound_demand(departing, spec.max_demand, spec.route_paths)
+    for k, path in enumerate(spec.additional_paths):  # SUMO checks what they hold
+        _copy_brought(path, folder / _copy_name(ADDITIONAL, k), "additional file")
+    if spec.route_paths:
+        layout["demand"] = [str(Path(p).resolve()) for p in spec.route_paths]
+    if spec.additional_paths:
+        layout["additional"] = [str(Path(p).resolve()) for p in spec.additional_paths]
     layout["background_vehicles"] = _write_routes(spec, layout, folder / "traffic.rou.xml")
     layout["spec"] = spec.to_dict()
     (folder / "layout.json").write_text(json.dumps(layout, indent=1))
@@ -1033,12 +1052,22 @@ def _write_all(spec: ScenarioSpec, folder: Path) -> None:
 DEMAND_WINDOW = 3600.0  # [s] the first hour of a brought demand, which max_demand bounds
 
 
-def _check_demand(path: Path, net, max_demand: int, name: str | None = None) -> None:
-    """``ScenarioError`` naming what in the routes file ``path`` SUMO would refuse on ``net``:
-    not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the network;
-    or more than ``max_demand`` vehicles departing in its first ``DEMAND_WINDOW`` seconds
-    (:func:`demand_in_window`), which SUMO would hold in memory as pending insertions.  The
-    messages name the user's file ``name`` (its plain copy ``path`` is read)."""
+def _copy_brought(path: str, copy: Path, what: str) -> Path:
+    """A user's file copied into the cache as ``copy`` (a ``.gz`` one decompressed, as SUMO
+    would read it), or ``ScenarioError`` naming it (``what`` it is) when it cannot be read."""
+    if not Path(path).is_file():
+        raise ScenarioError(f"{what} {path!r} does not exist")
+    if path.endswith(".gz"):
+        return _inflate(Path(path), copy, MAX_NET_BYTES, what)
+    shutil.copyfile(path, copy)
+    return copy
+
+
+def _check_demand(path: Path, net, name: str | None = None) -> float:
+    """The number of vehicles the routes file ``path`` departs in its first ``DEMAND_WINDOW``
+    seconds (:func:`demand_in_window`), or ``ScenarioError`` naming what in it SUMO would refuse
+    on ``net``: not a routes file, an id of ours (``EGO_ID``, ``BROKEN_ID``), an edge not in the
+    network.  The messages name the user's file ``name`` (its plain copy ``path`` is read)."""
     shown = Path(name or path)
     try:
         root = ET.parse(path).getroot()
@@ -1059,10 +1088,16 @@ def _check_demand(path: Path, net, max_demand: int, name: str | None = None) -> 
                         f"routes file {str(shown)!r}: edge {e!r} (in a <{el.tag}>) is not in "
                         "the network"
                     )
-    count = demand_in_window(root, DEMAND_WINDOW)
+    return demand_in_window(root, DEMAND_WINDOW)
+
+
+def _bound_demand(count: float, max_demand: int, paths: list[str]) -> None:
+    """``ScenarioError`` when the brought demand departs more than ``max_demand`` vehicles in
+    its first hour: SUMO would hold them all in memory as pending insertions."""
     if count > max_demand:
+        files = " and ".join(repr(p) for p in paths)
         raise ScenarioError(
-            f"routes file {str(shown)!r} departs about {count:.3g} vehicles in its first "
+            f"routes file {files} departs about {count:.3g} vehicles in its first "
             f"{DEMAND_WINDOW:.0f} s, more than scenario.max_demand = {max_demand} (raise it "
             "with --set scenario.max_demand=N if the machine can hold them)"
         )

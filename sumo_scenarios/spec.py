@@ -37,6 +37,11 @@ def _check_range(name: str, value: float, lo: float | None = None, hi: float | N
         raise ValueError(f"{name} must be <= {hi}, got {value!r}")
 
 
+def _paths(listed: str) -> list[str]:
+    """The file names of a comma-separated list (SUMO's convention for its file options)."""
+    return [p.strip() for p in listed.split(",") if p.strip()]
+
+
 def _check_interval(name: str, lo: float, hi: float) -> None:
     if lo > hi:
         raise ValueError(f"{name}_min ({lo}) must not exceed {name}_max ({hi})")
@@ -184,8 +189,23 @@ class ScenarioSpec:
         "",
         NO_UNIT,
         "with net_file: SUMO routes (vehicles, flows, trips) of your own, instead "
-        "of the generated background traffic; empty: generate it",
+        "of the generated background traffic, several comma-separated; empty: generate it",
     )
+    additional_files: str = param(
+        "", NO_UNIT,
+        "with net_file: SUMO additional files of your own (vTypes, routes, stops, ...), "
+        "comma-separated, loaded before the routes",
+    )  # fmt: skip
+    begin: float = param(
+        0.0, "s",
+        "with routes_file: the SUMO time the run begins at (the ego departs then); the run's "
+        "times count from it",
+    )  # fmt: skip
+    warmup: float = param(
+        300.0, "s",
+        "with begin > 0: how long SUMO runs the brought demand before the run begins, the "
+        "broken car already standing",
+    )  # fmt: skip
     max_demand: int = param(
         20000, NO_UNIT,
         "most vehicles a brought routes file may depart in its first hour (SUMO holds every "
@@ -205,6 +225,15 @@ class ScenarioSpec:
             raise ValueError(f"scenario.kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
         if self.routes_file and not self.net_file:
             raise ValueError("scenario.routes_file needs a brought network (net_file)")
+        if self.additional_files and not self.net_file:
+            raise ValueError("scenario.additional_files needs a brought network (net_file)")
+        _check_range("scenario.begin", self.begin, 0.0, 1e7)
+        _check_range("scenario.warmup", self.warmup, 0.0, 86400.0)
+        if self.begin > 0 and not self.routes_file:
+            raise ValueError(
+                f"scenario.begin = {self.begin:g} s needs a brought routes file (routes_file): "
+                "the generated traffic starts with the run"
+            )
         if self.net_file:
             if self.kind != "closure":
                 raise ValueError(
@@ -279,13 +308,29 @@ class ScenarioSpec:
         """Target lane index on a generated road (the lane to the left by default)."""
         return self.closed_lane + 1 if self.target_lane == -1 else self.target_lane
 
+    @property
+    def route_paths(self) -> list[str]:
+        """The brought routes files (``routes_file``, comma-separated) in loading order."""
+        return _paths(self.routes_file)
+
+    @property
+    def additional_paths(self) -> list[str]:
+        """The brought additional files (``additional_files``, comma-separated)."""
+        return _paths(self.additional_files)
+
+    @property
+    def warmup_begin(self) -> float:
+        """[s] SUMO's start: ``warmup`` seconds before ``begin`` (not before 0); ``begin`` when
+        the run begins at 0."""
+        return max(0.0, self.begin - self.warmup) if self.begin > 0 else 0.0
+
     def to_dict(self) -> dict:
         return asdict(self)
 
     def digest(self) -> str:
         """Stable hash of everything that changes the generated SUMO files (cache key)."""
         payload = json.dumps(self.to_dict(), sort_keys=True)
-        for path in (self.net_file, self.routes_file):  # their contents, not only their names
+        for path in (self.net_file, *self.route_paths, *self.additional_paths):  # contents too
             if path:
                 with open(path, "rb") as f:
                     payload += hashlib.sha256(f.read()).hexdigest()

@@ -381,7 +381,7 @@ def test_a_brought_demand_replaces_our_traffic_and_meets_our_cooperativeness(tmp
     spec = ScenarioSpec(name="ramp", net_file=str(net), closed_lane_id="incoming_0",
                         closure_pos=130.0, routes_file=str(demand), seed=1)  # fmt: skip
     files = build(spec, cache=tmp_path / "cache")
-    assert files.layout["background_vehicles"] == 0 and files.demand_file.is_file()
+    assert files.layout["background_vehicles"] == 0 and files.demand_files[0].is_file()
     config = resolve_config(spec, planner="keep-lane", assignments=["sim.time_limit=20"])
     sim = Simulation(config, make_planner(config))
     sim.start()
@@ -607,3 +607,42 @@ def test_the_length_map_is_inverted_by_its_world_map_and_keeps_directions():
     _, across = lmap.to_map(np.array([[50.0, 0.0]]), np.array([np.pi / 2]))
     assert across[0] == pytest.approx(np.pi / 2)
     assert LengthMap.along(shapes, [1.0, 1.002], [0.0], [1.0, 1.002]) is None
+
+
+def test_a_later_begin_warms_a_brought_demand_up_from_several_files(tmp_path):
+    # demand from 50 300 s over two routes files, one of its vTypes in an additional file
+    (tmp_path / "a.rou.xml").write_text(
+        '<routes><flow id="f" begin="50300" end="52000" period="2.5" from="incoming" '
+        'to="outgoing" departLane="best" departSpeed="max"/></routes>'
+    )
+    (tmp_path / "b.rou.xml").write_text(
+        '<routes><flow id="g" type="slow" begin="50300" end="52000" period="4" '
+        'from="incoming" to="outgoing" departLane="1"/></routes>'
+    )
+    (tmp_path / "t.add.xml").write_text('<additional><vType id="slow" maxSpeed="5"/></additional>')
+    net = DATA / "ramp_merge_2lane.net.xml"
+    base = ["run", "--net", str(net), "--closed-lane", "incoming_0", "--closure-pos", "130",
+            "--planner", "sumo", "--quiet"]  # fmt: skip
+    out = tmp_path / "late"
+    code, err = _cosim(*base, "--routes", str(tmp_path / "a.rou.xml"), "--routes",
+                       str(tmp_path / "b.rou.xml"), "--additional", str(tmp_path / "t.add.xml"),
+                       "--begin", "50500", "--out", str(out))  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 0 and summary["outcome"] != "error", (err, summary["detail"])
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    start = set(traj[traj.t == 0.0].vehicle_id)
+    # the run's clock starts at its begin, with 200 s of the demand already on the road
+    assert traj.t.min() == 0.0 and summary["sim_time_s"] <= 80.0
+    assert len(start) > 10 and any(v.startswith("g.") for v in start)
+    replay = ET.parse(out / "replay.sumocfg").getroot()
+    assert replay.find("begin").get("value") == "50200"
+    # refused in one line: a begin without demand, a negative one, files without a network
+    for args, needle in (
+        (["--begin", "10"], "--begin needs --routes"),
+        (["--routes", str(tmp_path / "a.rou.xml"), "--begin", "-5"], "scenario.begin"),
+    ):
+        code, err = _cosim(*base, *args, "--out", str(tmp_path / "no"))
+        assert code == 2 and needle in err and len(err.splitlines()) == 1, err
+    code, err = _cosim("run", "--scenario", "agg-dense", "--additional", str(tmp_path / "t.add.xml"),
+                       "--out", str(tmp_path / "no"))  # fmt: skip
+    assert code == 2 and "need --net" in err and not (tmp_path / "no").exists()

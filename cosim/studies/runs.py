@@ -20,10 +20,13 @@ from sumo_scenarios import ScenarioSpec
 
 
 def input_digests(config: RunConfig) -> dict[str, str]:
-    """SHA-1 of every file the run of ``config`` reads besides the code: a brought network and
-    routes file, the NNMPC's Social-GAN checkpoint, the PPO policy ("missing" for a file that
-    is not there: the run then fails on it)."""
-    files = {"net": config.scenario.net_file, "routes": config.scenario.routes_file}
+    """SHA-1 of every file the run of ``config`` reads besides the code: a brought network,
+    routes and additional files, the NNMPC's Social-GAN checkpoint, the PPO policy ("missing"
+    for a file that is not there: the run then fails on it)."""
+    scen = config.scenario
+    files = {"net": scen.net_file}
+    for kind, paths in (("routes", scen.route_paths), ("additional", scen.additional_paths)):
+        files |= {kind + (f"-{k}" if k else ""): p for k, p in enumerate(paths)}
     planner = config.planner
     if planner.name == "nnmpc" and planner.predictor == "sgan":
         from cosim.config import predictor_model

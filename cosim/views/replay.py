@@ -21,16 +21,18 @@ import sumo
 REPLAY_FILES = ("road.net.xml", "vtypes.add.xml", "replay.sumocfg")
 
 
-def replay_options(step: float, end: float) -> dict[str, str]:
+def replay_options(step: float, end: float, begin: float = 0.0) -> dict[str, str]:
     """SUMO's options of a replay [s]: our file names only, no output of any kind."""
     return {
-        "net-file": "road.net.xml", "additional-files": "vtypes.add.xml", "begin": "0",
+        "net-file": "road.net.xml", "additional-files": "vtypes.add.xml", "begin": f"{begin:g}",
         "end": f"{end:g}", "step-length": f"{step:g}", "device.fcd-replay.file": "fcd.xml",
         "no-step-log": "true",
     }  # fmt: skip
 
 
-def write_replay_files(folder: Path, net_file: Path, route_file: Path, step: float, end: float):
+def write_replay_files(
+    folder: Path, net_file: Path, route_file: Path, step: float, end: float, begin: float = 0.0
+):
     """The network, the vehicle types and the SUMO configuration that replays ``fcd.xml``."""
     shutil.copyfile(net_file, folder / "road.net.xml")
     types = ET.Element("additional")
@@ -38,7 +40,7 @@ def write_replay_files(folder: Path, net_file: Path, route_file: Path, step: flo
         types.append(vtype)
     ET.ElementTree(types).write(folder / "vtypes.add.xml", encoding="unicode")
     config = ET.Element("configuration")  # SUMO reads every element with a value as an option
-    for name, value in replay_options(step, end).items():
+    for name, value in replay_options(step, end, begin).items():
         ET.SubElement(config, name, value=value)
     ET.indent(config)
     ET.ElementTree(config).write(folder / "replay.sumocfg", encoding="unicode")
@@ -77,8 +79,8 @@ def replay(folder: Path, gui: bool = True) -> list[str]:
     binary = Path(sumo.SUMO_HOME) / "bin" / ("sumo-gui" if gui else "sumo")
     # from the known file names and the run's own step and length, never from the folder's
     # replay.sumocfg, which could name outputs anywhere
-    step, end = _step_and_end(folder)
-    cmd = [str(binary), *(f"--{k}={v}" for k, v in replay_options(step, end).items())]
+    step, end, begin = _step_and_end(folder)
+    cmd = [str(binary), *(f"--{k}={v}" for k, v in replay_options(step, end, begin).items())]
     subprocess.run(cmd, cwd=folder, check=False)
     return cmd
 
@@ -89,9 +91,13 @@ def _step_and_end(folder: Path) -> tuple[float, float]:
     try:
         summary = json.loads((folder / "summary.json").read_text())
         step = float(summary["config"]["sim"]["step_length"])
-        end = float(summary["sim_time_s"]) + step
+        scen = summary["config"]["scenario"]
+        # SUMO's clock: the run's times count from scenario.begin, its warm-up before it
+        begin = float(scen.get("begin", 0.0))
+        start = max(0.0, begin - float(scen.get("warmup", 300.0))) if begin > 0 else 0.0
+        end = float(summary["sim_time_s"]) + step + begin
     except (OSError, ValueError, KeyError, TypeError):
         raise ValueError(f"{str(folder)!r} cannot be replayed: no readable summary.json") from None
-    if not (0 < step <= 1 and 0 <= end < 1e6):
+    if not (0 < step <= 1 and 0 <= start < end < 1e7 + 1e5):
         raise ValueError(f"{str(folder)!r}: summary.json gives step {step} s and end {end} s")
-    return step, end
+    return step, end, start
