@@ -251,7 +251,8 @@ ride: $(STAMP)
 # in tests/data/nets (sources and licences in its SOURCES.md), the NNMPC and SUMO's own driver,
 # seeds 1-3 each (design seeds: no planner is compared with another here).
 REAL_NETS := ramp_merge_2lane:merging_0:190 ramp_merge_2lane:incoming_0:130 \
-	us101_weave:gneE0_1:150 straight_3lane:E1.88_0:40 merge_exit_3lane:E0_1:120
+	us101_weave:gneE0_1:150 straight_3lane:E1.88_0:40 merge_exit_3lane:E0_1:120 \
+	wide_junction:b_0:5 custom_lengths:e1_0:200
 real-networks: $(STAMP)
 	for c in $(REAL_NETS); do \
 		net=$${c%%:*}; rest=$${c#*:}; lane=$${rest%%:*}; pos=$${rest#*:}; \
