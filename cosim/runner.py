@@ -274,7 +274,11 @@ def run_to_dir(config: RunConfig, out: Path, progress: bool = False) -> dict:
             # SUMO's end: its clock after the last step (the run's t counts from its begin)
             end = sim.t + config.sim.step_length + config.scenario.begin
             write_replay_files(
-                tmp, sim.files.net_file, sim.files.route_file, config.sim.step_length, end,
+                tmp,
+                sim.files.net_file,
+                sim.files.route_file,
+                config.sim.step_length,
+                end,
                 config.scenario.warmup_begin,
             )
             retarget_fcd_header(tmp / "fcd.xml", tmp, Path(out).resolve())

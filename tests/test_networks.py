@@ -643,6 +643,6 @@ def test_a_later_begin_warms_a_brought_demand_up_from_several_files(tmp_path):
     ):
         code, err = _cosim(*base, *args, "--out", str(tmp_path / "no"))
         assert code == 2 and needle in err and len(err.splitlines()) == 1, err
-    code, err = _cosim("run", "--scenario", "agg-dense", "--additional", str(tmp_path / "t.add.xml"),
-                       "--out", str(tmp_path / "no"))  # fmt: skip
+    code, err = _cosim("run", "--scenario", "agg-dense", "--additional",
+                       str(tmp_path / "t.add.xml"), "--out", str(tmp_path / "no"))  # fmt: skip
     assert code == 2 and "need --net" in err and not (tmp_path / "no").exists()
