@@ -21,10 +21,11 @@ import sumo
 
 from cosim import ssm
 from cosim.config import RunConfig
+from cosim.length_map import LengthMap
 from cosim.traffic import RoadGeometry, TrafficState
 from nnmpc.geometry import Polyline
 from sumo_scenarios import EGO_ID, ScenarioFiles, frames
-from sumo_scenarios.length_map import LengthMap, shape_ratio
+from sumo_scenarios.length_map import shape_ratio
 
 _VARS = (
     libsumo.constants.VAR_POSITION,

@@ -76,6 +76,22 @@ def _in_the_way(st: TrafficState) -> list[str]:
     return [vid for vid, h in zip(st.ids, hit, strict=True) if h]
 
 
+def _make_room(sim: Simulation, st: TrafficState) -> TrafficState:
+    """``st`` without the drivers of a brought demand standing where the ego or the broken car
+    is put at the start, taken off SUMO's road: the scenario's cars take their places (ours
+    are never placed there)."""
+    taken = _in_the_way(st) if sim.files.demand_files else []
+    if not taken:
+        return st
+    sim.bridge.remove(taken)
+    sim._traffic_changes([], set(taken))
+    keep = np.array([vid not in taken for vid in st.ids])
+    ids = [v for v, k in zip(st.ids, keep, strict=True) if k]
+    return TrafficState.build(
+        st.t, ids, st.xy[keep], st.psi[keep], st.v[keep], st.length[keep], st.width[keep], sim.road
+    )
+
+
 def _target_s(ctx: RoadContext, st: TrafficState) -> tuple[float, float]:
     """[m] along the target lane: the goal, and the broken car's front."""
     b = st.index(BROKEN_ID)
@@ -191,16 +207,7 @@ class Simulation:
             raise RuntimeError(f"SUMO did not insert {missing[0]!r}")
         self.bridge.size_ego(self.vehicle.length, self.vehicle.width)
         st = self.state = self.bridge.snapshot(self.road)
-        if self.files.demand_files and (taken := _in_the_way(st)):
-            # a brought demand's driver where the ego or the broken car is put: the scenario's
-            # cars take their places (ours are never placed there)
-            self.bridge.remove(taken)
-            self._traffic_changes([], set(taken))
-            keep = np.array([vid not in taken for vid in st.ids])
-            st = self.state = TrafficState.build(
-                st.t, [v for v, k in zip(st.ids, keep, strict=True) if k], st.xy[keep],
-                st.psi[keep], st.v[keep], st.length[keep], st.width[keep], self.road,
-            )  # fmt: skip
+        st = self.state = _make_room(self, st)  # a brought driver where ours are put goes
         goal = self.bridge.to_map(self.files.layout["goal_xy"])[0]
         self.context = closure_context(st, lanes, self.source, self.target, self.road.lane_width,
                                        goal)  # fmt: skip

@@ -17,8 +17,8 @@ import pytest
 
 import sumo_scenarios.generator
 from cosim.cli import main
+from cosim.length_map import LengthMap
 from sumo_scenarios import ScenarioError, ScenarioSpec, build
-from sumo_scenarios.length_map import LengthMap
 from tests import nets
 from tests.helpers import normal_lanes
 
